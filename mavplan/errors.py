@@ -1,0 +1,59 @@
+"""One small exception tree; each class carries the CLI exit status of the contract.
+
+Exit statuses (``shared/spec/scenario.md`` section 3): 0 done; 2 invalid input; 3 no
+collision-free path within the limits; 4 link failure; 5 the vehicle refused the mission;
+1 anything else.
+"""
+
+from __future__ import annotations
+
+
+class MavplanError(Exception):
+    """Base of every error mavplan raises on purpose."""
+
+    exit_status = 1
+
+
+class InputError(MavplanError):
+    """Invalid input (a scenario or mission file, an argument). Exit status 2.
+
+    Args:
+        source: the file (or ``<string>``) the input came from.
+        key_path: where in it, e.g. ``obstacles[3].radius`` or ``line 4``; may be empty.
+        problem: what is wrong, in words.
+    """
+
+    exit_status = 2
+
+    def __init__(self, source: str, key_path: str, problem: str):
+        self.source = str(source)
+        self.key_path = key_path
+        self.problem = problem
+        where = f"{self.source}: {key_path}" if key_path else self.source
+        super().__init__(f"{where}: {problem}")
+
+
+class ScenarioError(InputError):
+    """A scenario file that is not valid (contract section 2)."""
+
+
+class MissionFileError(InputError):
+    """A .plan or .waypoints file that is not valid (contract section 5)."""
+
+
+class PlanningError(MavplanError):
+    """No collision-free path or mission within the limits. Exit status 3."""
+
+    exit_status = 3
+
+
+class LinkError(MavplanError):
+    """The link failed: no heartbeat, time-out after retries. Exit status 4."""
+
+    exit_status = 4
+
+
+class MissionRejectedError(MavplanError):
+    """The vehicle refused the mission (its MISSION_ACK code is named). Exit status 5."""
+
+    exit_status = 5
