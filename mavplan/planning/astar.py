@@ -1,0 +1,242 @@
+"""Improved A* over the RRT path's waypoints (paper sections 3.2 and 3.3, equations 1 to 9).
+
+A path-in, path-out stage: it takes the multi-RRT waypoints and returns the subsequence (first
+and last kept) that the heading-weighted cost prefers, dropping waypoints wherever a straight
+leg between two of them is collision-free, as in the paper's Tables 1 to 3.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+
+from mavplan.errors import PlanningError
+from mavplan.planning.status import AstarResult
+
+__all__ = ["heading_cost_factor", "improved_astar"]
+
+# A leg whose horizontal run is below this fraction of its length (or below 1 mm) is vertical:
+# its compass bearing is noise, so it keeps the previous heading.
+_VERTICAL_RATIO = 1e-9
+_VERTICAL_MIN_M = 1e-3
+
+
+def _angle_term(angle_deg):
+    """f(a) of eqs 2-9: sin(a) for a <= 90 deg, 1 + sin(a - 90 deg) for a > 90 deg.
+
+    f rises continuously from 0 (a = 0) through 1 (a = 90) to 2 (a = 180).
+    """
+    a = np.radians(angle_deg)
+    return np.where(angle_deg <= 90.0, np.sin(a), 1.0 + np.sin(a - np.pi / 2))
+
+
+def heading_cost_factor(climb_change_deg: float, yaw_change_deg: float) -> float:
+    """The bracket of eqs 2-9: 1 + f(climb change) + f(yaw change).
+
+    The four cases of the paper (each angle below or above 90 deg) are one rule per angle:
+    f(a) = sin(a) for a <= 90 deg and f(a) = 1 + sin(a - 90 deg) above, so case 1 is
+    ``1 + sin(s) + sin(p)`` (eq 2), cases 2 and 3 are the ``2 + ...`` brackets (eqs 3, 4) and
+    case 4 is the ``3 + ...`` bracket (eq 5). The factor lies in [1, 5].
+
+    Args:
+        climb_change_deg: absolute change of the climb angle, degrees in [0, 180].
+        yaw_change_deg: absolute change of the compass heading, degrees in [0, 180].
+
+    Returns:
+        The factor that multiplies a leg's length in metres.
+
+    Raises:
+        ValueError: an angle that is not finite or outside [0, 180] degrees.
+
+    >>> round(heading_cost_factor(30, 60), 6)   # 1 + sin 30 + sin 60
+    2.366025
+    >>> round(heading_cost_factor(120, 45), 6)  # 2 + sin 30 + sin 45
+    3.207107
+    """
+    for name, value in (("climb_change_deg", climb_change_deg), ("yaw_change_deg", yaw_change_deg)):
+        if not (math.isfinite(value) and 0.0 <= value <= 180.0):
+            raise ValueError(
+                f"{name} should be an absolute angle in [0, 180] degrees, not {value!r}"
+            )
+    return float(1.0 + _angle_term(float(climb_change_deg)) + _angle_term(float(yaw_change_deg)))
+
+
+def _wrapped_difference_deg(a_deg, b_deg):
+    """|a - b| wrapped to [0, 180] degrees."""
+    return np.abs((np.asarray(a_deg) - b_deg + 180.0) % 360.0 - 180.0)
+
+
+def _leg_tables(points: np.ndarray):
+    """Length, climb angle and compass bearing of every leg i -> j.
+
+    Returns:
+        (dist_m, climb_deg, bearing_deg), each (k, k). climb is the elevation angle in
+        [-90, 90] deg and NaN for a zero-length leg; bearing is clockwise from north in
+        [0, 360) and NaN for a vertical or zero-length leg.
+    """
+    delta = points[None, :, :] - points[:, None, :]
+    dist_m = np.linalg.norm(delta, axis=2)
+    horizontal_m = np.hypot(delta[..., 0], delta[..., 1])
+    with np.errstate(invalid="ignore"):
+        climb_deg = np.degrees(np.arctan2(delta[..., 2], horizontal_m))
+        bearing_deg = np.degrees(np.arctan2(delta[..., 0], delta[..., 1])) % 360.0
+    climb_deg[dist_m == 0.0] = np.nan
+    vertical = horizontal_m <= np.maximum(_VERTICAL_RATIO * dist_m, _VERTICAL_MIN_M)
+    bearing_deg[vertical] = np.nan
+    return dist_m, climb_deg, bearing_deg
+
+
+def improved_astar(
+    world,
+    waypoints_m,
+    start_heading_deg: float | None,
+    goal_heading_deg: float | None,
+) -> AstarResult:
+    """Keep the subsequence of the RRT waypoints with the least heading-weighted cost (eqs 1-9).
+
+    The graph has an edge i -> j (i < j) between any two waypoints whose straight leg is
+    collision-free (all pairs tested in one batched ``world.segments_free`` call). A leg's
+    cost is its length times :func:`heading_cost_factor` of
+
+    * the climb change: |climb angle of the leg - climb angle of the incoming leg| (the
+      incoming climb angle is 0 at the start: the vehicle starts level), and
+    * the yaw change: the wrapped |compass bearing of the leg - current heading|, where the
+      current heading is ``start_heading_deg`` at the start and afterwards the bearing of
+      the incoming leg. A vertical leg has no bearing: it costs no yaw change and keeps the
+      previous heading. With ``start_heading_deg=None`` the first leg costs no yaw change.
+
+    The estimate H (eqs 6-9) of a node is the straight line from the node to the goal,
+    weighted by the same factor of its climb change against the incoming leg and of the yaw
+    change between its bearing and ``goal_heading_deg`` (or, when that is ``None``, the
+    current heading). H = 0 at the goal. Because a leg's cost depends on the incoming
+    direction, search states are (node, incoming climb angle, heading), not nodes alone.
+    As in the paper (section 3.2, steps 1-4) a state on the closed list is never reopened.
+
+    H is not admissible in general (the paper's choice): its angle terms charge for turning
+    onto the straight line to the goal and onto the goal heading, which the true remaining
+    cost may never pay (G never charges the goal heading, and a path can spread a turn over
+    several legs more cheaply). So the search is best-first guided by H: the result is
+    always a collision-free subsequence from the first to the last waypoint, but its cost
+    G can be higher than the least cost over all such subsequences, and a goal heading
+    steers which one is found.
+
+    Args:
+        world: answers ``segments_free(A, B)`` (a :class:`mavplan.geometry.World`).
+        waypoints_m: (k, 3) ENU metres, the RRT path from start to goal (k >= 1).
+        start_heading_deg: the vehicle's heading at the start, degrees clockwise from
+            north, or ``None`` when it does not matter.
+        goal_heading_deg: the wanted heading at the goal, degrees clockwise from north, or
+            ``None``.
+
+    Returns:
+        An :class:`AstarResult`: the kept waypoints (first and last included), their
+        indices into ``waypoints_m`` and the moving cost G at the goal.
+
+    Raises:
+        ValueError: waypoints that are not a (k, 3) finite array, or a non-finite heading.
+        PlanningError: no chain of free legs joins the first and last waypoint (the input
+            path itself is not collision-free in ``world``).
+    """
+    points = np.array(waypoints_m, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
+        raise ValueError(
+            f"waypoints_m should be a (k, 3) array with k >= 1, not shape {points.shape}"
+        )
+    if not np.all(np.isfinite(points)):
+        raise ValueError("waypoints_m should be finite ENU metres; it contains NaN or inf")
+    for name, value in (
+        ("start_heading_deg", start_heading_deg),
+        ("goal_heading_deg", goal_heading_deg),
+    ):
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"{name} should be finite degrees or None, not {value!r}")
+    k = len(points)
+    if k == 1:
+        return AstarResult(points.copy(), np.array([0]), 0.0, 0)
+    goal = k - 1
+    start_heading = None if start_heading_deg is None else float(start_heading_deg) % 360.0
+    goal_heading = None if goal_heading_deg is None else float(goal_heading_deg) % 360.0
+
+    dist_m, climb_deg, bearing_deg = _leg_tables(points)
+    first, second = np.triu_indices(k, 1)
+    visible = np.zeros((k, k), dtype=bool)
+    visible[first, second] = np.asarray(
+        world.segments_free(points[first], points[second]), dtype=bool
+    )
+
+    # Per-node line to the goal for H (eqs 6-9).
+    to_goal_m = dist_m[:, goal]
+    to_goal_climb = climb_deg[:, goal]
+    to_goal_bearing = bearing_deg[:, goal]
+
+    # State: (node, incoming climb angle, heading); heading None = not known/not charged.
+    start_state = (0, 0.0, start_heading)
+    best_g = {start_state: 0.0}
+    came_from: dict[tuple, tuple | None] = {start_state: None}
+    closed: set[tuple] = set()
+    counter = 0  # insertion order breaks ties deterministically
+    open_heap = [(0.0, counter, start_state)]
+    expansions = 0
+    while open_heap:
+        _, _, state = heapq.heappop(open_heap)
+        if state in closed:
+            continue
+        closed.add(state)
+        expansions += 1
+        node, climb_in, heading = state
+        g = best_g[state]
+        if node == goal:
+            chain = []
+            s: tuple | None = state
+            while s is not None:
+                chain.append(s[0])
+                s = came_from[s]
+            indices = np.array(chain[::-1])
+            return AstarResult(points[indices], indices, float(g), expansions)
+
+        succ = np.flatnonzero(visible[node])
+        if len(succ) == 0:
+            continue
+        leg_climb = climb_deg[node, succ]
+        leg_bearing = bearing_deg[node, succ]
+        # A zero-length leg keeps the climb angle; a vertical one keeps the heading.
+        new_climb = np.where(np.isnan(leg_climb), climb_in, leg_climb)
+        climb_change = np.abs(new_climb - climb_in)
+        if heading is None:
+            yaw_change = np.zeros(len(succ))
+            new_heading = leg_bearing
+        else:
+            yaw_change = np.nan_to_num(_wrapped_difference_deg(leg_bearing, heading), nan=0.0)
+            new_heading = np.where(np.isnan(leg_bearing), heading, leg_bearing)
+        # Eqs 2-5: G_j = Dis * (1 + f(climb change) + f(yaw change)) + G_i.
+        g_new = g + dist_m[node, succ] * (1.0 + _angle_term(climb_change) + _angle_term(yaw_change))
+
+        # Eqs 6-9: H_j from the straight line j -> goal.
+        h_climb = np.abs(
+            np.where(np.isnan(to_goal_climb[succ]), new_climb, to_goal_climb[succ]) - new_climb
+        )
+        reference = np.full(len(succ), goal_heading if goal_heading is not None else np.nan)
+        if goal_heading is None:
+            reference = new_heading
+        h_yaw = np.nan_to_num(_wrapped_difference_deg(to_goal_bearing[succ], reference), nan=0.0)
+        h = to_goal_m[succ] * (1.0 + _angle_term(h_climb) + _angle_term(h_yaw))
+        h[succ == goal] = 0.0
+
+        for idx, j in enumerate(succ.tolist()):
+            hj = new_heading[idx]
+            new_state = (j, float(new_climb[idx]), None if np.isnan(hj) else float(hj))
+            if new_state in closed:
+                continue
+            gj = float(g_new[idx])
+            if gj < best_g.get(new_state, math.inf):
+                best_g[new_state] = gj
+                came_from[new_state] = state
+                counter += 1
+                heapq.heappush(open_heap, (gj + float(h[idx]), counter, new_state))
+    blocked = [i for i in range(k - 1) if not visible[i, i + 1]]
+    raise PlanningError(
+        f"improved A*: no chain of collision-free legs joins waypoint 0 to waypoint {goal}; "
+        f"the input path's legs {blocked} are not free in this world"
+    )

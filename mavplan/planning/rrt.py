@@ -1,0 +1,370 @@
+"""Multi-RRT (bidirectional, RRT-Connect style) and basic-RRT searches (paper section 3.1).
+
+The planners never look at obstacles: like OMPL's RRTConnect, which only calls its
+``StateValidityChecker`` and ``MotionValidator``, they ask the world two questions,
+``world.point_free(p)`` and ``world.segment_free(a, b)`` (or its batched form
+``world.segments_free(A, B)``), and read ``world.bounds.min_m / max_m`` to sample in.
+Randomness comes only from the ``numpy.random.Generator`` passed in, and time only from the
+injected ``clock``, so the same seed gives the same path, bit for bit.
+"""
+
+from __future__ import annotations
+
+import numbers
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from mavplan.planning.status import PlannerStatus, RrtResult
+
+__all__ = ["basic_rrt", "multi_rrt"]
+
+# Read the clock once per this many iterations: a clock call costs about as much as a
+# nearest-neighbour query, and a deadline overshoot of 32 iterations is well under a millisecond.
+_CLOCK_EVERY = 32
+# Uniform samples are drawn in blocks (one Generator call per block instead of per iteration).
+_SAMPLE_BLOCK = 64
+
+
+class _Tree:
+    """A growable array of nodes with parent indices; nearest neighbour by brute force.
+
+    Brute force over a contiguous array is one vectorised numpy pass; for the few thousand
+    nodes a planning run makes it beats building a k-d tree that changes every iteration.
+    """
+
+    __slots__ = ("nodes", "parents", "size")
+
+    def __init__(self, root: np.ndarray, capacity: int):
+        self.nodes = np.empty((max(capacity, 16), 3))
+        self.parents = np.empty(max(capacity, 16), dtype=np.int64)
+        self.nodes[0] = root
+        self.parents[0] = -1
+        self.size = 1
+
+    def _reserve(self, extra: int) -> None:
+        need = self.size + extra
+        if need > len(self.nodes):
+            cap = max(need, 2 * len(self.nodes))
+            nodes = np.empty((cap, 3))
+            nodes[: self.size] = self.nodes[: self.size]
+            parents = np.empty(cap, dtype=np.int64)
+            parents[: self.size] = self.parents[: self.size]
+            self.nodes, self.parents = nodes, parents
+
+    def add(self, point: np.ndarray, parent: int) -> int:
+        self._reserve(1)
+        i = self.size
+        self.nodes[i] = point
+        self.parents[i] = parent
+        self.size += 1
+        return i
+
+    def add_chain(self, points: np.ndarray, parent: int) -> int:
+        """Append points[0] as child of ``parent``, each later point as child of the one before."""
+        m = len(points)
+        self._reserve(m)
+        i = self.size
+        self.nodes[i : i + m] = points
+        self.parents[i] = parent
+        self.parents[i + 1 : i + m] = np.arange(i, i + m - 1)
+        self.size += m
+        return i + m - 1
+
+    def nearest(self, point: np.ndarray) -> int:
+        diff = self.nodes[: self.size] - point
+        return int(np.argmin(np.einsum("ij,ij->i", diff, diff)))
+
+    def branch(self, index: int) -> np.ndarray:
+        """(m, 3) nodes from ``index`` back to the root, inclusive."""
+        chain = []
+        while index >= 0:
+            chain.append(index)
+            index = int(self.parents[index])
+        return self.nodes[chain]
+
+
+def _check_inputs(
+    world, start_m, goal_m, rng, step_m, max_iterations
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Validate the caller's arguments; return start, goal and the sampling box as arrays."""
+    start = np.array(start_m, dtype=float)
+    goal = np.array(goal_m, dtype=float)
+    for name, p in (("start_m", start), ("goal_m", goal)):
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"{name} should be 3 finite ENU metres, not {p.tolist()!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng should be a numpy.random.Generator, not {type(rng).__name__}")
+    if not (
+        isinstance(step_m, numbers.Real)
+        and not isinstance(step_m, bool)
+        and np.isfinite(step_m)
+        and step_m > 0
+    ):
+        raise ValueError(f"step_m should be a positive number of metres, not {step_m!r}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
+        raise ValueError(f"max_iterations should be an integer, not {max_iterations!r}")
+    if max_iterations < 0:
+        raise ValueError(f"max_iterations should be >= 0, not {max_iterations}")
+    lo = np.array(world.bounds.min_m, dtype=float)
+    hi = np.array(world.bounds.max_m, dtype=float)
+    return start, goal, lo, hi
+
+
+def _steer(near: np.ndarray, target: np.ndarray, step_m: float) -> np.ndarray:
+    """The point ``step_m`` from ``near`` towards ``target``, or ``target`` if it is closer."""
+    delta = target - near
+    dist = float(np.sqrt(delta @ delta))
+    if dist <= step_m:
+        return target.copy()
+    return near + delta * (step_m / dist)
+
+
+def drop_collinear(path_m: np.ndarray, *, tolerance: float = 1e-9) -> np.ndarray:
+    """Remove interior waypoints where the path goes straight on (lossless).
+
+    RRT-Connect's CONNECT adds nodes every ``step_m`` along one straight line; as waypoints
+    they say nothing (the polyline is the same set of points without them), and the paper's
+    Tables 1 to 3 list multi-RRT waypoints only where the path turns. Dropping them keeps
+    the improved A* (quadratic in the waypoint count) fast.
+
+    Args:
+        path_m: (k, 3) polyline.
+        tolerance: a waypoint is dropped when the sine of its turn angle is below this and it
+            does not reverse the direction.
+
+    Returns:
+        (j, 3) the same polyline with only its turning points between the two ends.
+
+    >>> drop_collinear(np.array([[0., 0, 0], [1, 0, 0], [2, 0, 0], [2, 1, 0]])).tolist()
+    [[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 1.0, 0.0]]
+    """
+    path_m = np.asarray(path_m, dtype=float)
+    if len(path_m) < 3:
+        return path_m
+    legs = np.diff(path_m, axis=0)
+    lengths = np.linalg.norm(legs, axis=1)
+    unit = legs / np.where(lengths > 0, lengths, 1.0)[:, None]
+    cross = np.linalg.norm(np.cross(unit[:-1], unit[1:]), axis=1)
+    dot = np.einsum("ij,ij->i", unit[:-1], unit[1:])
+    straight = (cross < tolerance) & (dot > 0) & (lengths[:-1] > 0) & (lengths[1:] > 0)
+    keep = np.concatenate([[True], ~straight, [True]])
+    return path_m[keep]
+
+
+def _result(status, path, iterations, trees, algorithm) -> RrtResult:
+    if path is not None:
+        path = drop_collinear(path)
+    offsets = np.cumsum([0] + [t.size for t in trees])
+    nodes = np.concatenate([t.nodes[: t.size] for t in trees])
+    parents = np.concatenate(
+        [
+            np.where(t.parents[: t.size] >= 0, t.parents[: t.size] + off, -1)
+            for t, off in zip(trees, offsets, strict=False)
+        ]
+    )
+    return RrtResult(
+        status=status,
+        path=path,
+        iterations=iterations,
+        tree_sizes=tuple(t.size for t in trees),
+        nodes=nodes,
+        parents=parents,
+        algorithm=algorithm,
+    )
+
+
+def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[bool, int]:
+    """Greedily grow ``tree`` towards ``target`` in steps of ``step_m`` (RRT-Connect's CONNECT).
+
+    The steps tile one straight segment, so with an exact segment test "every step is free"
+    is the same as "the whole segment is free"; all steps are tested in one batched
+    ``segments_free`` call and the free prefix is added.
+
+    Returns:
+        (reached, index): whether ``target`` is reachable from node ``index`` by a free
+        straight leg (the target itself is not added), and the last node added or the
+        nearest node when nothing was added.
+    """
+    near = tree.nearest(target)
+    start = tree.nodes[near]
+    delta = target - start
+    dist = float(np.sqrt(delta @ delta))
+    if dist == 0.0:
+        return True, near
+    n_steps = int(np.ceil(dist / step_m))
+    # Points at step_m, 2 step_m, ... strictly before the target, then the target.
+    frac = np.minimum(np.arange(1, n_steps + 1) * (step_m / dist), 1.0)
+    points = np.vstack([start, start + frac[:, None] * delta])
+    points[-1] = target
+    free = world.segments_free(points[:-1], points[1:])
+    if bool(free.all()):
+        if n_steps > 1:
+            near = tree.add_chain(points[1:-1], near)
+        return True, near
+    n_free = int(np.argmin(free))  # index of the first blocked step = number of free steps
+    if n_free > 0:
+        near = tree.add_chain(points[1 : n_free + 1], near)
+    return False, near
+
+
+def multi_rrt(
+    world,
+    start_m,
+    goal_m,
+    rng: np.random.Generator,
+    *,
+    step_m: float,
+    max_iterations: int,
+    deadline: float | None = None,
+    clock: Callable[[], float] = time.monotonic,
+) -> RrtResult:
+    """Find a collision-free polyline from start to goal with two trees (multi-RRT, section 3.1).
+
+    One tree grows from the start and one from the goal. Each iteration draws a uniform
+    random sample in the bounds, extends the current tree one step of ``step_m`` from its
+    nearest node towards the sample (if that leg is free), then greedily connects the other
+    tree towards the new node in steps of ``step_m`` (RRT-Connect's CONNECT); then the trees
+    swap roles. When the connect reaches the new node the trees are joined and the path
+    runs root to root. Before any sampling the direct start-goal segment is tried, which
+    solves the paper's scenes with a clear line in one segment test.
+
+    Args:
+        world: answers ``point_free(p)``, ``segment_free(a, b)``, ``segments_free(A, B)``
+            and has ``bounds.min_m / max_m`` (a :class:`mavplan.geometry.World`).
+        start_m: (3,) ENU metres.
+        goal_m: (3,) ENU metres.
+        rng: the only source of randomness; the same seed gives the same result bit for bit.
+        step_m: extension step in metres (> 0).
+        max_iterations: sampling iterations before giving up with ``ITERATION_LIMIT`` (>= 0).
+        deadline: an absolute ``clock()`` value after which the search stops with
+            ``TIMEOUT``, or ``None`` for no deadline. The clock is read every 32 iterations.
+        clock: returns seconds (monotonic); injected so tests need not sleep.
+
+    Returns:
+        An :class:`RrtResult`; ``path`` is (k, 3) from ``start_m`` to ``goal_m`` inclusive
+        with every leg free in ``world``, or ``None`` with a status saying why not.
+
+    Raises:
+        ValueError: a malformed start/goal, a non-positive step, a negative iteration limit.
+        TypeError: ``rng`` is not a ``numpy.random.Generator``.
+    """
+    start, goal, lo, hi = _check_inputs(world, start_m, goal_m, rng, step_m, max_iterations)
+    step_m = float(step_m)
+    capacity = min(max_iterations, 4096) + 16
+    trees = [_Tree(start, capacity), _Tree(goal, capacity)]
+    if not world.point_free(start):
+        return _result(PlannerStatus.INVALID_START, None, 0, trees, "multi-rrt")
+    if not world.point_free(goal):
+        return _result(PlannerStatus.INVALID_GOAL, None, 0, trees, "multi-rrt")
+    if world.segment_free(start, goal):
+        return _result(PlannerStatus.EXACT_SOLUTION, np.stack([start, goal]), 0, trees, "multi-rrt")
+
+    samples = np.empty((0, 3))
+    a, b = 0, 1  # a: the tree extended towards the sample; b: the tree connected to it
+    for iteration in range(max_iterations):
+        if deadline is not None and iteration % _CLOCK_EVERY == 0 and clock() >= deadline:
+            return _result(PlannerStatus.TIMEOUT, None, iteration, trees, "multi-rrt")
+        k = iteration % _SAMPLE_BLOCK
+        if k == 0:
+            samples = rng.uniform(lo, hi, size=(_SAMPLE_BLOCK, 3))
+        x_rand = samples[k]
+
+        tree_a = trees[a]
+        near = tree_a.nearest(x_rand)
+        x_new = _steer(tree_a.nodes[near], x_rand, step_m)
+        if world.segment_free(tree_a.nodes[near], x_new):
+            new = tree_a.add(x_new, near)
+            reached, joint = _connect(world, trees[b], x_new, step_m)
+            if reached:
+                branch_a = tree_a.branch(new)  # new ... root_a
+                branch_b = trees[b].branch(joint)  # joint ... root_b
+                if a == 0:
+                    path = np.vstack([branch_a[::-1], branch_b])
+                else:
+                    path = np.vstack([branch_b[::-1], branch_a])
+                return _result(
+                    PlannerStatus.EXACT_SOLUTION, path, iteration + 1, trees, "multi-rrt"
+                )
+        a, b = b, a
+    return _result(PlannerStatus.ITERATION_LIMIT, None, max_iterations, trees, "multi-rrt")
+
+
+def basic_rrt(
+    world,
+    start_m,
+    goal_m,
+    rng: np.random.Generator,
+    *,
+    step_m: float,
+    max_iterations: int,
+    deadline: float | None = None,
+    clock: Callable[[], float] = time.monotonic,
+    goal_bias: float = 0.05,
+) -> RrtResult:
+    """Find a collision-free polyline with a single tree from the start (the paper's basic-RRT).
+
+    Each iteration samples the goal with probability ``goal_bias`` and otherwise a uniform
+    point in the bounds, extends the tree one step of ``step_m`` from its nearest node
+    towards it, and ends when a new node lies within ``step_m`` of the goal with a free leg
+    to it ("join the goal node to the random tree", section 3.1). As in :func:`multi_rrt`,
+    the direct start-goal segment is tried first.
+
+    Args:
+        world: as for :func:`multi_rrt`.
+        start_m: (3,) ENU metres.
+        goal_m: (3,) ENU metres.
+        rng: the only source of randomness.
+        step_m: extension step in metres (> 0).
+        max_iterations: sampling iterations before ``ITERATION_LIMIT`` (>= 0).
+        deadline: absolute ``clock()`` value for ``TIMEOUT``, or ``None``.
+        clock: returns seconds (monotonic).
+        goal_bias: probability in [0, 1] of sampling the goal instead of a uniform point.
+
+    Returns:
+        An :class:`RrtResult` with one tree; ``path`` ends at ``goal_m`` (the goal is the
+        tree's last node).
+
+    Raises:
+        ValueError: as for :func:`multi_rrt`, or ``goal_bias`` outside [0, 1].
+        TypeError: ``rng`` is not a ``numpy.random.Generator``.
+    """
+    start, goal, lo, hi = _check_inputs(world, start_m, goal_m, rng, step_m, max_iterations)
+    if not (0.0 <= goal_bias <= 1.0):
+        raise ValueError(f"goal_bias should be a probability in [0, 1], not {goal_bias!r}")
+    step_m = float(step_m)
+    tree = _Tree(start, min(max_iterations, 4096) + 16)
+    if not world.point_free(start):
+        return _result(PlannerStatus.INVALID_START, None, 0, [tree], "basic-rrt")
+    if not world.point_free(goal):
+        return _result(PlannerStatus.INVALID_GOAL, None, 0, [tree], "basic-rrt")
+    if world.segment_free(start, goal):
+        tree.add(goal, 0)
+        return _result(
+            PlannerStatus.EXACT_SOLUTION, np.stack([start, goal]), 0, [tree], "basic-rrt"
+        )
+
+    samples = np.empty((0, 3))
+    use_goal = np.empty(0, dtype=bool)
+    for iteration in range(max_iterations):
+        if deadline is not None and iteration % _CLOCK_EVERY == 0 and clock() >= deadline:
+            return _result(PlannerStatus.TIMEOUT, None, iteration, [tree], "basic-rrt")
+        k = iteration % _SAMPLE_BLOCK
+        if k == 0:
+            samples = rng.uniform(lo, hi, size=(_SAMPLE_BLOCK, 3))
+            use_goal = rng.random(_SAMPLE_BLOCK) < goal_bias
+        x_rand = goal if use_goal[k] else samples[k]
+
+        near = tree.nearest(x_rand)
+        x_new = _steer(tree.nodes[near], x_rand, step_m)
+        if not world.segment_free(tree.nodes[near], x_new):
+            continue
+        new = tree.add(x_new, near)
+        gap = goal - x_new
+        if float(np.sqrt(gap @ gap)) <= step_m and world.segment_free(x_new, goal):
+            if not np.array_equal(x_new, goal):
+                new = tree.add(goal, new)
+            path = tree.branch(new)[::-1]
+            return _result(PlannerStatus.EXACT_SOLUTION, path, iteration + 1, [tree], "basic-rrt")
+    return _result(PlannerStatus.ITERATION_LIMIT, None, max_iterations, [tree], "basic-rrt")
