@@ -1,0 +1,141 @@
+"""Mission files on disk: atomic writes, and reading a .plan or .waypoints by its extension.
+
+The formats themselves (:mod:`mavplan.mission.plan_file`, :mod:`mavplan.mission.waypoints_file`)
+only turn strings into missions and back; this is the edge where files are opened.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import secrets
+from pathlib import Path
+
+from mavplan.errors import MissionFileError
+from mavplan.mission.items import Mission
+from mavplan.mission.plan_file import format_plan, parse_plan
+from mavplan.mission.waypoints_file import format_waypoints, parse_waypoints
+
+#: Extensions read as QGroundControl JSON plans.
+PLAN_SUFFIXES = (".plan",)
+#: Extensions read as ``QGC WPL 110`` text (Mission Planner saves .waypoints and .txt).
+WAYPOINTS_SUFFIXES = (".waypoints", ".txt")
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8, newlines untranslated) so that ``path`` is never half-written.
+
+    The text goes to a temporary file in the same directory, is flushed and fsync'ed, then
+    ``os.replace``-d over ``path`` (atomic on POSIX and Windows). On any error the temporary
+    file is removed and ``path`` keeps its old content (or stays absent).
+
+    Args:
+        path: the file to write; its directory must exist.
+        text: the whole content.
+
+    Raises:
+        OSError: the directory is missing or not writable, the disk is full...
+        UnicodeEncodeError: ``text`` cannot be encoded as UTF-8 (e.g. a lone surrogate).
+    """
+    target = Path(path)
+    temp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+    # os.open with 0o666 lets the umask decide the mode, as a plain open() would (a
+    # NamedTemporaryFile would leave the mission file readable by its owner only).
+    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
+        if target.exists():
+            with contextlib.suppress(OSError):
+                os.chmod(temp, target.stat().st_mode & 0o7777)
+        os.replace(temp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(temp)
+        raise
+    # The rename is durable once the directory entry is; not every platform can fsync one.
+    with contextlib.suppress(OSError, AttributeError):
+        dir_fd = os.open(target.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+
+
+def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) -> list[Path]:
+    """Write ``outdir/name.plan`` and ``outdir/name.waypoints``, each atomically.
+
+    Both texts are formatted before either file is touched, so a mission that cannot be
+    written leaves both old files as they were.
+
+    Args:
+        mission: the mission.
+        outdir: the output directory (created, with parents, when missing).
+        name: the file stem (the scenario's name).
+
+    Returns:
+        ``[plan_path, waypoints_path]``.
+
+    Raises:
+        ValueError: the mission cannot be written (see the formats), or ``name`` is not a
+            plain file name.
+        OSError: the files cannot be written.
+    """
+    if not name or Path(name).name != name or name in (".", ".."):
+        raise ValueError(f"name must be a plain file name without directories, not {name!r}")
+    texts = {".plan": format_plan(mission), ".waypoints": format_waypoints(mission)}
+    directory = Path(outdir)
+    directory.mkdir(parents=True, exist_ok=True)
+    written = []
+    for suffix, text in texts.items():
+        path = directory / f"{name}{suffix}"
+        write_text_atomic(path, text)
+        written.append(path)
+    return written
+
+
+def read_mission_file(
+    path: str | os.PathLike,
+    *,
+    autopilot: int | str | None = None,
+    vehicle_type: int | str | None = None,
+) -> Mission:
+    """Read a ``.plan`` or ``.waypoints`` (``.txt``) file, chosen by its extension.
+
+    Args:
+        path: the file.
+        autopilot: for ``.waypoints`` only (the file does not say); see
+            :func:`~mavplan.mission.waypoints_file.parse_waypoints`. A ``.plan`` carries its
+            own ``firmwareType`` and ``vehicleType``.
+        vehicle_type: for ``.waypoints`` only, likewise.
+
+    Returns:
+        The mission.
+
+    Raises:
+        MissionFileError: unknown extension, unreadable file, or invalid content (the
+            message names the file, where in it, and what is wrong).
+    """
+    file_path = Path(path)
+    suffix = file_path.suffix.lower()
+    if suffix not in PLAN_SUFFIXES + WAYPOINTS_SUFFIXES:
+        raise MissionFileError(
+            str(file_path),
+            "",
+            f"unknown mission file type {file_path.suffix!r}; expected .plan or .waypoints",
+        )
+    try:
+        text = file_path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise MissionFileError(
+            str(file_path), "", f"not UTF-8 text ({exc.reason} at byte {exc.start})"
+        ) from None
+    except OSError as exc:
+        raise MissionFileError(
+            str(file_path), "", f"cannot be read: {exc.strerror or exc}"
+        ) from None
+    if suffix in PLAN_SUFFIXES:
+        return parse_plan(text, str(file_path))
+    return parse_waypoints(text, str(file_path), autopilot=autopilot, vehicle_type=vehicle_type)

@@ -1,0 +1,401 @@
+"""QGroundControl ``.plan`` files (JSON): format and parse, strings in and out.
+
+What QGroundControl's loader (``PlanMasterController::loadFromFile``,
+``MissionController::_loadJsonMissionFileV2``, ``MissionItem::load``) and MAVSDK's
+``MissionImport::parse_json`` require, and so what :func:`format_plan` writes:
+
+* top level: ``fileType`` "Plan", ``version`` 1, ``groundStation``, and all of ``mission``,
+  ``geoFence`` and ``rallyPoints`` (QGC refuses a plan without them; MAVSDK fails the whole
+  import when ``geoFence`` or ``rallyPoints`` is missing), even when empty;
+* ``mission``: ``version`` 2, ``firmwareType`` (``MAV_AUTOPILOT``), ``vehicleType``
+  (``MAV_TYPE``), ``cruiseSpeed``, ``hoverSpeed``, ``plannedHomePosition`` [lat, lon, alt
+  AMSL] and ``items``;
+* each item a ``SimpleItem`` with ``autoContinue`` (bool), ``command``, ``doJumpId``
+  (1-based: QGC numbers home 0), ``frame`` and ``params`` of exactly 7 numbers
+  (param1-4, latitude, longitude, altitude) where ``null`` stands for NaN.
+
+The home position is not one of the items, for either autopilot: QGC keeps it in
+``plannedHomePosition`` and MAVSDK inserts it as seq 0 itself when the vehicle is ArduPilot.
+Keys are sorted and indented as QGroundControl writes them, so the same mission always gives
+the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from typing import Any
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.errors import MissionFileError
+from mavplan.mission.items import (
+    GLOBAL_FILE_FRAMES,
+    HomePosition,
+    Mission,
+    MissionItem,
+    deg_to_e7,
+)
+
+#: Frames a mission file may use (file numbering; the ``_INT`` twins are accepted on parse).
+SUPPORTED_FILE_FRAMES = frozenset(
+    {
+        mavlink.MAV_FRAME_GLOBAL,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        mavlink.MAV_FRAME_MISSION,
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+)
+GROUND_STATION = "mavplan"
+_log = logging.getLogger(__name__)
+_PLAN_VERSION = 1
+_MISSION_VERSION = 2
+_FENCE_VERSION = 2
+_RALLY_VERSION = 2
+
+
+def frame_name(frame: int) -> str:
+    """The ``MAV_FRAME`` name of a frame number, for error messages.
+
+    >>> frame_name(3)
+    'MAV_FRAME_GLOBAL_RELATIVE_ALT'
+    """
+    entry = mavlink.enums["MAV_FRAME"].get(frame)
+    return entry.name if entry is not None else f"unknown frame {frame}"
+
+
+def item_x_value(item: MissionItem) -> float:
+    """param5 as files write it: degrees for global frames, the raw integer otherwise.
+
+    ``MISSION_ITEM_INT`` carries x as an integer: 1e-7 degrees in a global frame, the param
+    itself in ``MAV_FRAME_MISSION`` (MAVSDK's importer applies no scaling there either).
+    """
+    return item.lat_deg if item.is_global else float(item.lat_e7)
+
+
+def item_y_value(item: MissionItem) -> float:
+    """param6 as files write it (see :func:`item_x_value`)."""
+    return item.lon_deg if item.is_global else float(item.lon_e7)
+
+
+def check_item_writable(item: MissionItem, where: str) -> None:
+    """Refuse an item no file can hold; ``ValueError`` names ``where`` and the problem."""
+    if item.frame not in SUPPORTED_FILE_FRAMES:
+        raise ValueError(f"{where}: frame {item.frame} ({frame_name(item.frame)}) is not supported")
+    if not 0 <= item.command <= 65535:
+        raise ValueError(f"{where}: command {item.command} is not a MAV_CMD number (0-65535)")
+    for i, value in enumerate(item.params):
+        if math.isinf(value):
+            raise ValueError(f"{where}: param{i + 1} is {value}, which no mission file can hold")
+    if not math.isfinite(item.alt_m) and item.is_global:
+        raise ValueError(f"{where}: altitude is {item.alt_m}; a position needs a finite altitude")
+    if math.isinf(item.alt_m):
+        raise ValueError(f"{where}: param7 is {item.alt_m}, which no mission file can hold")
+
+
+def _param_json(value: float) -> float | None:
+    return None if math.isnan(value) else value
+
+
+def _item_json(item: MissionItem, index: int) -> dict[str, Any]:
+    check_item_writable(item, f"item {index}")
+    return {
+        "autoContinue": bool(item.autocontinue),
+        "command": int(item.command),
+        "doJumpId": index + 1,
+        "frame": int(item.frame),
+        "params": [
+            *(_param_json(p) for p in item.params),
+            item_x_value(item),
+            item_y_value(item),
+            _param_json(item.alt_m),
+        ],
+        "type": "SimpleItem",
+    }
+
+
+def format_plan(mission: Mission) -> str:
+    """The QGroundControl ``.plan`` text of a mission.
+
+    Args:
+        mission: a mission (``mission_type`` must be ``MAV_MISSION_TYPE_MISSION``).
+
+    Returns:
+        The JSON text, newline-terminated; the same mission always gives the same text.
+
+    Raises:
+        ValueError: an item no file can hold (infinite param, unsupported frame), or a
+            fence/rally mission.
+    """
+    if mission.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+        raise ValueError(
+            f"only flight missions (mission_type {mavlink.MAV_MISSION_TYPE_MISSION}) can be written "
+            f"as .plan items, not mission_type {mission.mission_type}"
+        )
+    home = mission.home
+    if not math.isfinite(home.alt_amsl_m):
+        raise ValueError(f"home altitude must be finite, not {home.alt_amsl_m}")
+    document = {
+        "fileType": "Plan",
+        "geoFence": {"circles": [], "polygons": [], "version": _FENCE_VERSION},
+        "groundStation": GROUND_STATION,
+        "mission": {
+            "cruiseSpeed": float(mission.cruise_speed_m_s),
+            "firmwareType": int(mission.autopilot),
+            "hoverSpeed": float(mission.hover_speed_m_s),
+            "items": [_item_json(item, i) for i, item in enumerate(mission.items)],
+            "plannedHomePosition": [home.lat_deg, home.lon_deg, float(home.alt_amsl_m)],
+            "vehicleType": int(mission.vehicle_type),
+            "version": _MISSION_VERSION,
+        },
+        "rallyPoints": {"points": [], "version": _RALLY_VERSION},
+        "version": _PLAN_VERSION,
+    }
+    return json.dumps(document, indent=4, sort_keys=True, allow_nan=False) + "\n"
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int | float):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "an array"
+    return "an object"
+
+
+class _Reader:
+    """Typed look-ups into the parsed JSON that raise MissionFileError with the key path."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, key_path: str, problem: str) -> MissionFileError:
+        return MissionFileError(self.source, key_path, problem)
+
+    def get(self, obj: dict, key: str, path: str, *, required: bool = True) -> Any:
+        if key not in obj:
+            if required:
+                raise self.fail(path, "is missing")
+            return None
+        return obj[key]
+
+    def object(self, obj: dict, key: str, path: str) -> dict:
+        value = self.get(obj, key, path)
+        if not isinstance(value, dict):
+            raise self.fail(path, f"must be an object, not {_type_name(value)}")
+        return value
+
+    def array(self, obj: dict, key: str, path: str) -> list:
+        value = self.get(obj, key, path)
+        if not isinstance(value, list):
+            raise self.fail(path, f"must be an array, not {_type_name(value)}")
+        return value
+
+    def number(self, value: Any, path: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(path, f"must be a number, not {_type_name(value)}")
+        return float(value)
+
+    def integer(self, value: Any, path: str, *, lo: int, hi: int) -> int:
+        number = self.number(value, path)
+        if number != int(number) or not lo <= number <= hi:
+            raise self.fail(path, f"must be a whole number from {lo} to {hi}, not {value!r}")
+        return int(number)
+
+    def version(self, obj: dict, path: str, expected: int) -> None:
+        value = self.get(obj, "version", path)
+        if isinstance(value, bool) or value != expected:
+            raise self.fail(path, f"is {json.dumps(value)}; only version {expected} is supported")
+
+    def latitude_e7(self, value: Any, path: str) -> int:
+        lat = self.number(value, path)
+        if not -90.0 <= lat <= 90.0:
+            raise self.fail(path, f"latitude {lat} is outside [-90, 90]")
+        return deg_to_e7(lat)
+
+    def longitude_e7(self, value: Any, path: str) -> int:
+        lon = self.number(value, path)
+        if not -180.0 <= lon <= 180.0:
+            raise self.fail(path, f"longitude {lon} is outside [-180, 180]")
+        return deg_to_e7(lon)
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not JSON (QGroundControl writes null for NaN)")
+
+
+def _parse_item(r: _Reader, value: Any, path: str) -> MissionItem:
+    if not isinstance(value, dict):
+        raise r.fail(path, f"must be an object, not {_type_name(value)}")
+    item_type = r.get(value, "type", f"{path}.type")
+    if item_type != "SimpleItem":
+        if item_type == "ComplexItem":
+            raise r.fail(
+                f"{path}.type",
+                "ComplexItem (survey, corridor, structure scan, landing pattern) is not supported; "
+                "only SimpleItem",
+            )
+        raise r.fail(f"{path}.type", f'must be "SimpleItem", not {json.dumps(item_type)}')
+    command = r.integer(
+        r.get(value, "command", f"{path}.command"), f"{path}.command", lo=0, hi=65535
+    )
+    frame = r.integer(r.get(value, "frame", f"{path}.frame"), f"{path}.frame", lo=0, hi=255)
+    if frame not in SUPPORTED_FILE_FRAMES:
+        raise r.fail(
+            f"{path}.frame",
+            f"frame {frame} ({frame_name(frame)}) is not supported; expected a global frame "
+            "(0, 3, 10 or their _INT twins) or 2 (MAV_FRAME_MISSION)",
+        )
+    auto = r.get(value, "autoContinue", f"{path}.autoContinue")
+    if not isinstance(auto, bool):
+        raise r.fail(f"{path}.autoContinue", f"must be true or false, not {_type_name(auto)}")
+    if "doJumpId" in value:
+        r.number(value["doJumpId"], f"{path}.doJumpId")
+    params = r.array(value, "params", f"{path}.params")
+    if len(params) != 7:
+        raise r.fail(
+            f"{path}.params",
+            f"has {len(params)} values; a SimpleItem has exactly 7 (param1-4, latitude, longitude, altitude)",
+        )
+
+    def param(i: int) -> float:
+        if params[i] is None:
+            return math.nan
+        return r.number(params[i], f"{path}.params[{i}]")
+
+    is_global = frame in GLOBAL_FILE_FRAMES or frame in {
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+    if is_global:
+        lat_e7 = r.latitude_e7(params[4], f"{path}.params[4]")
+        lon_e7 = r.longitude_e7(params[5], f"{path}.params[5]")
+        alt_m = r.number(params[6], f"{path}.params[6]")
+    else:
+        raw = []
+        for i in (4, 5):
+            x = 0.0 if params[i] is None else r.number(params[i], f"{path}.params[{i}]")
+            if x != int(x) or abs(x) > 2**31 - 1:
+                raise r.fail(
+                    f"{path}.params[{i}]",
+                    f"is {x}; in {frame_name(frame)} it travels as a 32-bit integer, so it must be a whole number",
+                )
+            raw.append(int(x))
+        lat_e7, lon_e7 = raw
+        alt_m = param(6)
+    return MissionItem(
+        command=command,
+        frame=frame,
+        params=(param(0), param(1), param(2), param(3)),
+        lat_e7=lat_e7,
+        lon_e7=lon_e7,
+        alt_m=alt_m,
+        autocontinue=auto,
+    )
+
+
+def parse_plan(text: str, source: str) -> Mission:
+    """Read a QGroundControl ``.plan`` text into a :class:`Mission`.
+
+    Args:
+        text: the file's content.
+        source: where it came from (a path or ``<string>``), for error messages.
+
+    Returns:
+        The mission: items in file order (home not among them), home from
+        ``plannedHomePosition``, autopilot from ``firmwareType``, vehicle from ``vehicleType``
+        (``MAV_TYPE_GENERIC`` when absent), speeds from ``cruiseSpeed``/``hoverSpeed``.
+
+    Raises:
+        MissionFileError: the text is not a plan QGroundControl and MAVSDK would load; the
+            message names the key path (``mission.items[3].params``) and what is wrong.
+    """
+    r = _Reader(str(source))
+    if not text.strip():
+        raise r.fail("", "the file is empty")
+    try:
+        document = json.loads(text, parse_constant=_refuse_constant)
+    except json.JSONDecodeError as exc:
+        raise r.fail(
+            f"line {exc.lineno} column {exc.colno}", f"not valid JSON: {exc.msg}"
+        ) from None
+    except ValueError as exc:
+        raise r.fail("", f"not valid JSON: {exc}") from None
+    if not isinstance(document, dict):
+        raise r.fail("", f"the top level must be an object, not {_type_name(document)}")
+    file_type = r.get(document, "fileType", "fileType")
+    if file_type != "Plan":
+        raise r.fail("fileType", f'is {json.dumps(file_type)}; a plan file has "Plan"')
+    r.version(document, "version", _PLAN_VERSION)
+    ground_station = r.get(document, "groundStation", "groundStation")
+    if not isinstance(ground_station, str):
+        raise r.fail("groundStation", f"must be a string, not {_type_name(ground_station)}")
+    mission_json = r.object(document, "mission", "mission")
+    fence = r.object(document, "geoFence", "geoFence")
+    rally = r.object(document, "rallyPoints", "rallyPoints")
+    r.version(mission_json, "mission.version", _MISSION_VERSION)
+    r.version(fence, "geoFence.version", _FENCE_VERSION)
+    r.version(rally, "rallyPoints.version", _RALLY_VERSION)
+
+    autopilot = r.integer(
+        r.get(mission_json, "firmwareType", "mission.firmwareType"),
+        "mission.firmwareType",
+        lo=0,
+        hi=255,
+    )
+    vehicle_type = mavlink.MAV_TYPE_GENERIC
+    if "vehicleType" in mission_json:
+        vehicle_type = r.integer(mission_json["vehicleType"], "mission.vehicleType", lo=0, hi=255)
+    speeds = {}
+    for key, attr in (("cruiseSpeed", "cruise_speed_m_s"), ("hoverSpeed", "hover_speed_m_s")):
+        if key in mission_json:
+            speed = r.number(mission_json[key], f"mission.{key}")
+            if not speed > 0:
+                raise r.fail(f"mission.{key}", f"must be a positive speed in m/s, not {speed}")
+            speeds[attr] = speed
+
+    home_json = r.array(mission_json, "plannedHomePosition", "mission.plannedHomePosition")
+    if len(home_json) != 3:
+        raise r.fail(
+            "mission.plannedHomePosition",
+            f"has {len(home_json)} values; expected [latitude, longitude, altitude AMSL]",
+        )
+    home = HomePosition(
+        lat_e7=r.latitude_e7(home_json[0], "mission.plannedHomePosition[0]"),
+        lon_e7=r.longitude_e7(home_json[1], "mission.plannedHomePosition[1]"),
+        alt_amsl_m=r.number(home_json[2], "mission.plannedHomePosition[2]"),
+    )
+    items_json = r.array(mission_json, "items", "mission.items")
+    items = tuple(
+        _parse_item(r, value, f"mission.items[{i}]") for i, value in enumerate(items_json)
+    )
+    extras = {}
+    for key, section, listed in (
+        ("geoFence", fence, ("polygons", "circles")),
+        ("rallyPoints", rally, ("points",)),
+    ):
+        if any(section.get(name) for name in listed):
+            # Kept for the caller, but not part of the flight items: say so.
+            _log.warning("%s: %s is not part of the mission items and is ignored", source, key)
+            extras[key] = section
+    return Mission(
+        items=items,
+        home=home,
+        autopilot=autopilot,
+        vehicle_type=vehicle_type,
+        extras=extras,
+        **speeds,
+    )

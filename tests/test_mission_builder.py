@@ -1,0 +1,237 @@
+"""build_mission: the item sequence PX4 and ArduPilot fly, with true heights and limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.errors import PlanningError
+from mavplan.geodesy import LocalFrame
+from mavplan.mission.builder import build_mission
+from mavplan.mission.items import deg_to_e7
+from mavplan.vehicles import autopilot_dialect, frame_profile
+
+ORIGIN = (24.1203, 120.6736, 80.0)
+PATH = np.array([[0.0, 0.0, 10.0], [1000.0, 1500.0, 400.0], [4000.0, 4000.0, 100.0]])
+
+TAKEOFF = mavlink.MAV_CMD_NAV_TAKEOFF
+SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
+WAYPOINT = mavlink.MAV_CMD_NAV_WAYPOINT
+YAW = mavlink.MAV_CMD_CONDITION_YAW
+LAND = mavlink.MAV_CMD_NAV_LAND
+RTL = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+LOITER = mavlink.MAV_CMD_NAV_LOITER_UNLIM
+
+
+def build(path=PATH, **overrides):
+    args = dict(
+        frame=LocalFrame(*ORIGIN),
+        profile=frame_profile("quad"),
+        dialect=autopilot_dialect("px4"),
+        cruise_speed_m_s=None,
+        start_enu_m=(0.0, 0.0, 0.0),
+        takeoff_altitude_m=10.0,
+        goal_heading_deg=None,
+        end="none",
+        altitude_frame="relative",
+        acceptance_radius_m=2.0,
+        max_items=700,
+    )
+    if "autopilot" in overrides:
+        args["dialect"] = autopilot_dialect(overrides.pop("autopilot"))
+    if "vehicle" in overrides:
+        args["profile"] = frame_profile(overrides.pop("vehicle"))
+    args.update(overrides)
+    return build_mission(path, **args)
+
+
+def commands(mission):
+    return [item.command for item in mission.items]
+
+
+def test_px4_mission_flies_takeoff_speed_waypoints_and_lands_at_the_goal():
+    mission = build(goal_heading_deg=90.0, end="land")
+    # PX4 flies missions at 5 m/s by default, the quad profile cruises at 10.
+    assert commands(mission) == [TAKEOFF, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, LAND]
+    assert mission.autopilot == mavlink.MAV_AUTOPILOT_PX4
+    assert mission.vehicle_type == mavlink.MAV_TYPE_QUADROTOR
+
+
+def test_ardupilot_mission_adds_condition_yaw_and_skips_a_speed_change_it_does_not_need():
+    mission = build(autopilot="ardupilot", goal_heading_deg=90.0, end="land")
+    # ArduCopter's WPNAV_SPEED default (10 m/s) is the quad's cruise speed already.
+    assert commands(mission) == [TAKEOFF, WAYPOINT, WAYPOINT, WAYPOINT, YAW, LAND]
+    yaw = mission.items[4]
+    assert yaw.params == (90.0, 0.0, 0.0, 0.0)  # heading, default rate, shortest way, absolute
+    assert yaw.frame == mavlink.MAV_FRAME_MISSION
+
+
+def test_takeoff_is_first_at_the_start_up_to_the_takeoff_altitude():
+    for autopilot, yaw_is_nan in (("px4", True), ("ardupilot", False)):
+        takeoff = build(autopilot=autopilot).items[0]
+        assert takeoff.command == TAKEOFF
+        assert (takeoff.lat_e7, takeoff.lon_e7) == (deg_to_e7(ORIGIN[0]), deg_to_e7(ORIGIN[1]))
+        assert takeoff.alt_m == pytest.approx(10.0, abs=1e-3)
+        assert takeoff.params[0] == 0.0
+        assert math.isnan(takeoff.params[3]) == yaw_is_nan
+
+
+def test_takeoff_column_tops_out_at_the_start_when_the_start_is_higher():
+    path = np.array([[5.0, 5.0, 50.0], [200.0, 0.0, 60.0]])
+    mission = build(path, start_enu_m=(5.0, 5.0, 50.0))
+    assert mission.items[0].alt_m == pytest.approx(50.0, abs=0.01)
+
+
+def test_path_that_does_not_start_at_the_top_of_the_takeoff_column_is_refused():
+    with pytest.raises(
+        ValueError, match=r"is not the top of the takeoff column \[0.0, 0.0, 10.0\]"
+    ):
+        build(np.array([[0.0, 0.0, 30.0], [100.0, 0.0, 30.0]]))
+
+
+def test_speed_change_sets_ground_speed_and_leaves_throttle():
+    mission = build(cruise_speed_m_s=12.0)
+    speed = mission.items[1]
+    assert speed.command == SPEED
+    assert speed.params == (1.0, 12.0, -1.0, 0.0)
+    assert speed.frame == mavlink.MAV_FRAME_MISSION
+    assert mission.cruise_speed_m_s == mission.hover_speed_m_s == 12.0
+
+
+def test_scenario_cruise_speed_equal_to_the_autopilot_default_needs_no_speed_change():
+    assert SPEED not in commands(build(cruise_speed_m_s=5.0))
+    assert SPEED in commands(build(cruise_speed_m_s=None))  # the quad profile's 10 m/s
+
+
+def test_first_waypoint_is_the_path_start_and_last_is_the_goal():
+    frame = LocalFrame(*ORIGIN)
+    lat, lon, alt = frame.to_geodetic(PATH)
+    waypoints = [item for item in build().items if item.command == WAYPOINT]
+    assert len(waypoints) == len(PATH)
+    for item, la, lo, al in zip(waypoints, lat, lon, alt, strict=True):
+        assert (item.lat_e7, item.lon_e7) == (deg_to_e7(la), deg_to_e7(lo))
+        assert item.alt_m == pytest.approx(al - ORIGIN[2], abs=1e-3)
+        assert item.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+        assert item.params[:3] == (0.0, 2.0, 0.0)
+
+
+def test_waypoint_altitude_is_the_true_height_not_the_enu_z():
+    path = np.array([[0.0, 0.0, 10.0], [4000.0, 0.0, 100.0]])
+    goal = build(path).items[-1]
+    # The earth drops ~1.26 m under the tangent plane in 4 km.
+    assert goal.alt_m == pytest.approx(100.0 + 4000.0**2 / (2 * 6.37e6), abs=0.02)
+    assert goal.alt_m > 101.2
+
+
+def test_amsl_altitude_frame_writes_heights_above_sea_level():
+    mission = build(altitude_frame="amsl", end="land")
+    assert {item.frame for item in mission.items if item.command != SPEED} == {
+        mavlink.MAV_FRAME_GLOBAL
+    }
+    assert mission.items[0].alt_m == pytest.approx(90.0, abs=1e-3)
+    assert mission.items[-1].alt_m == pytest.approx(80.0)  # land: home level
+
+
+def test_last_waypoint_yaw_is_the_goal_heading_and_others_keep_the_heading_mode():
+    waypoints = [item for item in build(goal_heading_deg=-90.0).items if item.command == WAYPOINT]
+    assert all(math.isnan(item.params[3]) for item in waypoints[:-1])
+    assert waypoints[-1].params[3] == 270.0
+
+
+def test_ardupilot_waypoints_have_zero_yaw_and_the_goal_heading_on_the_last():
+    mission = build(autopilot="ardupilot", goal_heading_deg=45.0)
+    waypoints = [item for item in mission.items if item.command == WAYPOINT]
+    assert [item.params[3] for item in waypoints] == [0.0, 0.0, 45.0]
+    assert mission.items[-1].command == YAW
+
+
+def test_no_goal_heading_means_no_condition_yaw_and_a_free_last_yaw():
+    mission = build(autopilot="ardupilot")
+    assert YAW not in commands(mission)
+    assert mission.items[-1].params[3] == 0.0
+    assert math.isnan(build().items[-1].params[3])
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_end_actions(autopilot):
+    goal = build(autopilot=autopilot).items[-1]
+    assert goal.command == WAYPOINT  # end: none
+
+    land = build(autopilot=autopilot, end="land").items[-1]
+    assert land.command == LAND
+    assert (land.lat_e7, land.lon_e7, land.alt_m) == (goal.lat_e7, goal.lon_e7, 0.0)
+
+    rtl = build(autopilot=autopilot, end="rtl").items[-1]
+    assert rtl.command == RTL
+    assert not rtl.is_global
+
+    loiter = build(autopilot=autopilot, end="loiter").items[-1]
+    assert loiter.command == LOITER
+    assert (loiter.lat_e7, loiter.lon_e7, loiter.alt_m) == (goal.lat_e7, goal.lon_e7, goal.alt_m)
+
+
+def test_too_many_items_is_an_error_naming_the_count_and_the_limit():
+    path = np.vstack(
+        [
+            [0.0, 0.0, 10.0],
+            np.column_stack([np.arange(1, 10) * 50.0, np.zeros(9), np.full(9, 10.0)]),
+        ]
+    )
+    # PX4: takeoff + speed change + 10 waypoints = 12.
+    assert len(build(path, max_items=12).items) == 12
+    with pytest.raises(PlanningError) as excinfo:
+        build(path, max_items=11)
+    assert "the mission needs 12 items, more than max_items 11" in str(excinfo.value)
+    assert excinfo.value.exit_status == 3
+
+
+def test_ardupilot_home_item_counts_against_max_items():
+    path = np.vstack(
+        [
+            [0.0, 0.0, 10.0],
+            np.column_stack([np.arange(1, 10) * 50.0, np.zeros(9), np.full(9, 10.0)]),
+        ]
+    )
+    # ArduPilot: home + takeoff + 10 waypoints = 12 slots on the vehicle.
+    assert len(build(path, autopilot="ardupilot", max_items=12).items) == 11
+    with pytest.raises(PlanningError) as excinfo:
+        build(path, autopilot="ardupilot", max_items=11)
+    assert str(excinfo.value).startswith(
+        "the mission needs 12 items (including ArduPilot's home item at seq 0), more than max_items 11"
+    )
+
+
+@pytest.mark.parametrize("end", ["none", "land", "rtl", "loiter"])
+def test_px4_mission_never_holds_a_spline_waypoint(end):
+    mission = build(goal_heading_deg=10.0, end=end)
+    assert mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT not in commands(mission)
+    assert commands(mission)[0] == TAKEOFF
+
+
+def test_home_is_the_origin():
+    home = build().home
+    assert (home.lat_e7, home.lon_e7, home.alt_amsl_m) == (241203000, 1206736000, 80.0)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"end": "hover"}, "end must be one of"),
+        ({"altitude_frame": "terrain"}, "altitude_frame must be one of"),
+        ({"acceptance_radius_m": 0.0}, "acceptance_radius_m must be a positive number"),
+        ({"cruise_speed_m_s": -1.0}, "cruise speed must be a positive number"),
+    ],
+)
+def test_bad_arguments_are_refused(overrides, message):
+    with pytest.raises(ValueError, match=message):
+        build(**overrides)
+
+
+def test_nan_in_the_path_is_refused():
+    path = PATH.copy()
+    path[1, 2] = math.nan
+    with pytest.raises(ValueError, match="finite"):
+        build(path)
