@@ -1,0 +1,448 @@
+"""The ``mavplan`` command: a thin shell over the Python API, and the only place that prints.
+
+Exit statuses (contract section 3): 0 done; 2 invalid input; 3 no collision-free path within
+the limits; 4 link failure; 5 the vehicle refused the mission; 1 anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import logging
+import sys
+from pathlib import Path
+
+from mavplan import __version__
+from mavplan.errors import (
+    InputError,
+    LinkError,
+    MavplanError,
+    MissionRejectedError,
+    PlanningError,
+)
+
+log = logging.getLogger("mavplan")
+
+#: ``status`` of the ``--json`` object for each error class.
+STATUS_OF_ERROR = (
+    (InputError, "invalid_input"),
+    (PlanningError, "no_path"),
+    (LinkError, "link_failure"),
+    (MissionRejectedError, "rejected"),
+)
+
+SCENARIO_SUFFIXES = (".yaml", ".yml", ".json")
+
+
+def _status_name(error: BaseException) -> str:
+    for cls, name in STATUS_OF_ERROR:
+        if isinstance(error, cls):
+            return name
+    return "error"
+
+
+def _emit_json(obj: dict) -> None:
+    sys.stdout.write(json.dumps(obj, indent=2, allow_nan=False, default=str) + "\n")
+    sys.stdout.flush()
+
+
+def _finite_or_none(value: float) -> float | None:
+    return None if value != value or value in (float("inf"), float("-inf")) else round(value, 3)
+
+
+# ---------------------------------------------------------------- plan
+
+
+def _plan_summary(planned, files: list[Path]) -> dict:
+    plan, check = planned.plan, planned.check
+    warnings = []
+    if plan.scenario.mission.end == "rtl":
+        warnings.append(
+            "end: rtl: the return-to-launch path is flown by the autopilot (climb to its RTL "
+            "altitude, straight line home) and is not checked against the obstacles"
+        )
+    fallbacks = plan.stages["bezier"].details.get("fallbacks", 0)
+    if fallbacks:
+        warnings.append(f"{fallbacks} Bezier piece(s) kept the refined legs: no alpha cleared them")
+    return {
+        "status": "ok",
+        "name": plan.scenario.name,
+        "files": [str(p) for p in files],
+        "mission_items": len(planned.mission.link_items()),
+        "length_m": round(check.length_m, 3),
+        "min_clearance_m": _finite_or_none(check.min_clearance_m),
+        "planning_time_s": round(plan.planning_time_s, 6),
+        "seed": plan.seed,
+        "algorithm": plan.algorithm,
+        "frame": plan.scenario.vehicle.frame,
+        "autopilot": plan.scenario.vehicle.autopilot,
+        "stages": {name: report.as_json() for name, report in plan.stages.items()},
+        "warnings": warnings,
+    }
+
+
+def _load_and_plan(path: str, seed: int | None, algorithm: str | None):
+    from mavplan.pipeline import plan_mission
+    from mavplan.scenario import load_scenario
+
+    scenario = load_scenario(path)
+    return scenario, plan_mission(scenario, seed=seed, algorithm=algorithm)
+
+
+def cmd_plan(args: argparse.Namespace) -> dict:
+    from mavplan.mission.files import write_mission_files
+
+    scenario, planned = _load_and_plan(args.scenario, args.seed, args.algorithm)
+    files = write_mission_files(planned.mission, Path(args.output), scenario.name)
+    summary = _plan_summary(planned, files)
+    if not args.json:
+        stages = summary["stages"]
+        print(
+            f"{scenario.name}: {summary['mission_items']} mission items, "
+            f"{summary['length_m']:.1f} m flown, min clearance {summary['min_clearance_m']} m "
+            f"(required {scenario.clearance_m:g} m), planned in {summary['planning_time_s'] * 1000:.1f} ms"
+        )
+        for name in ("rrt", "astar", "bezier", "legs"):
+            s = stages[name]
+            print(
+                f"  {name:7s} {s['waypoints']:4d} waypoints {s['length_m']:10.1f} m {s['time_s'] * 1000:8.2f} ms"
+            )
+        for warning in summary["warnings"]:
+            print(f"  warning: {warning}")
+        for f in files:
+            print(f"  wrote {f}")
+    return summary
+
+
+# ---------------------------------------------------------------- link commands
+
+
+def _read_signing_key(args) -> bytes | None:
+    if not getattr(args, "signing_key", None):
+        return None
+    from mavplan.link.signing import load_signing_key
+
+    return load_signing_key(args.signing_key)
+
+
+def _mission_from_file(args):
+    """A Mission from a .plan, .waypoints or scenario file (planned on the spot)."""
+    from mavplan.mission.files import read_mission_file, write_mission_files
+    from mavplan.vehicles import AUTOPILOTS, FRAMES
+
+    path = Path(args.file)
+    if path.suffix.lower() in SCENARIO_SUFFIXES:
+        scenario, planned = _load_and_plan(str(path), args.seed, None)
+        if args.output:
+            for f in write_mission_files(planned.mission, Path(args.output), scenario.name):
+                log.info("wrote %s", f)
+        return planned.mission
+    autopilot = AUTOPILOTS[args.autopilot].mav_autopilot if args.autopilot else None
+    vehicle_type = FRAMES[args.frame].mav_type if args.frame else None
+    return read_mission_file(path, autopilot=autopilot, vehicle_type=vehicle_type)
+
+
+def _progress_printer(enabled: bool, label: str):
+    """A progress bar on stderr when it is a terminal; nothing in a pipe or with --json."""
+    if not enabled or not sys.stderr.isatty():
+        return None
+
+    def progress(done: int, total: int) -> None:
+        width = 30
+        filled = int(width * done / total) if total else width
+        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    return progress
+
+
+def _link_options(args) -> dict:
+    return dict(
+        baud=args.baud,
+        source_system=args.source_system,
+        source_component=args.source_component,
+        signing_key=_read_signing_key(args),
+        heartbeat_timeout_s=args.heartbeat_timeout,
+    )
+
+
+def _describe_items(mission) -> list[dict]:
+    from pymavlink.dialects.v20 import common as mavlink
+
+    rows = []
+    for seq, item in enumerate(mission.link_items()):
+        name = (
+            mavlink.enums["MAV_CMD"][item.command].name
+            if item.command in mavlink.enums["MAV_CMD"]
+            else str(item.command)
+        )
+        rows.append(
+            {
+                "seq": seq,
+                "command": name.removeprefix("MAV_CMD_"),
+                "frame": item.frame,
+                "params": [None if p != p else p for p in item.params],
+                "lat_deg": item.lat_deg,
+                "lon_deg": item.lon_deg,
+                "alt_m": item.alt_m,
+            }
+        )
+    return rows
+
+
+def cmd_upload(args: argparse.Namespace) -> dict:
+    from mavplan.link import connect
+
+    mission = _mission_from_file(args)
+    if args.sim:
+        from mavplan.sim import SimVehicle
+        from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
+
+        frame = FRAME_OF_MAV_TYPE[mission.vehicle_type].name
+        autopilot = AUTOPILOT_OF_NUMBER[mission.autopilot].name
+        url = args.connect or "udpin:127.0.0.1:14550"
+        port = url.rsplit(":", 1)[-1]
+        sim = SimVehicle(f"udpout:127.0.0.1:{port}", frame=frame, autopilot=autopilot)
+        log.info("simulated %s %s vehicle started on udp 127.0.0.1:%s", autopilot, frame, port)
+        sim.start()
+        link_url = f"udpin:127.0.0.1:{port}"
+    else:
+        if not args.connect:
+            raise InputError("--connect", "", "a connection string is required (or --sim)")
+        sim, link_url = None, args.connect
+    try:
+        link = connect(link_url, **_link_options(args))
+        try:
+            report = link.upload(
+                mission,
+                verify=not args.no_verify,
+                force=args.force,
+                progress=_progress_printer(not args.json, "upload"),
+            )
+            held = link.download() if not args.no_verify or args.sim else None
+        finally:
+            link.close()
+    finally:
+        if sim is not None:
+            sim.stop()
+    summary = {
+        "status": "ok",
+        "connect": link_url if not args.sim else "sim",
+        "mission_items": len(mission.link_items()),
+        "verified": not args.no_verify,
+        "vehicle": getattr(report, "vehicle", None),
+        "time_s": round(float(getattr(report, "elapsed_s", 0.0)), 3),
+    }
+    if held is not None:
+        summary["vehicle_holds"] = _describe_items(held)
+    if not args.json:
+        print(
+            f"uploaded {summary['mission_items']} items to {summary['connect']}"
+            + (" and read them back: identical" if not args.no_verify else " (not verified)")
+        )
+        if held is not None:
+            print(f"the vehicle now holds {len(held.link_items())} items:")
+            for row in summary["vehicle_holds"]:
+                print(
+                    f"  {row['seq']:4d} {row['command']:22s} {row['lat_deg']:.7f} {row['lon_deg']:.7f} {row['alt_m']:.2f}"
+                )
+    return summary
+
+
+def cmd_download(args: argparse.Namespace) -> dict:
+    from mavplan.link import connect
+    from mavplan.mission.files import write_mission
+
+    link = connect(args.connect, **_link_options(args))
+    try:
+        mission = link.download(progress=_progress_printer(not args.json, "download"))
+    finally:
+        link.close()
+    path = write_mission(mission, Path(args.output))
+    if not args.json:
+        print(f"downloaded {len(mission.link_items())} items into {path}")
+    return {"status": "ok", "files": [str(path)], "mission_items": len(mission.link_items())}
+
+
+def cmd_sim(args: argparse.Namespace) -> dict:
+    from mavplan.sim import FaultConfig, SimVehicle
+
+    faults = FaultConfig.from_spec(args.faults) if args.faults else None
+    sim = SimVehicle(
+        args.connect,
+        frame=args.frame,
+        autopilot=args.autopilot,
+        capacity=args.capacity,
+        faults=faults,
+        seed=args.seed,
+        signing_key=_read_signing_key(args),
+        require_signing=bool(args.signing_key),
+        baud=args.baud,
+    )
+    print(
+        f"simulated {args.autopilot} {args.frame} on {args.connect}; Ctrl-C stops it",
+        file=sys.stderr,
+    )
+    with contextlib.suppress(KeyboardInterrupt):
+        sim.run_forever()
+    return {"status": "ok"}
+
+
+# ---------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from mavplan.pipeline import ALGORITHMS
+    from mavplan.vehicles import AUTOPILOTS, FRAMES
+
+    parser = argparse.ArgumentParser(
+        prog="mavplan",
+        description="Obstacle-avoiding 3D MAVLink missions for PX4 and ArduPilot multirotors.",
+    )
+    parser.add_argument("--version", action="version", version=f"mavplan {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log details on stderr")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("plan", help="plan a scenario and write OUTDIR/<name>.plan and .waypoints")
+    p.add_argument("scenario", help="scenario file (.yaml, .yml or .json)")
+    p.add_argument(
+        "-o", "--output", required=True, metavar="OUTDIR", help="directory for the files"
+    )
+    p.add_argument("--seed", type=int, help="RRT seed (overrides planner.seed)")
+    p.add_argument(
+        "--algorithm", choices=ALGORITHMS, help="search algorithm (default: planner.algorithm)"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_plan)
+
+    def link_args(p: argparse.ArgumentParser, connect_required: bool) -> None:
+        p.add_argument(
+            "--connect",
+            required=connect_required,
+            metavar="URL",
+            help="pymavlink connection string: udpin:127.0.0.1:14550, udpout:HOST:PORT, "
+            "tcp:127.0.0.1:5760, or a serial device such as /dev/ttyUSB0",
+        )
+        p.add_argument("--baud", type=int, default=57600, help="serial baud rate (default 57600)")
+        p.add_argument("--source-system", type=int, default=255, help="our MAVLink system id (255)")
+        p.add_argument(
+            "--source-component",
+            type=int,
+            default=190,
+            help="our component id (190, MISSIONPLANNER)",
+        )
+        p.add_argument(
+            "--signing-key",
+            metavar="FILE_OR_PASSPHRASE",
+            help="MAVLink 2 signing: a file holding the 32-byte key, or a passphrase (as MAVProxy)",
+        )
+        p.add_argument(
+            "--heartbeat-timeout", type=float, default=10.0, help="seconds to wait for the vehicle"
+        )
+        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+    p = sub.add_parser("upload", help="upload a .plan, .waypoints or scenario file, then verify")
+    p.add_argument("file", help=".plan, .waypoints, or a scenario (planned first)")
+    link_args(p, connect_required=False)
+    p.add_argument(
+        "--sim", action="store_true", help="upload to a simulated vehicle started in-process"
+    )
+    p.add_argument("--no-verify", action="store_true", help="skip reading the mission back")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="upload despite a frame/autopilot mismatch or a flying vehicle",
+    )
+    p.add_argument("--seed", type=int, help="RRT seed when FILE is a scenario")
+    p.add_argument(
+        "-o", "--output", metavar="OUTDIR", help="also write the planned files (scenario FILE)"
+    )
+    p.add_argument(
+        "--frame", choices=sorted(FRAMES), help="frame of a .waypoints file (it has none)"
+    )
+    p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), help="autopilot of a .waypoints file")
+    p.set_defaults(func=cmd_upload)
+
+    p = sub.add_parser(
+        "download", help="read the vehicle's mission into a .plan or .waypoints file"
+    )
+    link_args(p, connect_required=True)
+    p.add_argument("-o", "--output", required=True, metavar="FILE", help=".plan or .waypoints")
+    p.set_defaults(func=cmd_download)
+
+    p = sub.add_parser("sim", help="run the simulated vehicle (for dry runs and tests)")
+    p.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="where the vehicle talks, e.g. udpout:127.0.0.1:14550",
+    )
+    p.add_argument("--frame", choices=sorted(FRAMES), default="quad")
+    p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), default="px4")
+    p.add_argument("--baud", type=int, default=57600)
+    p.add_argument("--capacity", type=int, help="mission capacity in items (NO_SPACE beyond)")
+    p.add_argument(
+        "--faults", help="e.g. loss=0.2,dup=0.05,reorder=0.05,delay=0.01,script=no-final-ack"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the injected faults")
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE_OR_PASSPHRASE",
+        help="require MAVLink 2 signing with this key",
+    )
+    p.set_defaults(func=cmd_sim, json=False)
+    return parser
+
+
+def _setup_logging(verbose: bool) -> None:
+    """Logs of every mavplan module go to the current stderr, never to stdout."""
+    root = logging.getLogger("mavplan")
+    for handler in [h for h in root.handlers if getattr(h, "_mavplan_cli", False)]:
+        root.removeHandler(handler)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("mavplan: %(message)s"))
+    handler._mavplan_cli = True
+    root.addHandler(handler)
+    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    root.propagate = False
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    _setup_logging(args.verbose)
+    try:
+        summary = args.func(args)
+    except MavplanError as error:
+        log.error("%s", error)
+        if getattr(args, "json", False):
+            _emit_json(
+                {
+                    "status": _status_name(error),
+                    "error": str(error),
+                    "exit_status": error.exit_status,
+                }
+            )
+        return error.exit_status
+    except KeyboardInterrupt:
+        log.error("interrupted")
+        return 1
+    except Exception as error:  # the contract's "anything else": exit 1, with the reason
+        log.error("unexpected error: %s: %s", type(error).__name__, error)
+        if args.verbose:
+            raise
+        if getattr(args, "json", False):
+            _emit_json(
+                {"status": "error", "error": f"{type(error).__name__}: {error}", "exit_status": 1}
+            )
+        return 1
+    if getattr(args, "json", False):
+        _emit_json(summary)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

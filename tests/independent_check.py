@@ -1,0 +1,249 @@
+"""Contract section 4, checked on written files with code that shares nothing with the planner.
+
+Reads the scenario with plain ``yaml``, the .plan with plain ``json`` and the .waypoints by
+splitting on tabs; converts WGS84 to ENU through pyproj's geocentric (EPSG:4979 -> EPSG:4978)
+and a hand-written rotation; measures distances to obstacles by dense sampling with shapely
+(footprints) and numpy (spheres). Dense sampling gives an *upper* bound of a leg's true minimum
+distance; with a sample spacing ``s`` the true minimum is at least ``sampled - s / 2`` (the
+distance to a set is 1-Lipschitz), and that lower bound is what is compared with the clearance.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyproj
+import shapely
+import yaml
+
+SAMPLE_SPACING_M = 0.1
+
+CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LAND, CMD_TAKEOFF = 16, 17, 21, 22
+FRAME_GLOBAL, FRAME_RELATIVE = 0, 3
+POSITION_CMDS = {CMD_WAYPOINT, CMD_LOITER_UNLIM, CMD_LAND, CMD_TAKEOFF}
+
+
+@dataclass
+class FileItem:
+    command: int
+    frame: int
+    params: tuple
+    lat: float
+    lon: float
+    alt: float
+
+
+def read_plan(path: Path) -> tuple[dict, list[FileItem]]:
+    doc = json.loads(Path(path).read_text())
+    items = []
+    for it in doc["mission"]["items"]:
+        p = it["params"]
+        assert len(p) == 7, f"{path}: an item has {len(p)} params, not 7"
+        params = tuple(math.nan if v is None else float(v) for v in p[:4])
+        items.append(
+            FileItem(it["command"], it["frame"], params, float(p[4]), float(p[5]), float(p[6]))
+        )
+    return doc, items
+
+
+def read_waypoints(path: Path) -> tuple[FileItem, list[FileItem]]:
+    lines = Path(path).read_text().splitlines()
+    assert lines[0].strip() == "QGC WPL 110", f"{path}: first line is {lines[0]!r}"
+    rows = []
+    for n, line in enumerate(lines[1:], start=1):
+        fields = line.split("\t")
+        assert len(fields) == 12, f"{path}: line {n} has {len(fields)} tab-separated fields"
+        for k in (8, 9):
+            assert len(fields[k].split(".")[-1]) >= 8, (
+                f"{path}: line {n}: lat/lon with < 8 decimals"
+            )
+        rows.append(
+            FileItem(
+                int(fields[3]),
+                int(fields[2]),
+                tuple(float(v) for v in fields[4:8]),
+                float(fields[8]),
+                float(fields[9]),
+                float(fields[10]),
+            )
+        )
+    return rows[0], rows[1:]
+
+
+class Enu:
+    """WGS84 -> local ENU at an origin, via geocentric coordinates and a rotation matrix."""
+
+    def __init__(self, lat0: float, lon0: float, h0: float):
+        self.to_ecef = pyproj.Transformer.from_crs("EPSG:4979", "EPSG:4978", always_xy=True)
+        self.origin = np.array(self.to_ecef.transform(lon0, lat0, h0))
+        la, lo = math.radians(lat0), math.radians(lon0)
+        self.rotation = np.array(
+            [
+                [-math.sin(lo), math.cos(lo), 0.0],
+                [-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo), math.cos(la)],
+                [math.cos(la) * math.cos(lo), math.cos(la) * math.sin(lo), math.sin(la)],
+            ]
+        )
+
+    def __call__(self, lat: float, lon: float, h: float) -> np.ndarray:
+        ecef = np.array(self.to_ecef.transform(lon, lat, h))
+        return self.rotation @ (ecef - self.origin)
+
+
+def _footprint(obstacle: dict):
+    kind = obstacle["type"]
+    if kind == "box":
+        (x0, y0, z0), (x1, y1, z1) = obstacle["min"], obstacle["max"]
+        return shapely.box(x0, y0, x1, y1), (z0, z1)
+    if kind == "cylinder":
+        cx, cy = obstacle["center"]
+        # A disk: the exact distance to a circle is |d - r|, so no polygon approximation.
+        return ("disk", cx, cy, obstacle["radius"]), tuple(obstacle["z"])
+    if kind == "prism":
+        return shapely.Polygon(obstacle["polygon"]), tuple(obstacle["z"])
+    raise AssertionError(f"not a prism-like obstacle: {kind}")
+
+
+def distances_to_obstacle(points: np.ndarray, obstacle: dict) -> np.ndarray:
+    """Distance from each point to the obstacle's solid (0 inside)."""
+    if obstacle["type"] == "sphere":
+        c = np.asarray(obstacle["center"], float)
+        return np.maximum(np.linalg.norm(points - c, axis=1) - obstacle["radius"], 0.0)
+    footprint, (z0, z1) = _footprint(obstacle)
+    if isinstance(footprint, tuple):
+        _, cx, cy, r = footprint
+        d_xy = np.maximum(np.hypot(points[:, 0] - cx, points[:, 1] - cy) - r, 0.0)
+    else:
+        d_xy = shapely.distance(footprint, shapely.points(points[:, :2]))
+    d_z = np.maximum(np.maximum(z0 - points[:, 2], points[:, 2] - z1), 0.0)
+    # Distance to a product set A x B is hypot(d_A, d_B): holds for any footprint, convex or not.
+    return np.hypot(d_xy, d_z)
+
+
+def densify(vertices: np.ndarray, spacing_m: float = SAMPLE_SPACING_M) -> np.ndarray:
+    out = [vertices[:1]]
+    for a, b in zip(vertices[:-1], vertices[1:], strict=True):
+        n = max(1, math.ceil(np.linalg.norm(b - a) / spacing_m))
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        out.append(a + t * (b - a))
+    return np.concatenate(out)
+
+
+@dataclass
+class IndependentReport:
+    flown_m: np.ndarray
+    min_clearance_lower_bound_m: float
+    problems: list[str]
+
+
+def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> IndependentReport:
+    """Every invariant of contract section 4 that can be read off the files; problems in words."""
+    sc = yaml.safe_load(Path(scenario_path).read_text())
+    problems: list[str] = []
+    doc, items = read_plan(plan_path)
+    home, wp_items = read_waypoints(waypoints_path)
+
+    # 4.5: the two files describe the same mission.
+    if len(items) != len(wp_items):
+        problems.append(f".plan has {len(items)} items, .waypoints {len(wp_items)}")
+    for k, (a, b) in enumerate(zip(items, wp_items, strict=False)):
+        same = (
+            a.command == b.command
+            and a.frame == b.frame
+            and abs(a.lat - b.lat) < 1e-8
+            and abs(a.lon - b.lon) < 1e-8
+            and abs(a.alt - b.alt) < 1e-3
+            and all(
+                (math.isnan(x) and (math.isnan(y) or y == 0)) or abs(x - y) < 1e-6
+                for x, y in zip(a.params, b.params, strict=True)
+            )
+        )
+        if not same:
+            problems.append(f"item {k} differs between .plan {a} and .waypoints {b}")
+    for key in ("geoFence", "rallyPoints", "mission"):
+        if key not in doc:
+            problems.append(f".plan lacks {key}")
+    if doc.get("fileType") != "Plan" or doc.get("version") != 1:
+        problems.append(".plan fileType/version wrong")
+
+    # 4.6: dialects.
+    frame_type = {"quad": 2, "hexa": 13, "octo": 14}[sc["vehicle"]["frame"]]
+    autopilot = {"px4": 12, "ardupilot": 3}[sc["vehicle"]["autopilot"]]
+    if doc["mission"]["vehicleType"] != frame_type or doc["mission"]["firmwareType"] != autopilot:
+        problems.append(".plan vehicleType/firmwareType do not match the scenario")
+    origin = sc["origin"]
+    if (
+        abs(home.lat - origin["lat"]) > 1e-7
+        or abs(home.lon - origin["lon"]) > 1e-7
+        or abs(home.alt - origin["alt"]) > 1e-3
+    ):
+        problems.append(f".waypoints line 0 {home} is not the origin/home")
+    if autopilot == 12 and any(it.command == 82 for it in items):
+        problems.append("a PX4 mission holds MAV_CMD_NAV_SPLINE_WAYPOINT")
+    nav = [it for it in items if it.command in POSITION_CMDS]
+    if autopilot == 12 and (not nav or nav[0].command != CMD_TAKEOFF):
+        problems.append("takeoff is not the first navigation item on PX4")
+
+    # 4.4: capacity (ArduPilot's home occupies a slot).
+    mission_cfg = sc.get("mission", {})
+    max_items = mission_cfg.get("max_items", 700)
+    count = len(items) + (1 if autopilot == 3 else 0)
+    if count > max_items:
+        problems.append(f"{count} items > max_items {max_items}")
+
+    # The flown geometry: takeoff column, legs, landing column (4.1).
+    enu = Enu(origin["lat"], origin["lon"], origin["alt"])
+    start = np.asarray(sc["start"]["position"], float)
+    flown = [start]
+    landed = False
+    for it in nav:
+        if it.command == CMD_LAND:
+            landed = True
+            break
+        h = it.alt if it.frame == FRAME_GLOBAL else origin["alt"] + it.alt
+        flown.append(enu(it.lat, it.lon, h))
+    if landed:
+        ground = flown[-1].copy()
+        # LAND descends to the ground below the goal, flat at home level (z = 0) or the volume floor.
+        ground[2] = min(flown[-1][2], max(0.0, sc["bounds"]["min"][2]))
+        flown.append(ground)
+    flown = np.stack(flown)
+
+    # 4.2: first waypoint after takeoff is the top of the column; last waypoint is the goal.
+    takeoff_alt = mission_cfg.get("takeoff_altitude", 10)
+    top = np.array([start[0], start[1], max(start[2], takeoff_alt)])
+    if np.linalg.norm(flown[1] - top) > 1.0:
+        problems.append(f"takeoff item at {flown[1]} is not the top of the takeoff column {top}")
+    if np.linalg.norm(flown[2] - top) > 1.0:
+        problems.append(f"first waypoint {flown[2]} is not the path's first point {top}")
+    goal = np.asarray(sc["goal"]["position"], float)
+    last = flown[-2] if landed else flown[-1]
+    if np.linalg.norm(last - goal) > 1.0:
+        problems.append(f"last waypoint {last} is not the goal {goal}")
+    if "heading" in sc["goal"]:
+        waypoints = [it for it in items if it.command == CMD_WAYPOINT]
+        if (
+            not waypoints
+            or abs(((waypoints[-1].params[3] - sc["goal"]["heading"]) + 180) % 360 - 180) > 1e-6
+        ):
+            problems.append("the last waypoint's yaw (param4) is not the goal heading")
+
+    # 4.1: clearance and bounds along every flown leg.
+    samples = densify(flown)
+    lo, hi = np.asarray(sc["bounds"]["min"], float), np.asarray(sc["bounds"]["max"], float)
+    if np.any(samples < lo - 1e-6) or np.any(samples > hi + 1e-6):
+        problems.append("the flown geometry leaves the bounds")
+    clearance = float(sc["clearance"])
+    lower_bound = math.inf
+    for k, obstacle in enumerate(sc.get("obstacles") or []):
+        d = float(distances_to_obstacle(samples, obstacle).min()) - SAMPLE_SPACING_M / 2
+        lower_bound = min(lower_bound, d)
+        if d < clearance:
+            problems.append(
+                f"the flown path comes within {d:.3f} m of obstacles[{k}] (clearance {clearance})"
+            )
+    return IndependentReport(flown, lower_bound, problems)

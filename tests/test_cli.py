@@ -1,0 +1,117 @@
+"""The command line's contract: exit statuses, --json on stdout only, nothing written on error."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mavplan.cli import main
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+
+ENCLOSED_GOAL = """
+name: enclosed
+vehicle: {frame: quad, autopilot: px4}
+origin: {lat: 24.12, lon: 120.67, alt: 80}
+start: {position: [0, 0, 0]}
+goal: {position: [500, 500, 50]}
+bounds: {min: [-100, -100, 0], max: [700, 700, 200]}
+clearance: 5
+obstacles:   # a closed shell of six walls around the goal
+  - {type: box, min: [400, 400, 0], max: [600, 410, 100]}
+  - {type: box, min: [400, 590, 0], max: [600, 600, 100]}
+  - {type: box, min: [400, 400, 0], max: [410, 600, 100]}
+  - {type: box, min: [590, 400, 0], max: [600, 600, 100]}
+  - {type: box, min: [400, 400, 90], max: [600, 600, 100]}
+planner: {max_iterations: 3000, timeout: 5}
+mission: {takeoff_altitude: 10}
+"""
+
+
+def run(argv, capsys):
+    status = main(argv)
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
+
+
+def test_plan_prints_one_json_object_and_nothing_else_on_stdout(tmp_path, capsys):
+    status, out, _ = run(
+        ["plan", str(MISSIONS / "paper-case-1.yaml"), "-o", str(tmp_path), "--json"], capsys
+    )
+    assert status == 0
+    summary = json.loads(out)
+    for key in (
+        "status",
+        "files",
+        "mission_items",
+        "length_m",
+        "min_clearance_m",
+        "planning_time_s",
+        "stages",
+    ):
+        assert key in summary
+    assert summary["min_clearance_m"] >= 30
+
+
+def test_enclosed_goal_exits_3_and_says_what_was_tried(tmp_path, capsys):
+    scenario = tmp_path / "enclosed.yaml"
+    scenario.write_text(ENCLOSED_GOAL)
+    out_dir = tmp_path / "out"
+    status, out, err = run(["plan", str(scenario), "-o", str(out_dir), "--json"], capsys)
+    assert status == 3
+    summary = json.loads(out)
+    assert summary["status"] == "no_path"
+    assert "iterations" in summary["error"] and "enclosed.yaml" in summary["error"]
+    assert not out_dir.exists()
+
+
+@pytest.mark.parametrize(
+    ("patch", "key_path"),
+    [
+        ("obstacles: [{type: pyramid, center: [1, 2, 3]}]", "obstacles[0]"),
+        ("clearance: -3", "clearance"),
+        ("origin: {lat: 91, lon: 0, alt: 0}", "origin.lat"),
+        ("vehicle: {frame: tricopter, autopilot: px4}", "vehicle.frame"),
+    ],
+)
+def test_bad_scenario_exits_2_names_file_and_key_and_writes_nothing(
+    tmp_path, capsys, patch, key_path
+):
+    text = ENCLOSED_GOAL.replace(
+        "obstacles:   # a closed shell of six walls around the goal", "obstacles_unused:"
+    )
+    lines = [line for line in text.splitlines() if not line.startswith("  - ")]
+    key = patch.split(":")[0]
+    lines = [
+        line
+        for line in lines
+        if not line.startswith(f"{key}:") and not line.startswith("obstacles_unused")
+    ]
+    scenario = tmp_path / "bad.yaml"
+    scenario.write_text("\n".join(lines + [patch]) + "\n")
+    out_dir = tmp_path / "out"
+    status, _, err = run(["plan", str(scenario), "-o", str(out_dir)], capsys)
+    assert status == 2
+    assert "bad.yaml" in err and key_path in err
+    assert not out_dir.exists()
+
+
+def test_empty_file_exits_2(tmp_path, capsys):
+    scenario = tmp_path / "empty.yaml"
+    scenario.write_text("")
+    status, _, err = run(["plan", str(scenario), "-o", str(tmp_path / "out")], capsys)
+    assert status == 2 and "empty.yaml" in err
+
+
+def test_console_script_runs_as_a_module():
+    result = subprocess.run(
+        [sys.executable, "-m", "mavplan.cli", "--version"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0 and "mavplan" in result.stdout
