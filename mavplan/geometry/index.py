@@ -1,0 +1,248 @@
+"""A uniform grid over piece bounding boxes: which pieces can be near a query box or segment.
+
+Pieces are registered in every cell their (uninflated) bounding box overlaps, so one index
+serves every clearance: a query inflates itself instead. Candidate lists are conservative
+(they may hold pieces that turn out far away, never miss a near one); callers run the exact
+tests on them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mavplan.geometry.distance import slab_hits
+
+__all__ = ["UniformGrid"]
+
+#: Entries (query x cell) handled per vectorised step; bounds temporary memory.
+_ENTRY_CHUNK = 400_000
+
+
+def _expand_ranges(i0: np.ndarray, i1: np.ndarray):
+    """Enumerate the integer boxes [i0, i1] (inclusive, (n, 3) each).
+
+    Returns:
+        (owner (e,), cells (e, 3)): for each entry, the row it came from and its cell.
+    """
+    dims = i1 - i0 + 1
+    counts = np.prod(dims, axis=1)
+    total = int(counts.sum())
+    owner = np.repeat(np.arange(len(i0)), counts)
+    starts = np.cumsum(counts) - counts
+    k = np.arange(total) - np.repeat(starts, counts)
+    dyz = dims[owner, 1] * dims[owner, 2]
+    cx = k // dyz
+    rem = k - cx * dyz
+    cy = rem // dims[owner, 2]
+    cz = rem - cy * dims[owner, 2]
+    cells = i0[owner] + np.stack((cx, cy, cz), axis=1)
+    return owner, cells
+
+
+class UniformGrid:
+    """Uniform grid of about one cell per piece over the pieces' bounding boxes.
+
+    Args:
+        lo, hi: (n, 3) piece bounding boxes, metres (n >= 1).
+    """
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray):
+        self.count = len(lo)
+        self.origin = lo.min(axis=0)
+        extent = np.maximum(hi.max(axis=0) - self.origin, 1e-9)
+        # About one cell per piece, cubic cells, but never thinner than the median piece
+        # (a piece spanning many cells costs memory and duplicate candidates).
+        cell = (np.prod(extent) / self.count) ** (1.0 / 3.0)
+        cell = max(cell, float(np.median(np.max(hi - lo, axis=1))) * 0.5)
+        self.shape = np.clip(np.ceil(extent / cell), 1, 512).astype(np.int64)
+        self.cell_m = extent / self.shape
+        i0 = self._cell_index(lo)
+        i1 = self._cell_index(hi)
+        owner, cells = _expand_ranges(i0, i1)
+        flat = self._flat(cells)
+        order = np.argsort(flat, kind="stable")
+        self.items = owner[order]
+        n_cells = int(np.prod(self.shape))
+        self.starts = np.concatenate(([0], np.cumsum(np.bincount(flat, minlength=n_cells))))
+        self._python_cells: dict[int, tuple[int, ...]] | None = None
+
+    def _cell_index(self, p: np.ndarray) -> np.ndarray:
+        idx = np.floor((p - self.origin) / self.cell_m).astype(np.int64)
+        return np.clip(idx, 0, self.shape - 1)
+
+    def _flat(self, cells: np.ndarray) -> np.ndarray:
+        return (cells[:, 0] * self.shape[1] + cells[:, 1]) * self.shape[2] + cells[:, 2]
+
+    # ------------------------------------------------------------------ single (pure Python)
+
+    def cells_of_box(self, lo: tuple, hi: tuple, max_cells: int) -> list[int] | None:
+        """Pieces registered in the cells a box overlaps, or None if that is > max_cells cells.
+
+        Pure Python, for single queries where numpy call overhead dominates.
+        """
+        if self._python_cells is None:
+            counts = np.diff(self.starts)
+            nonempty = np.flatnonzero(counts)
+            items = self.items.tolist()
+            starts = self.starts.tolist()
+            self._python_cells = {
+                int(c): tuple(items[starts[c] : starts[c + 1]]) for c in nonempty.tolist()
+            }
+        ox, oy, oz = self.origin.tolist()
+        hx, hy, hz = self.cell_m.tolist()
+        sx, sy, sz = self.shape.tolist()
+        rng = []
+        for v_lo, v_hi, o, h, s in (
+            (lo[0], hi[0], ox, hx, sx),
+            (lo[1], hi[1], oy, hy, sy),
+            (lo[2], hi[2], oz, hz, sz),
+        ):
+            a = int((v_lo - o) // h)
+            b = int((v_hi - o) // h)
+            if b < 0 or a >= s:
+                return []
+            rng.append((max(a, 0), min(b, s - 1)))
+        (x0, x1), (y0, y1), (z0, z1) = rng
+        if (x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1) > max_cells:
+            return None
+        cells = self._python_cells
+        found: set[int] = set()
+        for x in range(x0, x1 + 1):
+            for y in range(y0, y1 + 1):
+                base = (x * sy + y) * sz
+                for z in range(z0, z1 + 1):
+                    hit = cells.get(base + z)
+                    if hit:
+                        found.update(hit)
+        return sorted(found)
+
+    # ------------------------------------------------------------------ batched
+
+    def segment_candidates(
+        self, a: np.ndarray, d: np.ndarray, margin_m: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(segment, piece) pairs whose cells the segment, inflated by margin_m, may touch.
+
+        Only cells whose box inflated by ``margin_m`` the segment actually crosses (slab test)
+        contribute, so a long diagonal segment does not collect its whole bounding box.
+
+        Args:
+            a: (m, 3) segment starts, metres.
+            d: (m, 3) segment vectors, metres.
+            margin_m: inflation (the clearance), metres.
+
+        Returns:
+            (segment indices, piece indices), deduplicated, sorted by segment.
+        """
+        b = a + d
+        q_lo = np.minimum(a, b) - margin_m
+        q_hi = np.maximum(a, b) + margin_m
+        grid_hi = self.origin + self.cell_m * self.shape
+        overlaps = np.all((q_hi >= self.origin) & (q_lo <= grid_hi), axis=1)
+        rows = np.flatnonzero(overlaps)
+        if len(rows) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        i0 = self._cell_index(q_lo[rows])
+        i1 = self._cell_index(q_hi[rows])
+        rows, i0, i1 = self._slice_long(a, d, rows, i0, i1, margin_m)
+        counts = np.prod(i1 - i0 + 1, axis=1)
+        seg_parts, piece_parts = [], []
+        start = 0
+        cum = np.cumsum(counts)
+        while start < len(rows):
+            # Chunk the queries so that their cell entries stay below _ENTRY_CHUNK.
+            limit = (cum[start - 1] if start else 0) + _ENTRY_CHUNK
+            stop = max(int(np.searchsorted(cum, limit, side="right")), start + 1)
+            sl = slice(start, stop)
+            owner, cells = _expand_ranges(i0[sl], i1[sl])
+            seg = rows[sl][owner]
+            if len(owner) > stop - start:  # some query spans several cells: prune by slab test
+                c_lo = self.origin + cells * self.cell_m - margin_m
+                c_hi = c_lo + self.cell_m + 2.0 * margin_m
+                hit = slab_hits(a[seg], d[seg], c_lo, c_hi)
+                seg, cells = seg[hit], cells[hit]
+            flat = self._flat(cells)
+            n_items = self.starts[flat + 1] - self.starts[flat]
+            seg_rep = np.repeat(seg, n_items)
+            first = np.repeat(self.starts[flat], n_items)
+            offs = np.arange(len(seg_rep)) - np.repeat(np.cumsum(n_items) - n_items, n_items)
+            pieces = self.items[first + offs]
+            key = np.unique(seg_rep * self.count + pieces)
+            seg_parts.append(key // self.count)
+            piece_parts.append(key % self.count)
+            start = stop
+        return np.concatenate(seg_parts), np.concatenate(piece_parts)
+
+    def _slice_long(self, a, d, rows, i0, i1, margin_m):
+        """Cut the cell boxes of long segments into one thin box per slice of the major axis.
+
+        Within slice j of the axis along which the segment moves most, only the part of the
+        segment inside that slice (widened by the margin) can come within the margin of a
+        piece registered there, so its cell box is that part's box: a diagonal segment then
+        covers O(length / cell) cells instead of its whole bounding box.
+
+        Returns:
+            (rows, i0, i1) with long segments replaced by their slices (rows repeat).
+        """
+        long_ = np.prod(i1 - i0 + 1, axis=1) > 8
+        if not long_.any():
+            return rows, i0, i1
+        keep = ~long_
+        r = rows[long_]
+        lo_i, hi_i = i0[long_], i1[long_]
+        aa, dd = a[r], d[r]
+        axis = np.argmax(np.abs(dd), axis=1)
+        pick = np.arange(len(r))
+        n_slices = hi_i[pick, axis] - lo_i[pick, axis] + 1
+        owner = np.repeat(pick, n_slices)
+        j = lo_i[owner, axis[owner]] + (
+            np.arange(int(n_slices.sum())) - np.repeat(np.cumsum(n_slices) - n_slices, n_slices)
+        )
+        k = axis[owner]
+        a_k = aa[owner, k]
+        d_k = dd[owner, k]
+        s_lo = self.origin[k] + j * self.cell_m[k] - margin_m
+        s_hi = s_lo + self.cell_m[k] + 2.0 * margin_m
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_a = (s_lo - a_k) / d_k
+            t_b = (s_hi - a_k) / d_k
+        flat = d_k == 0.0  # a zero-length segment: its one point is in every slice it spans
+        t0 = np.where(flat, 0.0, np.clip(np.minimum(t_a, t_b), 0.0, 1.0))
+        t1 = np.where(flat, 1.0, np.clip(np.maximum(t_a, t_b), 0.0, 1.0))
+        ok = t0 <= t1
+        owner, j, k, t0, t1 = owner[ok], j[ok], k[ok], t0[ok], t1[ok]
+        p0 = aa[owner] + t0[:, None] * dd[owner]
+        p1 = aa[owner] + t1[:, None] * dd[owner]
+        s_i0 = self._cell_index(np.minimum(p0, p1) - margin_m)
+        s_i1 = self._cell_index(np.maximum(p0, p1) + margin_m)
+        sel = np.arange(len(owner))
+        s_i0[sel, k] = j
+        s_i1[sel, k] = j
+        return (
+            np.concatenate((rows[keep], r[owner])),
+            np.concatenate((i0[keep], s_i0)),
+            np.concatenate((i1[keep], s_i1)),
+        )
+
+    def box_candidates(self, q_lo: np.ndarray, q_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(query, piece) pairs registered in cells the boxes [q_lo, q_hi] overlap.
+
+        Args:
+            q_lo, q_hi: (m, 3) query boxes, metres.
+
+        Returns:
+            (query indices, piece indices), deduplicated.
+        """
+        grid_hi = self.origin + self.cell_m * self.shape
+        rows = np.flatnonzero(np.all((q_hi >= self.origin) & (q_lo <= grid_hi), axis=1))
+        if len(rows) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        owner, cells = _expand_ranges(self._cell_index(q_lo[rows]), self._cell_index(q_hi[rows]))
+        q = rows[owner]
+        flat = self._flat(cells)
+        n_items = self.starts[flat + 1] - self.starts[flat]
+        q_rep = np.repeat(q, n_items)
+        first = np.repeat(self.starts[flat], n_items)
+        offs = np.arange(len(q_rep)) - np.repeat(np.cumsum(n_items) - n_items, n_items)
+        key = np.unique(q_rep * self.count + self.items[first + offs])
+        return key // self.count, key % self.count

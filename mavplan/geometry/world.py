@@ -1,0 +1,454 @@
+"""The world the planners query: flight volume, obstacles, clearance, and a spatial index.
+
+As OMPL's state validity checker and motion validator, a :class:`World` answers only "is this
+point free" and "is this segment free" (plus distances); the planners never see obstacles.
+
+*Free* means inside the bounds (for a segment: the whole segment, which for a box volume is
+both ends) and at distance >= ``clearance_m`` from every obstacle. Distances are unsigned (0
+on or inside a solid), so with ``clearance_m == 0`` touching an obstacle is not free either:
+the rule is ``distance >= clearance_m and distance > 0``.
+
+Segment tests are exact (see :mod:`mavplan.geometry.distance`), never sampled. Each query
+first collects candidate pieces from a uniform grid (worlds of more than
+``_PYTHON_LOOP_PIECES`` pieces), rejects those whose bounding box inflated by the clearance
+the segment misses (slab test), and runs the exact kernels on the rest.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from mavplan.geometry.distance import PieceSet, slab_hits
+from mavplan.geometry.index import UniformGrid
+from mavplan.geometry.obstacles import Bounds, Obstacle
+
+__all__ = ["World"]
+
+#: Up to this many pieces, single queries loop over all of them in pure Python and batched
+#: queries test every pair; above it they go through the grid.
+_PYTHON_LOOP_PIECES = 48
+#: A single query spanning more grid cells than this goes through the batched path.
+_PYTHON_MAX_CELLS = 64
+#: Pairs per all-pairs step (small worlds, batched queries).
+_PAIR_CHUNK = 1_000_000
+
+
+def _as_points(name: str, values: Any) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim == 1 and arr.shape == (3,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(
+            f"{name} must be an (n, 3) array of points in metres, got shape {arr.shape}"
+        )
+    return arr
+
+
+def _as_xyz(name: str, p: Any) -> tuple[float, float, float]:
+    values = p.tolist() if isinstance(p, np.ndarray) else list(p)
+    if len(values) != 3:
+        raise ValueError(f"{name} must have 3 coordinates (x, y, z metres), got {len(values)}")
+    return float(values[0]), float(values[1]), float(values[2])
+
+
+class _Shared:
+    """What every clearance variant of a world shares: pieces and the spatial index."""
+
+    def __init__(self, obstacles: tuple[Obstacle, ...]):
+        self.pieces = PieceSet(obstacles)
+        n = self.pieces.count
+        self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
+        self.lo_list = self.pieces.lo.tolist()
+        self.hi_list = self.pieces.hi.tolist()
+
+
+class World:
+    """Flight volume, obstacles and clearance, with exact free-space queries.
+
+    Args:
+        bounds: the flight volume.
+        obstacles: the obstacles (any iterable of :class:`Obstacle`).
+        clearance_m: distance to keep from every obstacle surface, metres, finite and >= 0.
+
+    Raises:
+        ValueError: ``bounds`` is not a :class:`Bounds`, an obstacle is not an
+            :class:`Obstacle`, or the clearance is negative or not finite.
+    """
+
+    def __init__(self, bounds: Bounds, obstacles: Iterable[Obstacle], clearance_m: float):
+        if not isinstance(bounds, Bounds):
+            raise ValueError(f"bounds must be a Bounds, got {type(bounds).__name__}")
+        obstacles = tuple(obstacles)
+        for i, obstacle in enumerate(obstacles):
+            if not isinstance(obstacle, Obstacle):
+                raise ValueError(
+                    f"obstacles[{i}] must be a Box, Cylinder, Sphere or Prism, "
+                    f"got {type(obstacle).__name__}"
+                )
+        self._init(bounds, obstacles, clearance_m, _Shared(obstacles))
+
+    def _init(self, bounds, obstacles, clearance_m, shared: _Shared) -> None:
+        try:
+            c = float(clearance_m)
+        except (TypeError, ValueError):
+            raise ValueError(f"clearance_m must be a number, got {clearance_m!r}") from None
+        if not math.isfinite(c) or c < 0.0:
+            raise ValueError(f"clearance_m must be a finite number >= 0, got {clearance_m!r}")
+        self._bounds = bounds
+        self._obstacles = obstacles
+        self._clearance_m = c
+        self._shared = shared
+        self._inflated: list[tuple[float, ...]] | None = None
+        lo, hi = bounds.min_m, bounds.max_m
+        self._b = (lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])
+
+    @property
+    def bounds(self) -> Bounds:
+        """The flight volume."""
+        return self._bounds
+
+    @property
+    def obstacles(self) -> tuple[Obstacle, ...]:
+        """The obstacles, in the order given."""
+        return self._obstacles
+
+    @property
+    def clearance_m(self) -> float:
+        """Distance kept from every obstacle surface, metres."""
+        return self._clearance_m
+
+    def with_clearance(self, clearance_m: float) -> World:
+        """The same bounds, obstacles and spatial index with another clearance.
+
+        Args:
+            clearance_m: metres, finite and >= 0.
+
+        Returns:
+            A new World (this one is unchanged).
+
+        Raises:
+            ValueError: the clearance is negative or not finite.
+        """
+        other = World.__new__(World)
+        other._init(self._bounds, self._obstacles, clearance_m, self._shared)
+        return other
+
+    def __repr__(self) -> str:
+        return (
+            f"World(bounds={self._bounds!r}, obstacles=<{len(self._obstacles)}>, "
+            f"clearance_m={self._clearance_m!r})"
+        )
+
+    # ------------------------------------------------------------------ helpers
+
+    def _inflated_boxes(self) -> list[tuple[float, ...]]:
+        if self._inflated is None:
+            c = self._clearance_m
+            self._inflated = [
+                (lo[0] - c, lo[1] - c, lo[2] - c, hi[0] + c, hi[1] + c, hi[2] + c)
+                for lo, hi in zip(self._shared.lo_list, self._shared.hi_list, strict=True)
+            ]
+        return self._inflated
+
+    def _is_free(self, distance: np.ndarray) -> np.ndarray:
+        return (distance >= self._clearance_m) & (distance > 0.0)
+
+    def _segment_pairs(self, a: np.ndarray, d: np.ndarray, margin_m: float):
+        """(segment, piece) pairs whose piece box inflated by margin_m the segment meets."""
+        pieces = self._shared.pieces
+        grid = self._shared.grid
+        if grid is None:
+            m, n = len(a), pieces.count
+            step = max(1, _PAIR_CHUNK // max(n, 1))
+            segs, ids = [], []
+            for s0 in range(0, m, step):
+                rows = np.arange(s0, min(s0 + step, m))
+                seg = np.repeat(rows, n)
+                pid = np.tile(np.arange(n), len(rows))
+                hit = slab_hits(
+                    a[seg], d[seg], pieces.lo[pid] - margin_m, pieces.hi[pid] + margin_m
+                )
+                segs.append(seg[hit])
+                ids.append(pid[hit])
+            return np.concatenate(segs), np.concatenate(ids)
+        seg, pid = grid.segment_candidates(a, d, margin_m)
+        hit = slab_hits(a[seg], d[seg], pieces.lo[pid] - margin_m, pieces.hi[pid] + margin_m)
+        return seg[hit], pid[hit]
+
+    def _min_segment_distance(self, a, d, margin_m, stop_below):
+        """Per segment, the minimum distance over pieces within margin_m (inf if none)."""
+        out = np.full(len(a), np.inf)
+        if len(a) == 0 or self._shared.pieces.count == 0:
+            return out
+        seg, pid = self._segment_pairs(a, d, margin_m)
+        if len(seg):
+            dist = self._shared.pieces.segment_distances(a[seg], d[seg], pid, stop_below)
+            np.minimum.at(out, seg, dist)
+        return out
+
+    def _python_segment_candidates(self, a, b) -> list[int] | None:
+        """Pieces whose inflated box the segment meets, in pure Python; None: use numpy."""
+        ax, ay, az = a
+        bx, by, bz = b
+        dx, dy, dz = bx - ax, by - ay, bz - az
+        x0, x1 = (ax, bx) if ax <= bx else (bx, ax)
+        y0, y1 = (ay, by) if ay <= by else (by, ay)
+        z0, z1 = (az, bz) if az <= bz else (bz, az)
+        boxes = self._inflated_boxes()
+        grid = self._shared.grid
+        if grid is None:
+            ids: Iterable[int] = range(len(boxes))
+        else:
+            c = self._clearance_m
+            found = grid.cells_of_box(
+                (x0 - c, y0 - c, z0 - c), (x1 + c, y1 + c, z1 + c), _PYTHON_MAX_CELLS
+            )
+            if found is None:
+                return None
+            ids = found
+        hits = []
+        for i in ids:
+            lx, ly, lz, hx, hy, hz = boxes[i]
+            if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
+                continue
+            # Slab test (the boxes overlap, so a flat axis is already inside its slab).
+            t_in, t_out = 0.0, 1.0
+            for p, q, lo, hi in ((ax, dx, lx, hx), (ay, dy, ly, hy), (az, dz, lz, hz)):
+                if q != 0.0:
+                    t1 = (lo - p) / q
+                    t2 = (hi - p) / q
+                    if t1 > t2:
+                        t1, t2 = t2, t1
+                    if t1 > t_in:
+                        t_in = t1
+                    if t2 < t_out:
+                        t_out = t2
+            if t_in <= t_out:
+                hits.append(i)
+        return hits
+
+    def _inside_bounds(self, x: float, y: float, z: float) -> bool:
+        b = self._b
+        return b[0] <= x <= b[3] and b[1] <= y <= b[4] and b[2] <= z <= b[5]
+
+    # ------------------------------------------------------------------ points
+
+    def point_free(self, p: Any) -> bool:
+        """Whether a point is inside the bounds and at least clearance_m from every obstacle.
+
+        Args:
+            p: the point (x, y, z), metres.
+
+        Returns:
+            True when free (see the module doc for the exact rule).
+        """
+        x, y, z = _as_xyz("p", p)
+        if not self._inside_bounds(x, y, z):
+            return False
+        if self._shared.pieces.count == 0:
+            return True
+        boxes = self._inflated_boxes()
+        grid = self._shared.grid
+        if grid is None:
+            ids: Iterable[int] | None = range(len(boxes))
+        else:
+            c = self._clearance_m
+            ids = grid.cells_of_box((x - c, y - c, z - c), (x + c, y + c, z + c), _PYTHON_MAX_CELLS)
+            if ids is None:
+                return bool(self.points_free(np.array([[x, y, z]]))[0])
+        near = [
+            i
+            for i in ids
+            if boxes[i][0] <= x <= boxes[i][3]
+            and boxes[i][1] <= y <= boxes[i][4]
+            and boxes[i][2] <= z <= boxes[i][5]
+        ]
+        if not near:
+            return True
+        ids_arr = np.array(near, dtype=np.int64)
+        q = np.repeat(np.array([[x, y, z]]), len(near), axis=0)
+        return bool(self._is_free(self._shared.pieces.point_distances(q, ids_arr)).all())
+
+    def points_free(self, points: Any) -> np.ndarray:
+        """Vectorised :meth:`point_free`.
+
+        Args:
+            points: (n, 3) points, metres.
+
+        Returns:
+            (n,) bool.
+
+        Raises:
+            ValueError: ``points`` is not an (n, 3) array.
+        """
+        pts = _as_points("points", points)
+        free = self._bounds.contains_points(pts)
+        pieces = self._shared.pieces
+        if pieces.count == 0 or not free.any():
+            return free
+        rows = np.flatnonzero(free)
+        q = pts[rows]
+        c = self._clearance_m
+        if self._shared.grid is None:
+            qi = np.repeat(np.arange(len(q)), pieces.count)
+            pid = np.tile(np.arange(pieces.count), len(q))
+        else:
+            qi, pid = self._shared.grid.box_candidates(q - c, q + c)
+        near = np.all((q[qi] >= pieces.lo[pid] - c) & (q[qi] <= pieces.hi[pid] + c), axis=1)
+        qi, pid = qi[near], pid[near]
+        if len(qi):
+            bad = ~self._is_free(pieces.point_distances(q[qi], pid))
+            free[rows[np.unique(qi[bad])]] = False
+        return free
+
+    def point_distances(self, p: Any) -> np.ndarray:
+        """Distance from a point to each obstacle (0 on or inside it).
+
+        Args:
+            p: the point (x, y, z), metres.
+
+        Returns:
+            (n_obstacles,) distances, metres, in the order of :attr:`obstacles`.
+        """
+        x, y, z = _as_xyz("p", p)
+        pieces = self._shared.pieces
+        out = np.full(len(self._obstacles), np.inf)
+        if pieces.count:
+            q = np.repeat(np.array([[x, y, z]]), pieces.count, axis=0)
+            np.minimum.at(out, pieces.owner, pieces.point_distances(q, np.arange(pieces.count)))
+        return out
+
+    def nearest_obstacle(self, p: Any) -> tuple[int, float]:
+        """The obstacle nearest to a point.
+
+        Args:
+            p: the point (x, y, z), metres.
+
+        Returns:
+            (index into :attr:`obstacles`, distance in metres); (-1, inf) with no obstacles.
+        """
+        dist = self.point_distances(p)
+        if len(dist) == 0:
+            return -1, math.inf
+        i = int(np.argmin(dist))
+        return i, float(dist[i])
+
+    # ------------------------------------------------------------------ segments
+
+    def segment_free(self, a: Any, b: Any) -> bool:
+        """Whether the whole segment a-b is inside the bounds and clearance_m from obstacles.
+
+        Exact (not sampled): a thin wall between a and b is found however far apart they are.
+
+        Args:
+            a, b: the ends (x, y, z), metres.
+
+        Returns:
+            True when free.
+        """
+        pa = _as_xyz("a", a)
+        pb = _as_xyz("b", b)
+        if not (self._inside_bounds(*pa) and self._inside_bounds(*pb)):
+            return False
+        if self._shared.pieces.count == 0:
+            return True
+        ids = self._python_segment_candidates(pa, pb)
+        if ids is None:
+            return bool(self.segments_free(np.array([pa]), np.array([pb]))[0])
+        if not ids:
+            return True
+        n = len(ids)
+        a_arr = np.repeat(np.array([pa]), n, axis=0)
+        d_arr = np.repeat(np.array([pb]) - np.array([pa]), n, axis=0)
+        dist = self._shared.pieces.segment_distances(
+            a_arr, d_arr, np.array(ids, dtype=np.int64), self._clearance_m
+        )
+        return bool(self._is_free(dist).all())
+
+    def segments_free(self, starts: Any, ends: Any) -> np.ndarray:
+        """Vectorised :meth:`segment_free`.
+
+        Args:
+            starts, ends: (n, 3) segment ends, metres.
+
+        Returns:
+            (n,) bool.
+
+        Raises:
+            ValueError: the arrays are not (n, 3) or differ in length.
+        """
+        a = _as_points("starts", starts)
+        b = _as_points("ends", ends)
+        if a.shape != b.shape:
+            raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
+        free = self._bounds.contains_points(a) & self._bounds.contains_points(b)
+        if self._shared.pieces.count == 0 or not free.any():
+            return free
+        rows = np.flatnonzero(free)
+        c = self._clearance_m
+        dist = self._min_segment_distance(a[rows], b[rows] - a[rows], c, c)
+        free[rows] = self._is_free(dist)
+        return free
+
+    def segment_clearance(self, a: Any, b: Any) -> float:
+        """Exact minimum distance between the segment a-b and the obstacle surfaces.
+
+        Bounds are not considered.
+
+        Args:
+            a, b: the ends (x, y, z), metres.
+
+        Returns:
+            Metres: 0 if the segment touches or enters an obstacle, inf with no obstacles.
+            Exact for boxes and spheres; at most ``TOLERANCE_M`` (1e-9 m) high for cylinders
+            and prisms.
+        """
+        return float(
+            self.segments_clearance(np.array([_as_xyz("a", a)]), np.array([_as_xyz("b", b)]))[0]
+        )
+
+    def segments_clearance(self, starts: Any, ends: Any) -> np.ndarray:
+        """Vectorised :meth:`segment_clearance`.
+
+        Searches the grid with a growing radius (first the clearance): a piece outside the
+        radius is farther than it, so once the nearest piece found is within the radius it
+        is the nearest of all.
+
+        Args:
+            starts, ends: (n, 3) segment ends, metres.
+
+        Returns:
+            (n,) metres.
+
+        Raises:
+            ValueError: the arrays are not (n, 3) or differ in length.
+        """
+        a = _as_points("starts", starts)
+        b = _as_points("ends", ends)
+        if a.shape != b.shape:
+            raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
+        d = b - a
+        out = np.full(len(a), np.inf)
+        pieces = self._shared.pieces
+        if pieces.count == 0:
+            return out
+        if self._shared.grid is None:
+            return self._min_segment_distance(a, d, np.inf, None)
+        remaining = np.arange(len(a))
+        radius = max(self._clearance_m, float(self._shared.grid.cell_m.min()))
+        # Past this radius every piece is a candidate of every segment.
+        span = np.vstack((pieces.lo, pieces.hi, a, b))
+        reach = float(np.linalg.norm(span.max(axis=0) - span.min(axis=0)))
+        while len(remaining):
+            if radius > reach:
+                radius = math.inf
+            dist = self._min_segment_distance(a[remaining], d[remaining], radius, None)
+            done = (dist <= radius) | (radius == math.inf)
+            out[remaining[done]] = dist[done]
+            remaining = remaining[~done]
+            radius *= 4.0
+        return out

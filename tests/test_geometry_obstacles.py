@@ -1,0 +1,108 @@
+"""Obstacle constructors refuse bad shapes with a clear message; shapes report their boxes."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from mavplan.geometry import Bounds, Box, Cylinder, Prism, Sphere, World
+from mavplan.geometry.obstacles import convex_decomposition, ear_clip, signed_area
+
+NAN = float("nan")
+INF = float("inf")
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        (lambda: Sphere((0, 0, 0), -1), "radius_m must be > 0, got -1.0"),
+        (lambda: Sphere((0, 0, 0), 0), "radius_m must be > 0"),
+        (lambda: Sphere((0, NAN, 0), 1), "center_m[1] must be a finite number"),
+        (lambda: Sphere((0, 0), 1), "center_m must be 3 numbers"),
+        (lambda: Sphere("abc", 1), "center_m must be 3 numbers"),
+        (lambda: Sphere((0, 0, 0), "big"), "radius_m must be a number"),
+        (lambda: Sphere((0, 0, 0), True), "radius_m must be a number"),
+        (lambda: Cylinder((0, 0), INF, 0, 10), "radius_m must be a finite number"),
+        (lambda: Cylinder((0, 0), 5, 10, 10), "z_min_m (10.0) must be below z_max_m (10.0)"),
+        (lambda: Cylinder((0, 0, 0), 5, 0, 10), "center_xy_m must be 2 numbers"),
+        (lambda: Box((0, 0, 5), (1, 1, 4)), "on z, 5.0 is not below 4.0"),
+        (lambda: Box((0, 0, 0), (1, 1, INF)), "max_m[2] must be a finite number"),
+        (lambda: Bounds((0, 0, 0), (-1, 1, 1)), "on x, 0.0 is not below -1.0"),
+        (lambda: Prism([(0, 0), (1, 0)], 0, 1), "at least 3 distinct vertices, got 2"),
+        (lambda: Prism([(0, 0), (1, 0), (1, 0), (0, 0)], 0, 1), "got 2"),
+        (lambda: Prism([(0, 0), (1, 1), (2, 2)], 0, 1), "edges 1-2 and 2-0 fold back"),
+        (lambda: Prism([(0, 0), (2, 2), (2, 0), (0, 2)], 0, 1), "is not simple: edge 0-1"),
+        (lambda: Prism([(0, 0), (4, 0), (4, 4), (2, 0), (0, 4)], 0, 1), "is not simple"),
+        (lambda: Prism([(0, 0), (4, 0), (2, 0), (2, 3)], 0, 1), "fold back"),
+        (lambda: Prism([(0, 0), (1, 0), (0, 1)], 3, 1), "z_min_m (3.0) must be below"),
+        (lambda: Prism([(0, 0), (1, NAN), (0, 1)], 0, 1), "polygon_xy_m[1][1] must be a finite"),
+        (lambda: Prism(5, 0, 1), "polygon_xy_m must be a list"),
+    ],
+)
+def test_constructor_refuses_bad_shape_with_exact_reason(make, message):
+    with pytest.raises(ValueError) as excinfo:
+        make()
+    assert message in str(excinfo.value)
+
+
+def test_world_refuses_negative_or_nan_clearance_and_non_obstacles():
+    bounds = Bounds((0, 0, 0), (1, 1, 1))
+    with pytest.raises(ValueError, match="clearance_m must be a finite number >= 0, got -1"):
+        World(bounds, [], -1)
+    with pytest.raises(ValueError, match="clearance_m"):
+        World(bounds, [], NAN).with_clearance(1)
+    with pytest.raises(ValueError, match=r"obstacles\[1\] must be a Box"):
+        World(bounds, [Sphere((0, 0, 0), 1), "tower"], 1)
+    with pytest.raises(ValueError, match="clearance_m"):
+        World(bounds, [], 1).with_clearance(INF)
+
+
+def test_prism_drops_closing_vertex_and_accepts_clockwise_winding():
+    square_cw = Prism([(0, 0), (0, 2), (2, 2), (2, 0), (0, 0)], 0, 5)
+    assert square_cw.polygon_xy_m == ((0, 0), (0, 2), (2, 2), (2, 0))
+    assert square_cw.aabb_min_m == (0, 0, 0)
+    assert square_cw.aabb_max_m == (2, 2, 5)
+    assert square_cw.point_distance((1, 1, 2)) == 0.0
+    assert square_cw.point_distance((5, 6, 2)) == pytest.approx(5.0)
+
+
+def test_obstacles_report_kind_and_bounding_box():
+    assert Box((0, 1, 2), (3, 4, 5)).kind == "box"
+    cyl = Cylinder((10, 20), 5, 0, 30)
+    assert (cyl.kind, cyl.aabb_min_m, cyl.aabb_max_m) == ("cylinder", (5, 15, 0), (15, 25, 30))
+    ball = Sphere((1, 2, 3), 2)
+    assert (ball.kind, ball.aabb_min_m, ball.aabb_max_m) == ("sphere", (-1, 0, 1), (3, 4, 5))
+    assert Prism([(0, 0), (1, 0), (0, 1)], 0, 1).kind == "prism"
+
+
+def test_point_distance_of_each_shape_matches_geometry():
+    assert Sphere((0, 0, 0), 1).point_distance((3, 0, 0)) == pytest.approx(2.0)
+    assert Box((0, 0, 0), (1, 1, 1)).point_distance((2, 2, 1)) == pytest.approx(math.sqrt(2))
+    # Beside the cylinder's rim: hypot of the radial and vertical gaps.
+    assert Cylinder((0, 0), 1, 0, 1).point_distance((4, 0, 5)) == pytest.approx(5.0)
+    # In the notch of a U-shaped footprint the nearest point is an arm of the U.
+    u_shape = Prism([(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)], 0, 1)
+    assert u_shape.point_distance((1.5, 2.5, 0.5)) == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize(
+    "polygon",
+    [
+        [(0, 0), (4, 0), (4, 4), (2, 1), (0, 4)],
+        [(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)],
+        [(math.cos(k * 0.3), math.sin(k * 0.3)) for k in range(20)],  # convex, 20 vertices
+        [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)],  # collinear vertex
+    ],
+)
+def test_convex_decomposition_covers_the_footprint_exactly(polygon):
+    pieces = convex_decomposition(polygon)
+    assert all(len(p) <= 8 for p in pieces)
+    assert all(signed_area(p) > 0 for p in pieces)
+    assert sum(signed_area(p) for p in pieces) == pytest.approx(abs(signed_area(polygon)))
+
+
+def test_ear_clip_of_clockwise_polygon_gives_counter_clockwise_triangles():
+    triangles = ear_clip([(0, 4), (2, 1), (4, 4), (4, 0), (0, 0)])
+    assert len(triangles) == 3
+    assert all(signed_area(t) > 0 for t in triangles)
