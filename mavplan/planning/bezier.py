@@ -526,6 +526,22 @@ def curve_clearance_lower_bound_m(world, nodes_m: np.ndarray, max_chord_error_m:
     return float(np.min(d)) - err_m
 
 
+def curve_keeps_clearance(
+    world, nodes_m: np.ndarray, required_clearance_m: float, max_chord_error_m: float
+) -> bool:
+    """Whether a Bezier curve is guaranteed to keep ``required_clearance_m`` from obstacles.
+
+    The same bound as :func:`curve_clearance_lower_bound_m` (chords within ``e`` of the curve),
+    asked as a yes/no question: every chord must keep ``required_clearance_m + e``. A free/not-free
+    test stops at the first obstacle that decides it, so it is much cheaper than measuring
+    the clearance when there are thousands of obstacles.
+    """
+    t, err_m = chord_parameters(nodes_m, max_chord_error_m)
+    p = bezier_points(nodes_m, t)
+    inflated = world.with_clearance(required_clearance_m + err_m)
+    return bool(np.all(inflated.segments_free(p[:-1], p[1:])))
+
+
 def _nodes_in_bounds(world, nodes_m: np.ndarray) -> bool:
     # The bounds are a box (convex), so nodes inside => curve inside (convex hull property).
     lo = np.asarray(world.bounds.min_m, dtype=float)
@@ -624,9 +640,11 @@ def smooth_path(
             nodes = _build(w, alphas, j)
             if not _nodes_in_bounds(world, nodes):
                 continue
-            clr = curve_clearance_lower_bound_m(world, nodes, max_chord_error_m)
-            if clr >= required_clearance_m:
-                chosen = BezierPiece(nodes, corners[j], a, False, clr, tries)
+            if curve_keeps_clearance(world, nodes, required_clearance_m, max_chord_error_m):
+                # clearance_m records the guaranteed bound, not a measurement.
+                chosen = BezierPiece(
+                    nodes, corners[j], a, False, float(required_clearance_m), tries
+                )
                 break
         total_tries += tries
         if chosen is None:
