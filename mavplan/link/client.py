@@ -1,0 +1,361 @@
+"""Upload, download, clear and set-current over a real connection.
+
+:class:`VehicleLink` runs the pure state machines of :mod:`mavplan.link.transfer` over a
+:class:`~mavplan.link.connection.Connection`: it receives with short time-outs and calls
+``tick()`` between messages. Every failure is an exception of :mod:`mavplan.errors`:
+``MissionRejectedError`` (exit 5) when the vehicle refuses (its MAV_MISSION_RESULT named) or
+reads back something else, ``LinkError`` (exit 4) when it stops answering. Ctrl-C during a
+transfer sends ``MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED)`` and re-raises.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.errors import LinkError, MissionRejectedError
+from mavplan.link.transfer import (
+    ClearTransfer,
+    DownloadTransfer,
+    MissionType,
+    Outcome,
+    Progress,
+    SetCurrentTransfer,
+    Timeouts,
+    TransferResult,
+    UploadTransfer,
+)
+from mavplan.mission.compare import ItemDifference, compare_items
+from mavplan.mission.items import HomePosition, Mission
+from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
+
+if TYPE_CHECKING:
+    from mavplan.link.connection import Connection, VehicleInfo
+
+log = logging.getLogger(__name__)
+
+_POLL_S = 0.05  # longest receive wait between ticks
+_MAX_LISTED_DIFFERENCES = 10
+
+
+@dataclass(frozen=True)
+class UploadReport:
+    """What an upload did.
+
+    Attributes:
+        items: link items sent (ArduPilot's home included).
+        mission_type: ``MAV_MISSION_TYPE``.
+        elapsed_s: upload time, seconds (without the read-back).
+        resends: messages sent again (time-outs, duplicate requests).
+        verified: the read-back matched (False when ``verify=False``).
+        verify_s: read-back time, seconds (0 without it).
+        transfer: the state machine's result.
+    """
+
+    items: int
+    mission_type: int
+    elapsed_s: float
+    resends: int
+    verified: bool
+    verify_s: float
+    transfer: TransferResult
+
+
+def _describe(mav_type: int, autopilot: int) -> str:
+    frame = FRAME_OF_MAV_TYPE.get(mav_type)
+    dialect = AUTOPILOT_OF_NUMBER.get(autopilot)
+    frame_s = f"{frame.name} (MAV_TYPE {mav_type})" if frame else f"MAV_TYPE {mav_type}"
+    ap_s = dialect.name if dialect else f"MAV_AUTOPILOT {autopilot}"
+    return f"{frame_s} on {ap_s}"
+
+
+class VehicleLink:
+    """A connected vehicle: mission upload/download/clear/set-current.
+
+    Args:
+        connection: an open :class:`~mavplan.link.connection.Connection` whose vehicle is known.
+        timeouts: the default :class:`~mavplan.link.transfer.Timeouts` (per call overridable).
+        clock: monotonic clock, seconds.
+    """
+
+    def __init__(
+        self, connection: Connection, *, timeouts: Timeouts | None = None, clock=time.monotonic
+    ):
+        if connection.info is None:
+            raise ValueError("the connection has not seen the vehicle's HEARTBEAT yet")
+        self.connection = connection
+        self.timeouts = timeouts or Timeouts()
+        self._clock = clock
+
+    @property
+    def info(self) -> VehicleInfo:
+        """The vehicle as its latest HEARTBEAT describes it."""
+        return self.connection.info
+
+    # -- context manager -------------------------------------------------------------------
+    def __enter__(self) -> VehicleLink:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Stop our heartbeat and close the link."""
+        self.connection.close()
+
+    # -- running a state machine -----------------------------------------------------------
+    def _machine_kwargs(self, mission_type: int, timeouts: Timeouts | None) -> dict:
+        return dict(
+            target_system=self.info.system_id,
+            target_component=self.info.component_id,
+            send=self.connection.send,
+            now=self._clock,
+            mission_type=int(mission_type),
+            timeouts=timeouts or self.timeouts,
+            own_system=self.connection.source_system,
+            own_component=self.connection.source_component,
+            autopilot=self.info.autopilot,
+        )
+
+    def _run(self, machine) -> TransferResult:
+        """Drive ``machine`` until it is done; Ctrl-C cancels it on the vehicle too."""
+        try:
+            machine.start()
+            while not machine.done:
+                wait_s = min(machine.seconds_to_deadline, _POLL_S)
+                machine.handle(self.connection.recv(wait_s))
+                machine.tick()
+        except KeyboardInterrupt:
+            machine.cancel()
+            raise
+        return machine.result
+
+    def _raise_for(self, result: TransferResult) -> None:
+        if result.outcome is Outcome.SUCCESS:
+            return
+        if result.outcome is Outcome.REJECTED and (
+            result.ack_result != mavlink.MAV_MISSION_OPERATION_CANCELLED
+        ):
+            raise MissionRejectedError(result.message)
+        hint = ""
+        if result.outcome is Outcome.TIMEOUT:
+            if self.connection.peer_signs and not self.connection.signing:
+                hint = (
+                    "; the vehicle signs its messages (MAVLink 2 signing) and ignores our "
+                    "unsigned ones: pass --signing-key"
+                )
+            elif self.connection.signing:
+                hint = "; signing is on: check that the vehicle has the same key"
+        raise LinkError(f"{self.connection.url}: {result.message}{hint}")
+
+    # -- checks before an upload -----------------------------------------------------------
+    def check_mission_fits(self, mission: Mission, *, force: bool = False) -> None:
+        """Refuse a mission made for another frame/autopilot, or replacing one being flown.
+
+        Raises:
+            MissionRejectedError: unless ``force``.
+        """
+        if force:
+            return
+        info = self.info
+        if mission.vehicle_type != info.mav_type or mission.autopilot != info.autopilot:
+            raise MissionRejectedError(
+                f"the mission is for a {_describe(mission.vehicle_type, mission.autopilot)} "
+                f"but vehicle {info.system_id} reports a {_describe(info.mav_type, info.autopilot)}; "
+                f"refusing to upload (force to override)"
+            )
+        if info.armed and info.in_mission:
+            raise MissionRejectedError(
+                f"vehicle {info.system_id} is armed and flying its mission; refusing to replace "
+                f"it in flight (force to override)"
+            )
+
+    # -- operations ------------------------------------------------------------------------
+    def upload(
+        self,
+        mission: Mission,
+        *,
+        mission_type: int = MissionType.MISSION,
+        verify: bool = True,
+        force: bool = False,
+        progress: Progress | None = None,
+        timeouts: Timeouts | None = None,
+    ) -> UploadReport:
+        """Upload ``mission`` (ArduPilot: home as seq 0), then read it back and compare.
+
+        Args:
+            mission: the mission; its items travel as MISSION_ITEM_INT.
+            mission_type: ``MissionType`` (flight mission, fence, rally).
+            verify: download afterwards and compare item by item (:func:`compare_items`).
+            force: skip the frame/autopilot and armed-in-mission checks.
+            progress: called with (items sent, total).
+            timeouts: override the link's time-outs.
+
+        Returns:
+            An :class:`UploadReport`.
+
+        Raises:
+            InputError: the items are not valid for the link (before anything is sent).
+            MissionRejectedError: refused before sending, NACKed by the vehicle (the
+                MAV_MISSION_RESULT is named), or read back different (the items listed).
+            LinkError: no answer after the retries (the message says what the vehicle holds).
+        """
+        self.check_mission_fits(mission, force=force)
+        items = replace(mission, mission_type=int(mission_type)).link_items()
+        machine = UploadTransfer(
+            items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
+        )
+        result = self._run(machine)
+        self._raise_for(result)
+        verify_s = 0.0
+        if verify:
+            start = self._clock()
+            received = self._download_items(mission_type, timeouts, None)
+            verify_s = self._clock() - start
+            diffs = compare_items(
+                items, received.items, self.info.autopilot, mission_type=int(mission_type)
+            )
+            if diffs:
+                raise MissionRejectedError(_differences_message(diffs, len(items)))
+        return UploadReport(
+            items=len(items),
+            mission_type=int(mission_type),
+            elapsed_s=result.elapsed_s,
+            resends=result.resends,
+            verified=verify,
+            verify_s=verify_s,
+            transfer=result,
+        )
+
+    def _download_items(
+        self, mission_type: int, timeouts: Timeouts | None, progress: Progress | None
+    ) -> TransferResult:
+        machine = DownloadTransfer(
+            progress=progress, **self._machine_kwargs(mission_type, timeouts)
+        )
+        result = self._run(machine)
+        self._raise_for(result)
+        return result
+
+    def download(
+        self,
+        mission_type: int = MissionType.MISSION,
+        *,
+        progress: Progress | None = None,
+        timeouts: Timeouts | None = None,
+    ) -> Mission:
+        """Read the vehicle's mission (or fence / rally points).
+
+        The home position: ArduPilot's seq 0 (removed from ``items``); on PX4 the vehicle's
+        HOME_POSITION when it sends one (requested with MAV_CMD_REQUEST_MESSAGE), otherwise
+        lat/lon 0 and a NaN altitude. ``mission.extras["home_source"]`` says which:
+        ``"mission seq 0"``, ``"HOME_POSITION"`` or ``"unknown"``.
+
+        Raises:
+            MissionRejectedError: the vehicle refused (MAV_MISSION_RESULT named).
+            LinkError: no answer after the retries.
+        """
+        result = self._download_items(mission_type, timeouts, progress)
+        items = list(result.items)
+        info = self.info
+        is_mission = int(mission_type) == MissionType.MISSION
+        if info.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA and is_mission and items:
+            seq0 = items.pop(0)
+            home = HomePosition(seq0.lat_e7, seq0.lon_e7, seq0.alt_m)
+            source = "mission seq 0"
+        else:
+            hp = self._home_position(timeouts or self.timeouts)
+            if hp is not None:
+                home = HomePosition(hp.latitude, hp.longitude, hp.altitude / 1000.0)
+                source = "HOME_POSITION"
+            else:
+                home = HomePosition(0, 0, math.nan)
+                source = "unknown"
+        return Mission(
+            items=tuple(items),
+            home=home,
+            autopilot=info.autopilot,
+            vehicle_type=info.mav_type,
+            mission_type=int(mission_type),
+            extras={"home_source": source},
+        )
+
+    def _home_position(self, timeouts: Timeouts):
+        if self.connection.home_position is not None:
+            return self.connection.home_position
+        self.connection.send(
+            mavlink.MAVLink_command_long_message(
+                self.info.system_id,
+                self.info.component_id,
+                mavlink.MAV_CMD_REQUEST_MESSAGE,
+                0,
+                mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+                0,
+                0,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
+        deadline = self._clock() + timeouts.handshake_s
+        while self._clock() < deadline and self.connection.home_position is None:
+            self.connection.recv(min(_POLL_S, max(0.0, deadline - self._clock())))
+        return self.connection.home_position
+
+    def clear(
+        self, mission_type: int = MissionType.MISSION, *, timeouts: Timeouts | None = None
+    ) -> None:
+        """Delete the vehicle's items of ``mission_type`` (MISSION_CLEAR_ALL).
+
+        Raises:
+            MissionRejectedError: refused (e.g. ArduPilot flying AUTO), result named.
+            LinkError: no answer after the retries.
+        """
+        self._raise_for(self._run(ClearTransfer(**self._machine_kwargs(mission_type, timeouts))))
+
+    def set_current(self, seq: int, *, timeouts: Timeouts | None = None) -> None:
+        """Make link item ``seq`` current (ArduPilot: seq 1 is the first item after home).
+
+        Raises:
+            LinkError: the vehicle never reported ``seq`` as current.
+        """
+        machine = SetCurrentTransfer(seq, **self._machine_kwargs(MissionType.MISSION, timeouts))
+        self._raise_for(self._run(machine))
+
+
+def _differences_message(diffs: list[ItemDifference], count: int) -> str:
+    shown = "; ".join(str(d) for d in diffs[:_MAX_LISTED_DIFFERENCES])
+    more = len(diffs) - _MAX_LISTED_DIFFERENCES
+    tail = f"; and {more} more" if more > 0 else ""
+    seqs = sorted({d.seq for d in diffs if d.seq >= 0})
+    return (
+        f"the vehicle accepted the upload but reads back {len(seqs)} of {count} items "
+        f"differently (seq {', '.join(map(str, seqs[:20]))}): {shown}{tail}"
+    )
+
+
+def upload_mission(
+    url: str, mission: Mission, *, connect_kwargs: dict | None = None, **kwargs
+) -> UploadReport:
+    """Connect to ``url``, upload ``mission`` (see :meth:`VehicleLink.upload`), disconnect."""
+    from mavplan.link.connection import connect
+
+    with connect(url, **(connect_kwargs or {})) as link:
+        return link.upload(mission, **kwargs)
+
+
+def download_mission(url: str, *, connect_kwargs: dict | None = None, **kwargs) -> Mission:
+    """Connect to ``url``, download its mission (see :meth:`VehicleLink.download`), disconnect."""
+    from mavplan.link.connection import connect
+
+    with connect(url, **(connect_kwargs or {})) as link:
+        return link.download(**kwargs)
+
+
+__all__ = ["UploadReport", "VehicleLink", "download_mission", "upload_mission"]

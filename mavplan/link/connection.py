@@ -1,0 +1,369 @@
+"""Open a MAVLink 2 connection to a vehicle, find its autopilot, keep our heartbeat going.
+
+URLs are pymavlink's connection strings (contract section 3): ``udpin:HOST:PORT``,
+``udpout:HOST:PORT``, ``tcp:HOST:PORT``, or a serial device path (with ``baud``). We speak
+MAVLink 2 (pymavlink picks the v2.0 dialect when ``MAVLINK20`` is set; signing needs it),
+send a ``MAV_TYPE_GCS`` HEARTBEAT at 1 Hz from a background thread while connected
+(``udpout:`` and ``tcp:`` peers only learn where we are from our traffic), and wait for the
+HEARTBEAT of an autopilot: components that are not one (``MAV_AUTOPILOT_INVALID``, other
+ground stations, our own system id) are ignored.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import threading
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.errors import InputError, LinkError
+from mavplan.link.signing import SigningKey
+
+if TYPE_CHECKING:
+    from mavplan.link.client import VehicleLink
+
+log = logging.getLogger(__name__)
+
+_NETWORK_PREFIXES = ("udpin:", "udpout:", "udp:", "tcp:", "tcpin:")
+_HEARTBEAT_PERIOD_S = 1.0
+
+# PX4 custom_mode: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h).
+_PX4_MAIN_MODE_AUTO = 4
+_PX4_SUB_MODE_AUTO_MISSION = 4
+# ArduPilot AUTO mode numbers: Copter 3; Plane and Rover 10.
+_ARDUCOPTER_AUTO = 3
+_ARDUPILOT_OTHER_AUTO = 10
+_MULTIROTOR_TYPES = frozenset(
+    {
+        mavlink.MAV_TYPE_QUADROTOR,
+        mavlink.MAV_TYPE_HEXAROTOR,
+        mavlink.MAV_TYPE_OCTOROTOR,
+        mavlink.MAV_TYPE_TRICOPTER,
+        mavlink.MAV_TYPE_COAXIAL,
+        mavlink.MAV_TYPE_HELICOPTER,
+        mavlink.MAV_TYPE_DODECAROTOR,
+    }
+)
+
+
+@dataclass(frozen=True)
+class VehicleInfo:
+    """What the vehicle's latest HEARTBEAT says.
+
+    Attributes:
+        system_id, component_id: its MAVLink address (our target).
+        autopilot: ``MAV_AUTOPILOT`` (12 PX4, 3 ArduPilot).
+        mav_type: ``MAV_TYPE`` (2 quad, 13 hexa, 14 octo).
+        base_mode, custom_mode: raw HEARTBEAT fields.
+        armed: ``MAV_MODE_FLAG_SAFETY_ARMED`` is set.
+        in_mission: flying its mission (PX4 AUTO/MISSION, ArduCopter AUTO).
+        signed: its HEARTBEAT carried a MAVLink 2 signature.
+    """
+
+    system_id: int
+    component_id: int
+    autopilot: int
+    mav_type: int
+    base_mode: int
+    custom_mode: int
+    armed: bool
+    in_mission: bool
+    signed: bool = False
+
+
+def flight_state(
+    autopilot: int, mav_type: int, base_mode: int, custom_mode: int
+) -> tuple[bool, bool]:
+    """(armed, flying a mission) from HEARTBEAT fields.
+
+    >>> flight_state(12, 2, 128 | 1, (4 << 16) | (4 << 24))
+    (True, True)
+    >>> flight_state(3, 2, 1, 3)
+    (False, True)
+    """
+    armed = bool(base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    if not base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        return armed, False
+    if autopilot == mavlink.MAV_AUTOPILOT_PX4:
+        main_mode = (custom_mode >> 16) & 0xFF
+        sub_mode = (custom_mode >> 24) & 0xFF
+        return armed, main_mode == _PX4_MAIN_MODE_AUTO and sub_mode == _PX4_SUB_MODE_AUTO_MISSION
+    if autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        auto = _ARDUCOPTER_AUTO if mav_type in _MULTIROTOR_TYPES else _ARDUPILOT_OTHER_AUTO
+        return armed, custom_mode == auto
+    return armed, False
+
+
+def check_url(url: str) -> str:
+    """Return ``url`` if pymavlink can open it, else raise :class:`InputError` saying why.
+
+    >>> check_url("udpin:127.0.0.1:14550")
+    'udpin:127.0.0.1:14550'
+    """
+    if not url:
+        raise InputError("--connect", "", "empty connection URL")
+    for prefix in _NETWORK_PREFIXES:
+        if url.startswith(prefix):
+            host, sep, port = url[len(prefix) :].rpartition(":")
+            if not sep or not port.isdigit() or not 0 < int(port) < 65536:
+                raise InputError(
+                    "--connect", "", f"{url!r}: expected {prefix}HOST:PORT with a port 1-65535"
+                )
+            return url
+    if ":" in url.split("/")[0] and not url.startswith("/"):
+        raise InputError(
+            "--connect",
+            "",
+            f"{url!r}: unknown scheme; use udpin:, udpout:, tcp: or a serial device path",
+        )
+    return url
+
+
+class Connection:
+    """A pymavlink connection with our GCS heartbeat and the target vehicle's state.
+
+    Sends are serialised with a lock (the heartbeat thread and the transfer share the link);
+    receiving happens on the caller's thread only.
+    """
+
+    def __init__(self, url: str, mav, *, source_system: int, source_component: int, signing: bool):
+        self.url = url
+        self._mav = mav
+        self.source_system = source_system
+        self.source_component = source_component
+        self.signing = signing
+        self.info: VehicleInfo | None = None
+        self.home_position = None  # the latest HOME_POSITION from the target
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def peer_signs(self) -> bool:
+        """True once a signed MAVLink 2 packet arrived (counted even without our key)."""
+        return getattr(self._mav.mav.signing, "sig_count", 0) > 0
+
+    # -- sending ---------------------------------------------------------------------------
+    def send(self, msg) -> None:
+        """Send one pymavlink message (signed when a key is set)."""
+        with self._lock:
+            self._mav.mav.send(msg)
+
+    def send_heartbeat(self) -> None:
+        self.send(
+            mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_GCS,
+                mavlink.MAV_AUTOPILOT_INVALID,
+                0,
+                0,
+                mavlink.MAV_STATE_ACTIVE,
+                3,
+            )
+        )
+
+    def start_heartbeats(self) -> None:
+        """Send our HEARTBEAT now and then at 1 Hz until :meth:`close`."""
+        if self._thread is not None:
+            return
+
+        def beat() -> None:
+            while not self._stop.is_set():
+                try:
+                    self.send_heartbeat()
+                except OSError as exc:  # a closed or unplugged link: the transfer reports it
+                    log.debug("heartbeat send failed: %s", exc)
+                self._stop.wait(_HEARTBEAT_PERIOD_S)
+
+        self._thread = threading.Thread(target=beat, name="mavplan-gcs-heartbeat", daemon=True)
+        self._thread.start()
+
+    # -- receiving -------------------------------------------------------------------------
+    def recv(self, timeout_s: float):
+        """The next message within ``timeout_s`` seconds, or None; tracks the target's state."""
+        try:
+            msg = self._mav.recv_match(blocking=True, timeout=max(timeout_s, 0.0))
+        except OSError as exc:
+            raise LinkError(f"{self.url}: link failed while receiving: {exc}") from exc
+        if msg is None or msg.get_type() == "BAD_DATA":
+            return None
+        if self.info is not None and msg.get_srcSystem() == self.info.system_id:
+            mtype = msg.get_type()
+            if mtype == "HEARTBEAT" and msg.get_srcComponent() == self.info.component_id:
+                self.info = self._info_from(msg)
+            elif mtype == "HOME_POSITION":
+                self.home_position = msg
+        return msg
+
+    def _info_from(self, hb) -> VehicleInfo:
+        armed, in_mission = flight_state(hb.autopilot, hb.type, hb.base_mode, hb.custom_mode)
+        return VehicleInfo(
+            system_id=hb.get_srcSystem(),
+            component_id=hb.get_srcComponent(),
+            autopilot=hb.autopilot,
+            mav_type=hb.type,
+            base_mode=hb.base_mode,
+            custom_mode=hb.custom_mode,
+            armed=armed,
+            in_mission=in_mission,
+            signed=bool(getattr(hb, "_signed", False)),
+        )
+
+    def is_autopilot_heartbeat(self, msg) -> bool:
+        """A HEARTBEAT from an autopilot other than us (not a GCS, not a companion, not ours)."""
+        return (
+            msg is not None
+            and msg.get_type() == "HEARTBEAT"
+            and msg.autopilot != mavlink.MAV_AUTOPILOT_INVALID
+            and msg.type != mavlink.MAV_TYPE_GCS
+            and msg.get_srcSystem() != self.source_system
+        )
+
+    def wait_for_vehicle(self, timeout_s: float, clock=time.monotonic) -> VehicleInfo:
+        """Block until an autopilot's HEARTBEAT arrives; learn its address and state.
+
+        Raises:
+            LinkError: none within ``timeout_s`` (naming the URL and the wait).
+        """
+        start = clock()
+        heard_others = 0
+        while True:
+            left = timeout_s - (clock() - start)
+            if left <= 0:
+                break
+            msg = self.recv(min(left, 0.25))
+            if msg is None:
+                continue
+            if self.is_autopilot_heartbeat(msg):
+                self.info = self._info_from(msg)
+                log.info(
+                    "vehicle %d/%d: autopilot %d, MAV_TYPE %d",
+                    self.info.system_id,
+                    self.info.component_id,
+                    self.info.autopilot,
+                    self.info.mav_type,
+                )
+                return self.info
+            if msg.get_type() == "HEARTBEAT":
+                heard_others += 1
+        hint = (
+            f" (heard {heard_others} heartbeats from non-autopilot components)"
+            if heard_others
+            else ""
+        )
+        if self.signing:
+            hint += "; signing is on, so unsigned or wrongly signed messages are dropped"
+        raise LinkError(f"no autopilot HEARTBEAT on {self.url} within {timeout_s:.1f} s{hint}")
+
+    def close(self) -> None:
+        """Stop the heartbeat thread and close the port (idempotent)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2 * _HEARTBEAT_PERIOD_S)
+            self._thread = None
+        with self._lock, contextlib.suppress(OSError):
+            self._mav.close()
+
+
+def open_connection(
+    url: str,
+    *,
+    baud: int = 57600,
+    source_system: int = 255,
+    source_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
+    signing_key: SigningKey | None = None,
+) -> Connection:
+    """Open ``url`` as MAVLink 2 (signed if a key is given) and start our heartbeat.
+
+    Raises:
+        InputError: a malformed URL.
+        LinkError: the port or socket cannot be opened.
+    """
+    check_url(url)
+    if not 1 <= source_system <= 255 or not 0 <= source_component <= 255:
+        raise InputError(
+            "--connect",
+            "",
+            f"source system/component {source_system}/{source_component} out of range",
+        )
+    # pymavlink chooses its wire protocol from the environment when a dialect is set.
+    os.environ["MAVLINK20"] = "1"
+    from pymavlink import mavutil  # imported here: mavutil has import-time side effects
+
+    try:
+        mav = mavutil.mavlink_connection(
+            url,
+            baud=baud,
+            source_system=source_system,
+            source_component=source_component,
+            dialect="common",
+            autoreconnect=False,
+            retries=1,
+        )
+    except (OSError, ValueError) as exc:
+        raise LinkError(f"cannot open {url}: {exc}") from exc
+    except Exception as exc:  # pyserial's SerialException is not an OSError
+        raise LinkError(f"cannot open {url}: {exc}") from exc
+    if getattr(mav.mav, "WIRE_PROTOCOL_VERSION", "2.0") != "2.0":
+        mav.close()
+        raise LinkError(f"{url}: pymavlink opened a MAVLink 1 link; MAVLink 2 is required")
+    if signing_key is not None:
+        mav.setup_signing(signing_key.secret, sign_outgoing=True)
+    conn = Connection(
+        url,
+        mav,
+        source_system=source_system,
+        source_component=source_component,
+        signing=signing_key is not None,
+    )
+    conn.start_heartbeats()
+    return conn
+
+
+def connect(
+    url: str,
+    *,
+    baud: int = 57600,
+    source_system: int = 255,
+    source_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
+    signing_key: SigningKey | None = None,
+    heartbeat_timeout_s: float = 10.0,
+) -> VehicleLink:
+    """Connect to the vehicle at ``url`` and wait for its autopilot's HEARTBEAT.
+
+    Args:
+        url: pymavlink connection string or serial device path.
+        baud: serial speed (ignored for UDP/TCP).
+        source_system, source_component: our MAVLink address (255 / MAV_COMP_ID_MISSIONPLANNER).
+        signing_key: MAVLink 2 signing key (see :mod:`mavplan.link.signing`), or None.
+        heartbeat_timeout_s: how long to wait for the vehicle, seconds.
+
+    Returns:
+        A :class:`~mavplan.link.client.VehicleLink` (use it as a context manager).
+
+    Raises:
+        InputError: a malformed URL.
+        LinkError: the port cannot be opened, or no autopilot HEARTBEAT in time.
+    """
+    from mavplan.link.client import VehicleLink
+
+    conn = open_connection(
+        url,
+        baud=baud,
+        source_system=source_system,
+        source_component=source_component,
+        signing_key=signing_key,
+    )
+    try:
+        conn.wait_for_vehicle(heartbeat_timeout_s)
+    except BaseException:
+        conn.close()
+        raise
+    return VehicleLink(conn)
+
+
+__all__ = ["Connection", "VehicleInfo", "check_url", "connect", "flight_state", "open_connection"]

@@ -1,0 +1,845 @@
+"""The ground-station side of the MAVLink mission protocol, as pure state machines.
+
+Nothing here opens a socket or sleeps. A transfer is given a ``send(msg)`` callable (it
+receives ready-to-send pymavlink ``MAVLink_*_message`` objects) and a ``now()`` clock in
+seconds; it is driven by :meth:`handle` (every message received from the link) and
+:meth:`tick` (call it often; it fires the time-outs). When :attr:`done` is true,
+:attr:`result` says what happened and what the vehicle now holds. The model is MAVSDK's
+``MavlinkMissionTransferClient`` (an explicit ``Step``, ``retries = 5``, a fake clock in
+tests) and the protocol page https://mavlink.io/en/services/mission.html:
+
+* upload: ``MISSION_COUNT`` -> (``MISSION_REQUEST_INT`` | legacy ``MISSION_REQUEST``) ->
+  ``MISSION_ITEM_INT`` ... -> ``MISSION_ACK`` from the vehicle;
+* download: ``MISSION_REQUEST_LIST`` -> ``MISSION_COUNT`` -> ``MISSION_REQUEST_INT`` per
+  item -> ``MISSION_ITEM_INT`` ... -> our ``MISSION_ACK`` (accepted);
+* clear: ``MISSION_CLEAR_ALL`` -> ``MISSION_ACK``; set current: ``MISSION_SET_CURRENT`` ->
+  ``MISSION_CURRENT`` with the requested seq.
+
+Time-outs follow the protocol's recommendation ("Timeout (default): 1500 ms; Timeout
+(mission items): 250 ms; Retries (max): 5"). In an upload the *vehicle* re-requests lost
+items, so while waiting for its next request we use the handshake time-out and, when it
+expires, re-send the item we last sent (an out-of-sequence item is dropped by the vehicle,
+so the re-send is harmless). In a download *we* re-request, after the item time-out.
+
+Dialects: ArduPilot answers an item that is not the one it asked for with
+``MISSION_ACK(MAV_MISSION_INVALID_SEQUENCE)`` but keeps its upload open and re-requests the
+expected item once a second (``MissionItemProtocol::handle_mission_item`` and ``update()``),
+so on ArduPilot that NACK is not fatal; on PX4 (and others) every NACK ends the transfer.
+A failed PX4 upload leaves the old mission in place (PX4 swaps missions atomically); a
+failed ArduPilot upload leaves a mix of the old and the new one (it truncates on
+``MISSION_COUNT`` and overwrites item by item).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.errors import InputError
+from mavplan.mission.items import MissionItem
+
+log = logging.getLogger(__name__)
+
+Send = Callable[[object], None]
+Clock = Callable[[], float]
+Progress = Callable[[int, int], None]
+
+_ARDUPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+
+#: Commands that belong in a geofence / rally "mission" (MAV_CMD_NAV_FENCE_*, NAV_RALLY_POINT).
+_FENCE_COMMANDS = frozenset(range(5000, 5005))
+_RALLY_COMMANDS = frozenset({5100})
+#: MAV_FRAME numbers a mission item may carry (file numbering; MissionItem normalises _INT).
+_KNOWN_FRAMES = frozenset(
+    {
+        mavlink.MAV_FRAME_GLOBAL,
+        mavlink.MAV_FRAME_MISSION,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+    }
+)
+_INT32_MIN, _INT32_MAX = -(2**31), 2**31 - 1
+
+
+class MissionType(enum.IntEnum):
+    """``MAV_MISSION_TYPE``: the three plans a vehicle stores separately."""
+
+    MISSION = mavlink.MAV_MISSION_TYPE_MISSION
+    FENCE = mavlink.MAV_MISSION_TYPE_FENCE
+    RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+
+
+@dataclass(frozen=True)
+class Timeouts:
+    """How long to wait before re-sending, and how many times.
+
+    Attributes:
+        handshake_s: wait for the answer to COUNT / REQUEST_LIST / CLEAR_ALL / SET_CURRENT,
+            and (upload) for the vehicle's next request (protocol default 1.5 s).
+        item_s: wait for a requested item during a download (protocol default 0.25 s).
+        retries: re-sends after the first send before giving up (protocol max 5).
+    """
+
+    handshake_s: float = 1.5
+    item_s: float = 0.25
+    retries: int = 5
+
+    def __post_init__(self) -> None:
+        if not (self.handshake_s > 0 and self.item_s > 0):
+            raise ValueError(
+                f"time-outs must be positive, not handshake_s={self.handshake_s}, item_s={self.item_s}"
+            )
+        if self.retries < 0:
+            raise ValueError(f"retries must be >= 0, not {self.retries}")
+
+    @classmethod
+    def slow_link(cls) -> Timeouts:
+        """A preset for telemetry radios (SiK at 57600 baud, long range): patient, persistent."""
+        return cls(handshake_s=5.0, item_s=1.5, retries=10)
+
+
+DEFAULT_TIMEOUTS = Timeouts()
+SLOW_LINK_TIMEOUTS = Timeouts.slow_link()
+
+
+class Step(enum.Enum):
+    """Where a transfer is (MAVSDK's ``Step``)."""
+
+    NOT_STARTED = "not started"
+    SEND_COUNT = "sent MISSION_COUNT, waiting for the first request"
+    SEND_ITEMS = "answering item requests"
+    REQUEST_LIST = "sent MISSION_REQUEST_LIST, waiting for MISSION_COUNT"
+    REQUEST_ITEMS = "requesting items"
+    WAIT_ACK = "sent the request, waiting for MISSION_ACK"
+    WAIT_CURRENT = "sent MISSION_SET_CURRENT, waiting for MISSION_CURRENT"
+    DONE = "done"
+
+
+class Outcome(enum.Enum):
+    """How a transfer ended."""
+
+    SUCCESS = "success"
+    REJECTED = "rejected by the vehicle"
+    TIMEOUT = "timed out after retries"
+    CANCELLED = "cancelled"
+    PROTOCOL_ERROR = "protocol error"
+
+
+class VehicleHolds(enum.Enum):
+    """What the vehicle stores after the transfer, as far as the protocol tells."""
+
+    NEW = "the new items"
+    OLD = "its previous items, unchanged"
+    PARTIAL = "a mix of its previous items and part of the new ones"
+    EMPTY = "no items"
+    UNKNOWN = "unknown (check with a download)"
+
+
+def result_name(result: int) -> str:
+    """The ``MAV_MISSION_RESULT`` name of ``result`` (``MAV_MISSION_NO_SPACE`` for 4).
+
+    >>> result_name(4)
+    'MAV_MISSION_NO_SPACE'
+    >>> result_name(200)
+    'MAV_MISSION_RESULT 200 (unknown)'
+    """
+    entry = mavlink.enums["MAV_MISSION_RESULT"].get(result)
+    if entry is None or entry.name.endswith("ENUM_END"):
+        return f"MAV_MISSION_RESULT {result} (unknown)"
+    return entry.name
+
+
+@dataclass(frozen=True)
+class TransferResult:
+    """What a finished transfer did.
+
+    Attributes:
+        operation: ``upload``, ``download``, ``clear`` or ``set_current``.
+        outcome: how it ended.
+        mission_type: the ``MAV_MISSION_TYPE``.
+        message: one sentence saying what happened (no key material, ever).
+        vehicle_holds: what the vehicle now stores.
+        ack_result: the ``MAV_MISSION_RESULT`` of the ending MISSION_ACK, if one ended it.
+        ack_name: its name (``MAV_MISSION_NO_SPACE``...).
+        done: items transferred (distinct items answered / received).
+        total: items in the transfer (the count).
+        resends: messages sent again after a time-out or a duplicate request.
+        items: the downloaded items (download only), seq = index.
+        elapsed_s: time from start to the end, on the injected clock.
+    """
+
+    operation: str
+    outcome: Outcome
+    mission_type: int
+    message: str
+    vehicle_holds: VehicleHolds
+    ack_result: int | None = None
+    ack_name: str | None = None
+    done: int = 0
+    total: int = 0
+    resends: int = 0
+    items: tuple[MissionItem, ...] = ()
+    elapsed_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome is Outcome.SUCCESS
+
+
+def item_to_message(
+    item: MissionItem,
+    seq: int,
+    *,
+    target_system: int,
+    target_component: int,
+    mission_type: int,
+    current: bool = False,
+) -> mavlink.MAVLink_mission_item_int_message:
+    """``item`` as the ``MISSION_ITEM_INT`` that carries it (``_INT`` frame, lat/lon in 1e-7 deg)."""
+    return mavlink.MAVLink_mission_item_int_message(
+        target_system,
+        target_component,
+        seq,
+        item.link_frame,
+        item.command,
+        1 if current else 0,
+        1 if item.autocontinue else 0,
+        *item.params,
+        item.lat_e7,
+        item.lon_e7,
+        item.alt_m,
+        mission_type,
+    )
+
+
+def item_from_message(msg) -> MissionItem:
+    """A ``MISSION_ITEM_INT`` (or legacy float ``MISSION_ITEM``) as a :class:`MissionItem`."""
+    if msg.get_type() == "MISSION_ITEM":
+        frame = msg.frame
+        global_frame = frame in (
+            mavlink.MAV_FRAME_GLOBAL,
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        )
+        x = int(round(msg.x * 1e7)) if global_frame else int(msg.x)
+        y = int(round(msg.y * 1e7)) if global_frame else int(msg.y)
+    else:
+        x, y = msg.x, msg.y
+    return MissionItem(
+        command=msg.command,
+        frame=msg.frame,
+        params=(msg.param1, msg.param2, msg.param3, msg.param4),
+        lat_e7=x,
+        lon_e7=y,
+        alt_m=msg.z,
+        autocontinue=bool(msg.autocontinue),
+    )
+
+
+def validate_items(items: Sequence[MissionItem], mission_type: int) -> None:
+    """Check the items before anything is sent; seq is the index, so they are contiguous.
+
+    Args:
+        items: the link items, seq 0 first (ArduPilot's home included).
+        mission_type: the ``MAV_MISSION_TYPE`` they will travel as.
+
+    Raises:
+        InputError: naming the first bad item (``seq 3``) and what is wrong with it: more
+            items than MISSION_COUNT can carry, a command of another mission type, an
+            unknown frame, a latitude/longitude out of range, a non-finite altitude.
+    """
+    try:
+        mtype = MissionType(mission_type)
+    except ValueError:
+        raise InputError(
+            "mission", "mission_type", f"unknown MAV_MISSION_TYPE {mission_type}"
+        ) from None
+    if len(items) > 0xFFFF:
+        raise InputError("mission", "", f"{len(items)} items; MISSION_COUNT carries at most 65535")
+    for seq, item in enumerate(items):
+        where = f"seq {seq}"
+        if not isinstance(item, MissionItem):
+            raise InputError("mission", where, f"expected a MissionItem, not {type(item).__name__}")
+        cmd = item.command
+        if mtype is MissionType.FENCE and cmd not in _FENCE_COMMANDS:
+            raise InputError("mission", where, f"command {cmd} is not a geofence item (5000-5004)")
+        if mtype is MissionType.RALLY and cmd not in _RALLY_COMMANDS:
+            raise InputError("mission", where, f"command {cmd} is not a rally point (5100)")
+        if mtype is MissionType.MISSION and (cmd in _FENCE_COMMANDS or cmd in _RALLY_COMMANDS):
+            raise InputError(
+                "mission", where, f"command {cmd} is a fence/rally item in a flight mission"
+            )
+        if not 0 <= cmd <= 0xFFFF:
+            raise InputError("mission", where, f"command {cmd} does not fit MAV_CMD (uint16)")
+        if item.frame not in _KNOWN_FRAMES:
+            raise InputError("mission", where, f"frame {item.frame} is not a mission frame")
+        for name, value in (("lat_e7", item.lat_e7), ("lon_e7", item.lon_e7)):
+            if not _INT32_MIN <= value <= _INT32_MAX:
+                raise InputError("mission", where, f"{name}={value} does not fit int32")
+        if item.is_global:
+            if abs(item.lat_e7) > 900_000_000:
+                raise InputError(
+                    "mission", where, f"latitude {item.lat_deg} deg is outside [-90, 90]"
+                )
+            if abs(item.lon_e7) > 1_800_000_000:
+                raise InputError(
+                    "mission", where, f"longitude {item.lon_deg} deg is outside [-180, 180]"
+                )
+        if not math.isfinite(item.alt_m):
+            raise InputError("mission", where, f"altitude {item.alt_m} m is not finite")
+
+
+@dataclass
+class _Addressing:
+    """Who we talk to and who we are (to drop traffic meant for others)."""
+
+    target_system: int
+    target_component: int
+    own_system: int = 255
+    own_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER
+
+
+class _Transfer:
+    """What every transfer shares: addressing, clock, retry counting, the result."""
+
+    operation = "transfer"
+
+    def __init__(
+        self,
+        *,
+        target_system: int,
+        target_component: int,
+        send: Send,
+        now: Clock,
+        mission_type: int = MissionType.MISSION,
+        timeouts: Timeouts = DEFAULT_TIMEOUTS,
+        own_system: int = 255,
+        own_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
+        autopilot: int = mavlink.MAV_AUTOPILOT_PX4,
+    ) -> None:
+        self.addr = _Addressing(target_system, target_component, own_system, own_component)
+        self._send = send
+        self._now = now
+        self.mission_type = int(MissionType(mission_type))
+        self.timeouts = timeouts
+        self.autopilot = autopilot
+        self.step = Step.NOT_STARTED
+        self.result: TransferResult | None = None
+        self._deadline = math.inf
+        self._retries_done = 0  # consecutive time-outs on the current step
+        self._resends = 0
+        self._started_at = 0.0
+
+    # -- driving ---------------------------------------------------------------------------
+    @property
+    def done(self) -> bool:
+        return self.result is not None
+
+    def start(self) -> None:
+        """Send the opening message and start the clock."""
+        if self.step is not Step.NOT_STARTED:
+            raise RuntimeError(f"{self.operation} already started ({self.step.value})")
+        self._started_at = self._now()
+        self._begin()
+
+    def handle(self, msg) -> None:
+        """Feed one received message; anything not for this transfer is ignored."""
+        if self.done or self.step is Step.NOT_STARTED or msg is None:
+            return
+        if not self._from_target(msg):
+            return
+        self._on_message(msg)
+
+    def tick(self) -> None:
+        """Fire the time-out if it expired: re-send, or end with TIMEOUT after the retries."""
+        if self.done or self.step is Step.NOT_STARTED:
+            return
+        if self._now() < self._deadline:
+            return
+        if self._retries_done >= self.timeouts.retries:
+            self._finish(Outcome.TIMEOUT, self._timeout_message(), self._holds_after_failure())
+            return
+        self._retries_done += 1
+        self._resends += 1
+        log.debug(
+            "%s: time-out in %s, re-send %d", self.operation, self.step.name, self._retries_done
+        )
+        self._on_timeout()
+
+    def cancel(self) -> None:
+        """Stop now: tell the vehicle with ``MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED)``."""
+        if self.done:
+            return
+        if self.step is not Step.NOT_STARTED:
+            self._send_msg(
+                mavlink.MAVLink_mission_ack_message(
+                    self.addr.target_system,
+                    self.addr.target_component,
+                    mavlink.MAV_MISSION_OPERATION_CANCELLED,
+                    self.mission_type,
+                )
+            )
+        self._finish(
+            Outcome.CANCELLED,
+            f"{self.operation} cancelled by the user ({self.step.value})",
+            self._holds_after_failure(),
+        )
+
+    @property
+    def seconds_to_deadline(self) -> float:
+        """How long until :meth:`tick` has something to do (inf when idle/done)."""
+        if self.done:
+            return math.inf
+        return max(0.0, self._deadline - self._now())
+
+    # -- for subclasses ----------------------------------------------------------------------
+    def _begin(self) -> None:
+        raise NotImplementedError
+
+    def _on_message(self, msg) -> None:
+        raise NotImplementedError
+
+    def _on_timeout(self) -> None:
+        raise NotImplementedError
+
+    def _timeout_message(self) -> str:
+        waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
+        return (
+            f"{self.operation}: no answer from system {self.addr.target_system} while "
+            f"{self.step.value}, after {self.timeouts.retries} re-sends (~{waited_s:.1f} s)"
+        )
+
+    def _holds_after_failure(self) -> VehicleHolds:
+        return VehicleHolds.OLD
+
+    def _send_msg(self, msg) -> None:
+        self._send(msg)
+
+    def _arm(self, timeout_s: float, *, reset_retries: bool) -> None:
+        if reset_retries:
+            self._retries_done = 0
+        self._deadline = self._now() + timeout_s
+
+    def _finish(
+        self,
+        outcome: Outcome,
+        message: str,
+        holds: VehicleHolds,
+        *,
+        ack: int | None = None,
+        done: int = 0,
+        total: int = 0,
+        items: tuple[MissionItem, ...] = (),
+    ) -> None:
+        self.step = Step.DONE
+        self._deadline = math.inf
+        self.result = TransferResult(
+            operation=self.operation,
+            outcome=outcome,
+            mission_type=self.mission_type,
+            message=message,
+            vehicle_holds=holds,
+            ack_result=ack,
+            ack_name=None if ack is None else result_name(ack),
+            done=done,
+            total=total,
+            resends=self._resends,
+            items=items,
+            elapsed_s=self._now() - self._started_at,
+        )
+
+    def _from_target(self, msg) -> bool:
+        """True for a message from our vehicle that is addressed to us (or broadcast)."""
+        try:
+            if msg.get_srcSystem() != self.addr.target_system:
+                return False
+            if msg.get_srcComponent() != self.addr.target_component:
+                return False
+        except AttributeError:
+            return False
+        tsys = getattr(msg, "target_system", 0)
+        tcomp = getattr(msg, "target_component", 0)
+        if tsys not in (0, self.addr.own_system):
+            return False
+        return tcomp in (0, self.addr.own_component)
+
+    def _type_matches(self, msg) -> bool:
+        return getattr(msg, "mission_type", 0) == self.mission_type
+
+    def _ack_is_nonfatal(self, result: int) -> bool:
+        # ArduPilot: an out-of-order item gets INVALID_SEQUENCE but the upload stays open and
+        # the vehicle re-requests (MissionItemProtocol::handle_mission_item / update()).
+        return self.autopilot == _ARDUPILOT and result == mavlink.MAV_MISSION_INVALID_SEQUENCE
+
+
+class UploadTransfer(_Transfer):
+    """Upload items: COUNT, answer each request with MISSION_ITEM_INT, end on the vehicle's ACK.
+
+    Args:
+        items: the link items (``Mission.link_items()``), seq = index. Validated on creation.
+        target_system, target_component: the vehicle (HEARTBEAT's sysid/compid).
+        send: called with each message to transmit.
+        now: monotonic clock in seconds.
+        mission_type: ``MissionType``.
+        timeouts: see :class:`Timeouts`.
+        autopilot: ``MAV_AUTOPILOT`` of the vehicle (ArduPilot tolerates INVALID_SEQUENCE;
+            what a failed upload leaves behind differs).
+        progress: called with (items answered, total) whenever a new item goes out.
+
+    Raises:
+        InputError: the items fail :func:`validate_items`.
+    """
+
+    operation = "upload"
+
+    def __init__(
+        self, items: Sequence[MissionItem], *, progress: Progress | None = None, **kwargs
+    ) -> None:
+        super().__init__(**kwargs)
+        validate_items(items, self.mission_type)
+        self.items = tuple(items)
+        self._progress = progress
+        self._highest_sent = -1  # highest seq answered so far
+        self._last_seq = -1  # seq of the last item sent (for the re-send on time-out)
+        self._requests_seen = False
+
+    @property
+    def count(self) -> int:
+        return len(self.items)
+
+    def _begin(self) -> None:
+        self.step = Step.SEND_COUNT
+        self._send_count()
+        self._arm(self.timeouts.handshake_s, reset_retries=True)
+        if self._progress:
+            self._progress(0, self.count)
+
+    def _send_count(self) -> None:
+        self._send_msg(
+            mavlink.MAVLink_mission_count_message(
+                self.addr.target_system, self.addr.target_component, self.count, self.mission_type
+            )
+        )
+
+    def _send_item(self, seq: int) -> None:
+        self._send_msg(
+            item_to_message(
+                self.items[seq],
+                seq,
+                target_system=self.addr.target_system,
+                target_component=self.addr.target_component,
+                mission_type=self.mission_type,
+                current=(seq == 0),
+            )
+        )
+        self._last_seq = seq
+
+    def _on_message(self, msg) -> None:
+        mtype = msg.get_type()
+        if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+            if self._type_matches(msg):
+                self._on_request(msg.seq)
+        elif mtype == "MISSION_ACK" and self._type_matches(msg):
+            self._on_ack(msg.type)
+
+    def _on_request(self, seq: int) -> None:
+        if seq >= self.count:
+            log.debug("upload: ignoring request for seq %d of %d", seq, self.count)
+            return
+        self.step = Step.SEND_ITEMS
+        self._requests_seen = True
+        new_item = seq > self._highest_sent
+        if not new_item:
+            # A duplicate or backwards request: the vehicle lost our item. Answer again.
+            self._resends += 1
+        self._send_item(seq)
+        self._highest_sent = max(self._highest_sent, seq)
+        # Any request is a sign of life: the retry count restarts (the vehicle drives it).
+        self._arm(self.timeouts.handshake_s, reset_retries=True)
+        if new_item and self._progress:
+            self._progress(self._highest_sent + 1, self.count)
+
+    def _on_ack(self, result: int) -> None:
+        done = self._highest_sent + 1
+        if result == mavlink.MAV_MISSION_ACCEPTED:
+            if done == self.count:
+                self._finish(
+                    Outcome.SUCCESS,
+                    f"uploaded {self.count} items",
+                    VehicleHolds.NEW,
+                    ack=result,
+                    done=done,
+                    total=self.count,
+                )
+            else:
+                self._finish(
+                    Outcome.PROTOCOL_ERROR,
+                    f"the vehicle accepted the upload after only {done} of {self.count} items",
+                    VehicleHolds.UNKNOWN,
+                    ack=result,
+                    done=done,
+                    total=self.count,
+                )
+            return
+        if self._ack_is_nonfatal(result):
+            log.debug("upload: ArduPilot %s, waiting for its re-request", result_name(result))
+            return
+        holds = self._holds_after_failure()
+        self._finish(
+            Outcome.REJECTED,
+            f"the vehicle refused the upload with {result_name(result)} after {done} of "
+            f"{self.count} items; it now holds {holds.value}",
+            holds,
+            ack=result,
+            done=done,
+            total=self.count,
+        )
+
+    def _on_timeout(self) -> None:
+        if self.step is Step.SEND_COUNT:
+            self._send_count()
+        elif self._last_seq >= 0:
+            self._send_item(self._last_seq)
+        self._arm(self.timeouts.handshake_s, reset_retries=False)
+
+    def _holds_after_failure(self) -> VehicleHolds:
+        all_sent = self._highest_sent + 1 == self.count and self.count > 0
+        if all_sent:
+            # Every item went out; only the final ACK is missing. It may have stored them.
+            return VehicleHolds.UNKNOWN
+        if self.autopilot == _ARDUPILOT:
+            if self._requests_seen:
+                return VehicleHolds.PARTIAL
+            return VehicleHolds.UNKNOWN if self.step is Step.SEND_COUNT else VehicleHolds.OLD
+        return VehicleHolds.OLD
+
+    def _timeout_message(self) -> str:
+        holds = self._holds_after_failure()
+        if self.step is Step.SEND_COUNT:
+            what = f"no MISSION_REQUEST after MISSION_COUNT({self.count})"
+        elif self._highest_sent + 1 == self.count:
+            what = f"sent all {self.count} items but no MISSION_ACK came"
+        else:
+            what = (
+                f"no request after item {self._last_seq} "
+                f"({self._highest_sent + 1} of {self.count} items sent)"
+            )
+        waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
+        return (
+            f"upload timed out: {what}, from system {self.addr.target_system}, after "
+            f"{self.timeouts.retries} re-sends (~{waited_s:.1f} s); the vehicle holds {holds.value}"
+        )
+
+    def _finish(self, outcome, message, holds, **kw) -> None:
+        kw.setdefault("done", self._highest_sent + 1)
+        kw.setdefault("total", self.count)
+        super()._finish(outcome, message, holds, **kw)
+
+
+class DownloadTransfer(_Transfer):
+    """Download items: REQUEST_LIST, COUNT, one MISSION_REQUEST_INT per item, our final ACK.
+
+    Args: as :class:`UploadTransfer` without ``items``; ``progress`` gets (received, count).
+    """
+
+    operation = "download"
+
+    def __init__(self, *, progress: Progress | None = None, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self._progress = progress
+        self._count: int | None = None
+        self._items: list[MissionItem] = []
+
+    def _begin(self) -> None:
+        self.step = Step.REQUEST_LIST
+        self._send_list()
+        self._arm(self.timeouts.handshake_s, reset_retries=True)
+
+    def _send_list(self) -> None:
+        self._send_msg(
+            mavlink.MAVLink_mission_request_list_message(
+                self.addr.target_system, self.addr.target_component, self.mission_type
+            )
+        )
+
+    def _request(self, seq: int) -> None:
+        self._send_msg(
+            mavlink.MAVLink_mission_request_int_message(
+                self.addr.target_system, self.addr.target_component, seq, self.mission_type
+            )
+        )
+
+    def _send_ack(self, result: int) -> None:
+        self._send_msg(
+            mavlink.MAVLink_mission_ack_message(
+                self.addr.target_system, self.addr.target_component, result, self.mission_type
+            )
+        )
+
+    def _on_message(self, msg) -> None:
+        mtype = msg.get_type()
+        if not self._type_matches(msg):
+            return
+        if mtype == "MISSION_COUNT" and self.step is Step.REQUEST_LIST:
+            self._count = msg.count
+            if msg.count == 0:
+                self._send_ack(mavlink.MAV_MISSION_ACCEPTED)
+                self._finish(Outcome.SUCCESS, "the vehicle holds no items", VehicleHolds.OLD)
+                return
+            self.step = Step.REQUEST_ITEMS
+            if self._progress:
+                self._progress(0, self._count)
+            self._request(0)
+            self._arm(self.timeouts.item_s, reset_retries=True)
+        elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.step is Step.REQUEST_ITEMS:
+            if msg.seq != len(self._items):
+                return  # a late duplicate or out of sequence: dropped, re-requested on time-out
+            self._items.append(item_from_message(msg))
+            if self._progress:
+                self._progress(len(self._items), self._count)
+            if len(self._items) == self._count:
+                self._send_ack(mavlink.MAV_MISSION_ACCEPTED)
+                self._finish(Outcome.SUCCESS, f"downloaded {self._count} items", VehicleHolds.OLD)
+                return
+            self._request(len(self._items))
+            self._arm(self.timeouts.item_s, reset_retries=True)
+        elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
+            self._finish(
+                Outcome.REJECTED,
+                f"the vehicle refused the download with {result_name(msg.type)} after "
+                f"{len(self._items)} of {self._count if self._count is not None else '?'} items",
+                VehicleHolds.OLD,
+                ack=msg.type,
+            )
+
+    def _on_timeout(self) -> None:
+        if self.step is Step.REQUEST_LIST:
+            self._send_list()
+            self._arm(self.timeouts.handshake_s, reset_retries=False)
+        else:
+            self._request(len(self._items))
+            self._arm(self.timeouts.item_s, reset_retries=False)
+
+    def _timeout_message(self) -> str:
+        if self.step is Step.REQUEST_LIST:
+            waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
+            what = "no MISSION_COUNT after MISSION_REQUEST_LIST"
+        else:
+            waited_s = self.timeouts.item_s * (self.timeouts.retries + 1)
+            what = f"item {len(self._items)} of {self._count} never came"
+        return (
+            f"download timed out: {what}, from system {self.addr.target_system}, after "
+            f"{self.timeouts.retries} re-requests (~{waited_s:.1f} s)"
+        )
+
+    def _finish(self, outcome, message, holds, **kw) -> None:
+        kw.setdefault("done", len(self._items))
+        kw.setdefault("total", self._count or 0)
+        kw.setdefault("items", tuple(self._items) if outcome is Outcome.SUCCESS else ())
+        super()._finish(outcome, message, holds, **kw)
+
+
+class ClearTransfer(_Transfer):
+    """Clear all items of one mission type: MISSION_CLEAR_ALL -> MISSION_ACK."""
+
+    operation = "clear"
+
+    def _begin(self) -> None:
+        self.step = Step.WAIT_ACK
+        self._send_clear()
+        self._arm(self.timeouts.handshake_s, reset_retries=True)
+
+    def _send_clear(self) -> None:
+        self._send_msg(
+            mavlink.MAVLink_mission_clear_all_message(
+                self.addr.target_system, self.addr.target_component, self.mission_type
+            )
+        )
+
+    def _on_message(self, msg) -> None:
+        if msg.get_type() != "MISSION_ACK" or not self._type_matches(msg):
+            return
+        if msg.type == mavlink.MAV_MISSION_ACCEPTED:
+            self._finish(Outcome.SUCCESS, "cleared", VehicleHolds.EMPTY, ack=msg.type)
+        else:
+            self._finish(
+                Outcome.REJECTED,
+                f"the vehicle refused to clear with {result_name(msg.type)}",
+                VehicleHolds.OLD,
+                ack=msg.type,
+            )
+
+    def _on_timeout(self) -> None:
+        self._send_clear()
+        self._arm(self.timeouts.handshake_s, reset_retries=False)
+
+    def _holds_after_failure(self) -> VehicleHolds:
+        return VehicleHolds.UNKNOWN if self.step is Step.WAIT_ACK else VehicleHolds.OLD
+
+
+class SetCurrentTransfer(_Transfer):
+    """Make ``seq`` the current item: MISSION_SET_CURRENT -> MISSION_CURRENT(seq).
+
+    MISSION_CURRENT is also streamed; one with another seq (sent before the vehicle saw our
+    request) is ignored, and the request is re-sent on time-out.
+    """
+
+    operation = "set_current"
+
+    def __init__(self, seq: int, **kwargs) -> None:
+        super().__init__(**kwargs)
+        if not 0 <= seq <= 0xFFFF:
+            raise InputError("set_current", "seq", f"{seq} is not a mission sequence number")
+        self.seq = seq
+
+    def _begin(self) -> None:
+        self.step = Step.WAIT_CURRENT
+        self._send_set()
+        self._arm(self.timeouts.handshake_s, reset_retries=True)
+
+    def _send_set(self) -> None:
+        self._send_msg(
+            mavlink.MAVLink_mission_set_current_message(
+                self.addr.target_system, self.addr.target_component, self.seq
+            )
+        )
+
+    def _on_message(self, msg) -> None:
+        if msg.get_type() == "MISSION_CURRENT" and msg.seq == self.seq:
+            self._finish(Outcome.SUCCESS, f"current item is {self.seq}", VehicleHolds.OLD)
+
+    def _on_timeout(self) -> None:
+        self._send_set()
+        self._arm(self.timeouts.handshake_s, reset_retries=False)
+
+    def _timeout_message(self) -> str:
+        waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
+        return (
+            f"set_current timed out: system {self.addr.target_system} never reported "
+            f"MISSION_CURRENT {self.seq} (~{waited_s:.1f} s; the seq may be out of range)"
+        )
+
+
+__all__ = [
+    "DEFAULT_TIMEOUTS",
+    "SLOW_LINK_TIMEOUTS",
+    "ClearTransfer",
+    "DownloadTransfer",
+    "MissionType",
+    "Outcome",
+    "SetCurrentTransfer",
+    "Step",
+    "Timeouts",
+    "TransferResult",
+    "UploadTransfer",
+    "VehicleHolds",
+    "item_from_message",
+    "item_to_message",
+    "result_name",
+    "validate_items",
+]
