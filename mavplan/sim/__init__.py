@@ -1,0 +1,22 @@
+"""The simulated vehicle: a PX4 or ArduPilot multirotor's MAVLink mission server, with faults.
+
+``SimVehicle`` is what ``mavplan sim`` runs and what the link tests upload to; ``FaultConfig``
+and ``ScriptedFailure`` choose the faults it injects.
+"""
+
+from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, ScriptedFailure, parse_fault_spec
+from mavplan.sim.protocol import DEFAULT_CAPACITY, MissionServer, ProtocolTimings
+from mavplan.sim.vehicle import DEFAULT_HOME, SimVehicle
+
+__all__ = [
+    "DEFAULT_CAPACITY",
+    "DEFAULT_HOME",
+    "Direction",
+    "FaultConfig",
+    "FaultEvent",
+    "MissionServer",
+    "ProtocolTimings",
+    "ScriptedFailure",
+    "SimVehicle",
+    "parse_fault_spec",
+]

@@ -1,0 +1,618 @@
+"""The vehicle side of the MAVLink mission protocol, as PX4 and ArduPilot implement it.
+
+No sockets here: :class:`MissionServer` takes decoded messages (:meth:`MissionServer.handle`),
+is ticked with the time (:meth:`MissionServer.tick`) and sends through a callable, so the same
+code runs behind any transport. :class:`~mavplan.sim.vehicle.SimVehicle` wires it to a link.
+
+Where the two autopilots differ (both read from their sources):
+
+=============================  ==========================================  ==========================================
+                               PX4 (``MavlinkMissionManager``)             ArduPilot (``MissionItemProtocol``)
+=============================  ==========================================  ==========================================
+home                           not in the mission                          seq 0; read back as the vehicle's own home
+upload                         atomic: the old mission stays until the     overwrites as it goes (``truncate`` at the
+                               last item is stored                         count, then ``replace``/``append``)
+asks for items with            ``MISSION_REQUEST_INT`` (legacy             legacy ``MISSION_REQUEST``
+                               ``MISSION_REQUEST`` after a float item)
+re-request timeout             250 ms, until 5 s without a message         1 s, until 8 s without an item, then
+                                                                           ``MISSION_ACK`` OPERATION_CANCELLED
+item out of sequence           ignored                                     ``MISSION_ACK`` INVALID_SEQUENCE
+``MISSION_COUNT`` mid-upload   re-request item 0 if none received yet,     restart the upload
+                               else ``MISSION_ACK`` ERROR
+download                       must request seq n or n-1, else ERROR       any seq; out of range: INVALID_SEQUENCE
+=============================  ==========================================  ==========================================
+
+Both answer ``MISSION_COUNT`` beyond their capacity with ``MAV_MISSION_NO_SPACE`` and reject
+commands they do not fly (PX4: ``MAV_CMD_NAV_SPLINE_WAYPOINT``) with ``MAV_MISSION_UNSUPPORTED``.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.mission.items import HomePosition, MissionItem
+from mavplan.sim.faults import ScriptedFailure
+from mavplan.sim.storage import (
+    WireItem,
+    ardupilot_alt_m,
+    ardupilot_store,
+    item_to_wire,
+    px4_store,
+)
+
+__all__ = ["MissionServer", "ProtocolTimings", "default_timings", "DEFAULT_CAPACITY"]
+
+log = logging.getLogger(__name__)
+M = mavlink
+S = ScriptedFailure
+MISSION, FENCE, RALLY = (
+    M.MAV_MISSION_TYPE_MISSION,
+    M.MAV_MISSION_TYPE_FENCE,
+    M.MAV_MISSION_TYPE_RALLY,
+)
+MISSION_TYPES = (MISSION, FENCE, RALLY)
+
+#: Items each autopilot holds per mission type unless ``capacity`` says otherwise. PX4: its
+#: dataman sizes (DM_KEY_WAYPOINTS_OFFBOARD_0_MAX 2000, fence 64, safe points 8); ArduPilot's
+#: mission size depends on the board's storage: 700 is of the order of a 16 KiB FRAM board.
+DEFAULT_CAPACITY: dict[str, dict[int, int]] = {
+    "px4": {MISSION: 2000, FENCE: 64, RALLY: 8},
+    "ardupilot": {MISSION: 700, FENCE: 64, RALLY: 8},
+}
+
+
+@dataclass(frozen=True)
+class ProtocolTimings:
+    """The vehicle's own timers.
+
+    Attributes:
+        request_timeout_s: re-send the pending item request after this long without the item.
+        transfer_timeout_s: abandon a transfer after this long without a message from the GCS.
+    """
+
+    request_timeout_s: float
+    transfer_timeout_s: float
+
+    def __post_init__(self) -> None:
+        if not (0 < self.request_timeout_s <= self.transfer_timeout_s):
+            raise ValueError(
+                f"need 0 < request_timeout_s <= transfer_timeout_s, got "
+                f"{self.request_timeout_s!r} and {self.transfer_timeout_s!r}"
+            )
+
+
+def default_timings(autopilot: str) -> ProtocolTimings:
+    """The real autopilot's timers (PX4: MAVLINK_MISSION_RETRY_TIMEOUT_DEFAULT 250 ms and
+    MAVLINK_MISSION_PROTOCOL_TIMEOUT_DEFAULT 5 s; ArduPilot: 1 s re-request, 8 s upload timeout)."""
+    if autopilot == "px4":
+        return ProtocolTimings(0.25, 5.0)
+    return ProtocolTimings(1.0, 8.0)
+
+
+@dataclass
+class _Upload:
+    mission_type: int
+    count: int
+    partner: tuple[int, int]
+    started_s: float
+    last_recv_s: float
+    last_request_s: float
+    next_seq: int = 0
+    current_seq: int = -1  # the item flagged current, if any
+    buffer: list[MissionItem] = field(default_factory=list)
+
+
+@dataclass
+class _Download:
+    mission_type: int
+    count: int
+    partner: tuple[int, int]
+    last_recv_s: float
+    next_seq: int = 0  # PX4's _transfer_seq: the request it expects next
+
+
+class MissionServer:
+    """One vehicle's mission, fence and rally stores and its side of the transfer protocol.
+
+    Args:
+        autopilot: ``px4`` or ``ardupilot``.
+        encoder: a pymavlink v2 ``MAVLink`` instance used only to build messages (``*_encode``).
+        send: called with each message to send (the vehicle packs, faults and writes it).
+        system_id: this vehicle's MAVLink system id (messages for other systems are ignored).
+        component_id: its component id.
+        home: the vehicle's home position (ArduPilot's seq 0 on read-back).
+        capacity: items per mission type; missing types use :data:`DEFAULT_CAPACITY`.
+        timings: re-request and transfer timeouts.
+        script: a scripted failure, or None.
+        error_ack: the ``MAV_MISSION_RESULT`` the scripted error ACKs carry.
+    """
+
+    def __init__(
+        self,
+        autopilot: str,
+        encoder,
+        send: Callable[[object], None],
+        *,
+        system_id: int,
+        component_id: int,
+        home: HomePosition,
+        capacity: dict[int, int] | None = None,
+        timings: ProtocolTimings | None = None,
+        script: ScriptedFailure | None = None,
+        error_ack: int = M.MAV_MISSION_ERROR,
+    ):
+        if autopilot not in DEFAULT_CAPACITY:
+            raise ValueError(f"unknown autopilot {autopilot!r}; expected 'px4' or 'ardupilot'")
+        self.autopilot = autopilot
+        self.is_px4 = autopilot == "px4"
+        self._mav = encoder
+        self._send = send
+        self.system_id = system_id
+        self.component_id = component_id
+        self.home = home
+        self.capacity = {**DEFAULT_CAPACITY[autopilot], **(capacity or {})}
+        self.timings = timings or default_timings(autopilot)
+        self.script = script
+        self.error_ack = error_ack
+        self.lock = threading.RLock()
+        # What each store holds, in link sequence order. ArduPilot's mission keeps a slot at
+        # seq 0 (whatever was uploaded there); reads replace it with the vehicle's home.
+        self._stores: dict[int, list[MissionItem]] = {t: [] for t in MISSION_TYPES}
+        if not self.is_px4:
+            self._stores[MISSION] = [home.as_item()]
+        self.current_seq = 0
+        self._upload: _Upload | None = None
+        self._download: _Download | None = None
+        self._int_mode = True  # PX4 switches to float mode when the GCS speaks MISSION_ITEM
+        self._last_upload: tuple[tuple[int, int], int, int] | None = None  # partner, type, count
+        # QGC-style "first" failures: armed flags, re-armed after each pass.
+        self._first_armed: dict[ScriptedFailure, bool] = {
+            S.READ_LIST_FIRST_NO_RESPONSE: True,
+            S.READ_REQUEST_1_FIRST_NO_RESPONSE: True,
+            S.WRITE_COUNT_FIRST_NO_RESPONSE: True,
+            S.WRITE_REQUEST_1_FIRST_NO_RESPONSE: True,
+        }
+        self.completed_uploads = 0
+
+    # -- public reads -------------------------------------------------------------------------
+
+    def items(self, mission_type: int = MISSION) -> list[MissionItem]:
+        """What the vehicle holds, as a download would return it (ArduPilot: home at seq 0)."""
+        with self.lock:
+            return [self._read_item(mission_type, seq) for seq in range(self._count(mission_type))]
+
+    @property
+    def busy(self) -> bool:
+        """Whether a transfer is in progress."""
+        with self.lock:
+            return self._upload is not None or self._download is not None
+
+    # -- helpers ------------------------------------------------------------------------------
+
+    def _count(self, mission_type: int) -> int:
+        return len(self._stores.get(mission_type, []))
+
+    def _read_item(self, mission_type: int, seq: int) -> MissionItem:
+        if not self.is_px4 and mission_type == MISSION and seq == 0:
+            home = self.home.as_item()
+            return MissionItem(
+                command=home.command,
+                frame=home.frame,
+                params=home.params,
+                lat_e7=home.lat_e7,
+                lon_e7=home.lon_e7,
+                alt_m=ardupilot_alt_m(self.home.alt_amsl_m),
+            )
+        return self._stores[mission_type][seq]
+
+    def _for_us(self, msg) -> bool:
+        target_system = getattr(msg, "target_system", 0)
+        target_component = getattr(msg, "target_component", 0)
+        return target_system in (0, self.system_id) and target_component in (
+            0,
+            self.component_id,
+            M.MAV_COMP_ID_MISSIONPLANNER,
+        )
+
+    def _ack(self, partner: tuple[int, int], result: int, mission_type: int) -> None:
+        self._send(self._mav.mission_ack_encode(partner[0], partner[1], result, mission_type))
+
+    def _statustext(self, severity: int, text: str) -> None:
+        self._send(self._mav.statustext_encode(severity, text.encode("ascii")[:50]))
+
+    def _first_time(self, failure: ScriptedFailure) -> bool:
+        """QGC's alternating "first" failures: True (fail) then False (pass, and re-arm)."""
+        if self._first_armed[failure]:
+            self._first_armed[failure] = False
+            return True
+        self._first_armed[failure] = True
+        return False
+
+    # -- entry points -------------------------------------------------------------------------
+
+    def handle(self, msg, now_s: float) -> None:
+        """Process one message from the GCS at time ``now_s`` (seconds, monotonic)."""
+        kind = msg.get_type()
+        handler = self._HANDLERS.get(kind)
+        if handler is None or not self._for_us(msg):
+            return
+        partner = (msg.get_srcSystem(), msg.get_srcComponent())
+        with self.lock:
+            handler(self, msg, partner, now_s)
+
+    def tick(self, now_s: float) -> None:
+        """Run the vehicle's timers: re-request a missing item, abandon a silent transfer."""
+        with self.lock:
+            up = self._upload
+            if up is not None:
+                if now_s - up.last_recv_s > self.timings.transfer_timeout_s:
+                    self._upload = None
+                    if self.is_px4:
+                        self._statustext(M.MAV_SEVERITY_CRITICAL, "Operation timeout")
+                    else:
+                        self._ack(up.partner, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
+                elif now_s - up.last_request_s > self.timings.request_timeout_s:
+                    self._request_item(up, up.next_seq, now_s)
+            down = self._download
+            if (
+                down is not None
+                and self.is_px4
+                and now_s - down.last_recv_s > self.timings.transfer_timeout_s
+            ):
+                self._download = None
+
+    # -- upload (GCS -> vehicle) ----------------------------------------------------------------
+
+    def _on_count(self, msg, partner, now_s) -> None:
+        mission_type = msg.mission_type
+        count = msg.count
+        if mission_type not in MISSION_TYPES:
+            self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
+            return
+        up = self._upload
+        if self.is_px4:
+            if self._download is not None:
+                self._statustext(M.MAV_SEVERITY_CRITICAL, "WPM: IGN MISSION_COUNT: Busy")
+                self._ack(partner, M.MAV_MISSION_ERROR, mission_type)
+                return
+            if up is not None:
+                if partner != up.partner:
+                    self._ack(partner, M.MAV_MISSION_ERROR, mission_type)
+                    return
+                up.last_recv_s = now_s
+                if up.next_seq == 0:
+                    # "looks like our MISSION_REQUEST was lost, try again"
+                    self._request_item(up, 0, now_s)
+                else:
+                    self._statustext(M.MAV_SEVERITY_CRITICAL, "WPM: REJ. CMD: Busy")
+                    self._ack(partner, M.MAV_MISSION_ERROR, mission_type)
+                return
+        elif up is not None and partner != up.partner:
+            self._ack(partner, M.MAV_MISSION_DENIED, mission_type)
+            return
+        if count > self.capacity[mission_type]:
+            self._upload = None
+            self._statustext(
+                M.MAV_SEVERITY_WARNING, f"Only {self.capacity[mission_type]} items are supported"
+            )
+            self._ack(partner, M.MAV_MISSION_NO_SPACE, mission_type)
+            return
+        if count == 0:
+            self._upload = None
+            self._clear(mission_type)
+            self._ack(partner, M.MAV_MISSION_ACCEPTED, mission_type)
+            return
+        if self.script is S.WRITE_COUNT_NO_RESPONSE:
+            return
+        if self.script is S.WRITE_COUNT_FIRST_NO_RESPONSE and self._first_time(self.script):
+            return
+        self._first_armed[S.WRITE_REQUEST_1_FIRST_NO_RESPONSE] = True
+        self._upload = _Upload(
+            mission_type=mission_type,
+            count=count,
+            partner=partner,
+            started_s=now_s,
+            last_recv_s=now_s,
+            last_request_s=now_s,
+        )
+        if not self.is_px4:
+            # MissionItemProtocol::truncate: ArduPilot drops the tail beyond the new count now.
+            store = self._stores[mission_type]
+            del store[count:]
+        self._request_item(self._upload, 0, now_s)
+
+    def _request_item(self, up: _Upload, seq: int, now_s: float) -> None:
+        """Ask for item ``seq`` (or misbehave as the script says)."""
+        up.last_request_s = now_s
+        script = self.script
+        if script is S.WRITE_REQUEST_1_NO_RESPONSE and seq == 1:
+            return
+        if script is S.WRITE_REQUEST_1_FIRST_NO_RESPONSE and seq == 1 and self._first_armed[script]:
+            self._first_armed[script] = False
+            return
+        wire_seq = seq
+        if (script is S.WRITE_REQUEST_0_WRONG_SEQUENCE and seq == 0) or (
+            script is S.WRITE_REQUEST_1_WRONG_SEQUENCE and seq == 1
+        ):
+            wire_seq = seq + 1
+        if (script is S.WRITE_REQUEST_0_ERROR_ACK and seq == 0) or (
+            script is S.WRITE_REQUEST_1_ERROR_ACK and seq == 1
+        ):
+            self._upload = None
+            self._ack(up.partner, self.error_ack, up.mission_type)
+            return
+        if self.is_px4 and self._int_mode:
+            msg = self._mav.mission_request_int_encode(
+                up.partner[0], up.partner[1], wire_seq, up.mission_type
+            )
+        else:
+            # ArduCopter 4.7 asks with the legacy MISSION_REQUEST (spec section 5).
+            msg = self._mav.mission_request_encode(
+                up.partner[0], up.partner[1], wire_seq, up.mission_type
+            )
+        self._send(msg)
+
+    def _on_item(self, msg, partner, now_s) -> None:
+        item = WireItem.from_message(msg)
+        if self.is_px4:
+            self._int_mode = item.is_int
+        up = self._upload
+        if up is None:
+            if (
+                self.is_px4
+                and self._last_upload is not None
+                and self._last_upload[0] == partner
+                and self._last_upload[1] == item.mission_type
+                and item.seq == self._last_upload[2] - 1
+            ):
+                # The GCS missed our final ACK and re-sent the last item: PX4 acks again.
+                self._ack(partner, M.MAV_MISSION_ACCEPTED, item.mission_type)
+            elif self.is_px4:
+                self._statustext(M.MAV_SEVERITY_CRITICAL, "IGN MISSION_ITEM: No transfer")
+                self._ack(partner, M.MAV_MISSION_ERROR, item.mission_type)
+            # ArduPilot has no link for the protocol when not receiving: silence.
+            return
+        if partner != up.partner:
+            if self.is_px4:
+                self._statustext(M.MAV_SEVERITY_CRITICAL, "REJ. MIS ITEM: partner id mismatch")
+            else:
+                self._ack(partner, M.MAV_MISSION_DENIED, item.mission_type)
+            return
+        if item.mission_type != up.mission_type:
+            self._ack(partner, M.MAV_MISSION_ERROR, item.mission_type)
+            return
+        if item.seq != up.next_seq:
+            if self.is_px4:
+                up.last_recv_s = now_s  # PX4 counts it as traffic, then ignores it
+            else:
+                self._ack(partner, M.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
+            return
+        up.last_recv_s = now_s
+        result, stored = (px4_store if self.is_px4 else ardupilot_store)(item)
+        if result != M.MAV_MISSION_ACCEPTED or stored is None:
+            self._upload = None
+            self._statustext(
+                M.MAV_SEVERITY_CRITICAL, f"Mission item {item.seq} rejected: cmd {item.command}"
+            )
+            self._ack(partner, result, up.mission_type)
+            return
+        if self.is_px4:
+            up.buffer.append(stored)
+        else:
+            store = self._stores[up.mission_type]
+            if item.seq < len(store):
+                store[item.seq] = stored
+            else:
+                store.append(stored)
+        if item.current:
+            up.current_seq = item.seq
+        up.next_seq += 1
+        if up.next_seq >= up.count:
+            self._finish_upload(up, partner)
+            return
+        if self.script is S.WRITE_FINAL_ACK_MISSING_REQUESTS and up.next_seq == 3:
+            # QGC's FailWriteFinalAckMissingRequests: accepted too early. The vehicle now
+            # holds only the first three items.
+            self._commit(up, truncate_to=up.next_seq)
+            self._ack(partner, M.MAV_MISSION_ACCEPTED, up.mission_type)
+            return
+        self._request_item(up, up.next_seq, now_s)
+
+    def _commit(self, up: _Upload, *, truncate_to: int | None = None) -> None:
+        self._upload = None
+        if self.is_px4:
+            self._stores[up.mission_type] = list(up.buffer)
+            if up.mission_type == MISSION:
+                # update_active_mission(..., _transfer_current_seq): the flagged item, else 0.
+                self.current_seq = max(up.current_seq, 0)
+        elif truncate_to is not None:
+            del self._stores[up.mission_type][truncate_to:]
+        self._last_upload = (up.partner, up.mission_type, up.count)
+        self.completed_uploads += 1
+
+    def _finish_upload(self, up: _Upload, partner) -> None:
+        if self.script is S.WRITE_FINAL_ACK_ERROR:
+            # The vehicle failed to commit: PX4 keeps its old mission; ArduPilot has already
+            # overwritten its store item by item.
+            self._upload = None
+            self._ack(partner, M.MAV_MISSION_ERROR, up.mission_type)
+            return
+        self._commit(up)
+        if self.script is S.WRITE_FINAL_ACK_NO_RESPONSE:
+            return
+        self._ack(partner, M.MAV_MISSION_ACCEPTED, up.mission_type)
+
+    # -- download (vehicle -> GCS) --------------------------------------------------------------
+
+    def _on_request_list(self, msg, partner, now_s) -> None:
+        mission_type = msg.mission_type
+        if mission_type not in MISSION_TYPES:
+            self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
+            return
+        self._first_armed[S.READ_REQUEST_1_FIRST_NO_RESPONSE] = True
+        if self.script is S.READ_LIST_NO_RESPONSE:
+            return
+        if self.script is S.READ_LIST_FIRST_NO_RESPONSE and self._first_time(self.script):
+            return
+        if self.script is S.READ_LIST_ERROR_ACK:
+            self._ack(partner, self.error_ack, mission_type)
+            return
+        if self._upload is not None:
+            if self.is_px4:
+                self._statustext(
+                    M.MAV_SEVERITY_INFO, "Mission download request ignored, already active"
+                )
+            else:
+                self._ack(partner, M.MAV_MISSION_DENIED, mission_type)
+            return
+        count = self._count(mission_type)
+        self._download = _Download(mission_type, count, partner, now_s)
+        self._send(self._mav.mission_count_encode(partner[0], partner[1], count, mission_type))
+
+    def _on_request(self, msg, partner, now_s) -> None:
+        as_int = msg.get_type() == "MISSION_REQUEST_INT"
+        mission_type = msg.mission_type
+        seq = msg.seq
+        if self.is_px4:
+            self._int_mode = as_int
+            down = self._download
+            if down is None:
+                return  # "Silently ignore this as some OSDs have buggy mission protocol implementations"
+            if partner != down.partner or mission_type != down.mission_type:
+                return
+            down.last_recv_s = now_s
+            if seq == down.next_seq and seq < down.count:
+                down.next_seq += 1
+            elif seq != down.next_seq - 1:
+                self._download = None
+                self._statustext(M.MAV_SEVERITY_CRITICAL, "WPM: REJ. CMD: Req. WP was unexpected")
+                self._ack(partner, M.MAV_MISSION_ERROR, mission_type)
+                return
+        elif self._upload is not None:
+            self._ack(partner, M.MAV_MISSION_DENIED, mission_type)
+            return
+        script = self.script
+        if (script is S.READ_REQUEST_0_NO_RESPONSE and seq == 0) or (
+            script is S.READ_REQUEST_1_NO_RESPONSE and seq == 1
+        ):
+            return
+        if script is S.READ_REQUEST_1_FIRST_NO_RESPONSE and seq == 1 and self._first_armed[script]:
+            self._first_armed[script] = False
+            return
+        if (script is S.READ_REQUEST_0_WRONG_SEQUENCE and seq == 0) or (
+            script is S.READ_REQUEST_1_WRONG_SEQUENCE and seq == 1
+        ):
+            seq += 1
+        if (script is S.READ_REQUEST_0_ERROR_ACK and seq == 0) or (
+            script is S.READ_REQUEST_1_ERROR_ACK and seq == 1
+        ):
+            self._ack(partner, self.error_ack, mission_type)
+            return
+        count = self._count(mission_type)
+        if seq >= count:
+            if script in (S.READ_REQUEST_0_WRONG_SEQUENCE, S.READ_REQUEST_1_WRONG_SEQUENCE):
+                item = MissionItem(command=0, frame=M.MAV_FRAME_GLOBAL)  # QGC sends a blank item
+            else:
+                result = M.MAV_MISSION_ERROR if self.is_px4 else M.MAV_MISSION_INVALID_SEQUENCE
+                self._ack(partner, result, mission_type)
+                if self.is_px4:
+                    self._download = None
+                return
+        else:
+            item = self._read_item(mission_type, seq)
+        fields = item_to_wire(item, int_frames=self.is_px4 and as_int, int_message=as_int)
+        # ArduPilot never flags its home (seq 0) as the current item.
+        current = int(
+            mission_type == MISSION and seq == self.current_seq and (self.is_px4 or seq > 0)
+        )
+        encode = self._mav.mission_item_int_encode if as_int else self._mav.mission_item_encode
+        self._send(
+            encode(
+                partner[0],
+                partner[1],
+                seq,
+                fields["frame"],
+                item.command,
+                current,
+                fields["autocontinue"],
+                fields["param1"],
+                fields["param2"],
+                fields["param3"],
+                fields["param4"],
+                fields["x"],
+                fields["y"],
+                fields["z"],
+                mission_type,
+            )
+        )
+
+    def _on_ack(self, msg, partner, now_s) -> None:
+        down = self._download
+        if down is not None and partner == down.partner and msg.mission_type == down.mission_type:
+            self._download = None
+
+    # -- clear / set current ----------------------------------------------------------------------
+
+    def _clear(self, mission_type: int) -> None:
+        types = MISSION_TYPES if mission_type == M.MAV_MISSION_TYPE_ALL else (mission_type,)
+        for t in types:
+            self._stores[t] = [self.home.as_item()] if (t == MISSION and not self.is_px4) else []
+            if t == MISSION:
+                self.current_seq = 0
+
+    def _on_clear_all(self, msg, partner, now_s) -> None:
+        mission_type = msg.mission_type
+        if mission_type not in (*MISSION_TYPES, M.MAV_MISSION_TYPE_ALL):
+            self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
+            return
+        if self._upload is not None or (self.is_px4 and self._download is not None):
+            if self.is_px4:
+                self._statustext(M.MAV_SEVERITY_CRITICAL, "WPM: IGN CLEAR CMD: Busy")
+            else:
+                self._ack(partner, M.MAV_MISSION_ERROR, mission_type)
+            return
+        self._clear(mission_type)
+        self._ack(partner, M.MAV_MISSION_ACCEPTED, mission_type)
+
+    def set_current(self, seq: int) -> bool:
+        """Make ``seq`` the current mission item; False when it is not in the mission."""
+        with self.lock:
+            if 0 <= seq < self._count(MISSION) and not (self.is_px4 and self.busy):
+                self.current_seq = seq
+                return True
+            return False
+
+    def _on_set_current(self, msg, partner, now_s) -> None:
+        if not self.set_current(msg.seq):
+            self._statustext(M.MAV_SEVERITY_CRITICAL, "WPM: WP CURR CMD: Not in list")
+        self._send(self.mission_current_message())
+
+    def mission_current_message(self, *, flying: bool = False):
+        """A ``MISSION_CURRENT`` for the mission as it stands."""
+        with self.lock:
+            count = self._count(MISSION)
+            if count == 0 or (not self.is_px4 and count <= 1):
+                state = M.MISSION_STATE_NO_MISSION
+            elif flying:
+                state = M.MISSION_STATE_ACTIVE
+            else:
+                state = M.MISSION_STATE_NOT_STARTED
+            total = count if count > 0 else 0xFFFF
+            return self._mav.mission_current_encode(self.current_seq, total, state, int(flying))
+
+    _HANDLERS: dict[str, Callable] = {
+        "MISSION_COUNT": _on_count,
+        "MISSION_ITEM_INT": _on_item,
+        "MISSION_ITEM": _on_item,
+        "MISSION_REQUEST_LIST": _on_request_list,
+        "MISSION_REQUEST_INT": _on_request,
+        "MISSION_REQUEST": _on_request,
+        "MISSION_ACK": _on_ack,
+        "MISSION_CLEAR_ALL": _on_clear_all,
+        "MISSION_SET_CURRENT": _on_set_current,
+    }

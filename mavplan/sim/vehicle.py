@@ -1,0 +1,457 @@
+"""A simulated multirotor that speaks the MAVLink mission protocol over a real link.
+
+:class:`SimVehicle` listens (or talks) on a pymavlink connection string, sends a 1 Hz
+``HEARTBEAT`` as a PX4 or ArduPilot multirotor would, and runs the vehicle side of the mission,
+fence and rally transfers (:class:`~mavplan.sim.protocol.MissionServer`) with the behaviour of
+the chosen autopilot. Link faults and scripted protocol failures come from a
+:class:`~mavplan.sim.faults.FaultConfig`.
+
+Example (a dry run target for ``mavplan upload --connect udpin:0.0.0.0:14550``)::
+
+    with SimVehicle("udpout:127.0.0.1:14550", autopilot="ardupilot") as vehicle:
+        ...  # upload with any ground station
+        print(vehicle.mission())
+
+Only pymavlink's connection classes are used (for the byte transport behind ``udpin:``,
+``udpout:``, ``tcpin:``, ``tcp:`` and serial paths); parsing, packing and signing use one
+MAVLink 2 instance of the ``common`` dialect owned by the vehicle, so nothing depends on the
+``MAVLINK20`` environment variable.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import threading
+import time
+from collections.abc import Callable
+
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.mission.items import HomePosition, MissionItem
+from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe
+from mavplan.sim.protocol import MISSION, MissionServer, ProtocolTimings, default_timings
+from mavplan.vehicles import autopilot_dialect, frame_profile
+
+__all__ = ["SimVehicle", "DEFAULT_HOME"]
+
+log = logging.getLogger(__name__)
+M = mavlink
+
+#: ArduPilot SITL's default location (CMAC, Canberra), AMSL metres.
+DEFAULT_HOME = HomePosition(lat_e7=-353632610, lon_e7=1491652300, alt_amsl_m=584.09)
+
+# PX4 custom_mode: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h).
+_PX4_AUTO = 4
+_PX4_AUTO_LOITER = 3
+_PX4_AUTO_MISSION = 4
+# ArduCopter flight modes (Copter::Mode::Number).
+_COPTER_STABILIZE = 0
+_COPTER_AUTO = 3
+
+_CAPABILITIES = (
+    M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+)
+
+
+class _NoFile:
+    """The encoder's ``file``: the vehicle packs messages itself and never calls ``send``."""
+
+    def write(self, buf: bytes) -> None:  # pragma: no cover - never used
+        raise RuntimeError("SimVehicle packs and writes messages itself")
+
+
+class SimVehicle:
+    """A simulated PX4 or ArduPilot multirotor's MAVLink mission server.
+
+    Args:
+        url: pymavlink connection string the vehicle uses: ``udpout:HOST:PORT`` (sends to a GCS
+            listening there, as SITL does), ``udpin:HOST:PORT`` (listens; answers whoever
+            spoke last), ``tcpin:HOST:PORT`` (TCP server for a GCS using ``tcp:HOST:PORT``),
+            ``tcp:HOST:PORT``, or a serial / pty device path (with ``baud``).
+        frame: ``quad``, ``hexa`` or ``octo`` (the HEARTBEAT's MAV_TYPE).
+        autopilot: ``px4`` or ``ardupilot`` (protocol behaviour and the HEARTBEAT's autopilot).
+        capacity: most mission items accepted (ArduPilot: counting home at seq 0); None is the
+            autopilot's default (PX4 2000, ArduPilot 700). Fence and rally keep their defaults.
+        faults: link faults and scripted failures, or None for a clean link.
+        seed: seed of every fault decision (same seed, same faults).
+        system_id: MAVLink system id.
+        component_id: MAVLink component id.
+        signing_key: 32-byte MAVLink 2 signing key (bytes, or an object with a ``secret``
+            attribute such as ``mavplan.link.signing.SigningKey``); outgoing messages are signed.
+        require_signing: accept only correctly signed messages (needs ``signing_key``).
+        baud: serial baud rate (serial paths only).
+        home: the vehicle's home position (default: ArduPilot SITL's CMAC field).
+        request_timeout_s: re-request timeout for a missing item (default: the autopilot's,
+            PX4 0.25 s, ArduPilot 1 s).
+        transfer_timeout_s: abandon a transfer after this long without a message (default:
+            PX4 5 s, ArduPilot 8 s).
+        heartbeat_period_s: HEARTBEAT (and MISSION_CURRENT) period.
+        clock: monotonic clock in seconds (injected for tests).
+
+    Raises:
+        KeyError: unknown frame or autopilot (the message lists the choices).
+        ValueError: a signing key that is not 32 bytes, ``require_signing`` without a key,
+            or bad timeouts.
+    """
+
+    def __init__(
+        self,
+        url: str,
+        *,
+        frame: str = "quad",
+        autopilot: str = "px4",
+        capacity: int | None = None,
+        faults: FaultConfig | None = None,
+        seed: int = 0,
+        system_id: int = 1,
+        component_id: int = 1,
+        signing_key: bytes | None = None,
+        require_signing: bool = False,
+        baud: int = 57600,
+        home: HomePosition | None = None,
+        request_timeout_s: float | None = None,
+        transfer_timeout_s: float | None = None,
+        heartbeat_period_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        self.url = url
+        self.frame = frame_profile(frame)
+        self.dialect = autopilot_dialect(autopilot)
+        if signing_key is not None and not isinstance(signing_key, bytes | bytearray):
+            # mavplan.link.signing.SigningKey (duck-typed: sim does not import link).
+            signing_key = getattr(signing_key, "secret", signing_key)
+        if signing_key is not None and len(signing_key) != 32:
+            raise ValueError(f"a MAVLink 2 signing key is 32 bytes, not {len(signing_key)}")
+        if require_signing and signing_key is None:
+            raise ValueError("require_signing needs a signing_key")
+        if capacity is not None and capacity < 0:
+            raise ValueError(f"capacity is a number of items >= 0, not {capacity!r}")
+        defaults = default_timings(self.dialect.name)
+        self.timings = ProtocolTimings(
+            request_timeout_s if request_timeout_s is not None else defaults.request_timeout_s,
+            transfer_timeout_s if transfer_timeout_s is not None else defaults.transfer_timeout_s,
+        )
+        self.faults = faults or FaultConfig()
+        self.seed = seed
+        self.system_id = system_id
+        self.component_id = component_id
+        self.baud = baud
+        self.heartbeat_period_s = heartbeat_period_s
+        self._clock = clock
+        #: Reflected in the HEARTBEAT: base_mode's SAFETY_ARMED flag and system_status.
+        self.armed = False
+        #: Reflected in the HEARTBEAT's mode (PX4 AUTO.MISSION, ArduCopter AUTO) and MISSION_CURRENT.
+        self.flying_mission = False
+
+        self._mav = mavlink.MAVLink(_NoFile(), srcSystem=system_id, srcComponent=component_id)
+        self._mav.robust_parsing = True
+        if signing_key is not None:
+            self._setup_signing(bytes(signing_key), require_signing)
+        self._server = MissionServer(
+            self.dialect.name,
+            self._mav,
+            self._send,
+            system_id=system_id,
+            component_id=component_id,
+            home=home or DEFAULT_HOME,
+            capacity=None if capacity is None else {MISSION: capacity},
+            timings=self.timings,
+            script=self.faults.script,
+            error_ack=self.faults.error_ack,
+        )
+        self._up: FaultPipe = FaultPipe(self.faults, Direction.UP, seed)
+        self._down: FaultPipe = FaultPipe(self.faults, Direction.DOWN, seed)
+        self._conn = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+        self._next_heartbeat_s = 0.0
+        self.messages_received = 0
+        self.rejected_unsigned = 0
+
+    # -- lifecycle ----------------------------------------------------------------------------
+
+    def start(self) -> SimVehicle:
+        """Open the link and run the vehicle in a background thread.
+
+        Returns:
+            self, so that ``vehicle = SimVehicle(...).start()`` works.
+
+        Raises:
+            OSError: the link could not be opened (e.g. the UDP/TCP port is taken).
+            RuntimeError: already started.
+        """
+        if self._thread is not None:
+            raise RuntimeError("SimVehicle already started")
+        self._open()
+        self._stop.clear()
+        self._thread = threading.Thread(
+            target=self._run, name=f"SimVehicle({self.url})", daemon=True
+        )
+        self._thread.start()
+        return self
+
+    def wait_ready(self, timeout_s: float = 5.0) -> bool:
+        """Wait until the vehicle has sent its first HEARTBEAT; False after ``timeout_s``."""
+        return self._ready.wait(timeout_s)
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Stop the thread and close the link (idempotent)."""
+        self._stop.set()
+        thread, self._thread = self._thread, None
+        if thread is not None:
+            thread.join(timeout_s)
+        self._close()
+
+    def run_forever(self) -> None:
+        """Run in the calling thread until KeyboardInterrupt (for ``mavplan sim``)."""
+        self._open()
+        try:
+            self._run()
+        except KeyboardInterrupt:
+            pass
+        finally:
+            self._close()
+
+    def __enter__(self) -> SimVehicle:
+        self.start()
+        if not self.wait_ready():
+            self.stop()
+            raise RuntimeError(f"SimVehicle on {self.url} did not start")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    @property
+    def error(self) -> BaseException | None:
+        """The exception that ended the background thread, if one did."""
+        return self._error
+
+    # -- state --------------------------------------------------------------------------------
+
+    def mission(self, mission_type: int = MISSION) -> list[MissionItem]:
+        """What the vehicle holds for ``mission_type`` (0 mission, 1 fence, 2 rally).
+
+        The items are exactly what a download returns, in sequence order: on ArduPilot item 0
+        is the vehicle's own home and every item shows the autopilot's read-back habits.
+        Thread-safe.
+        """
+        return self._server.items(mission_type)
+
+    @property
+    def home(self) -> HomePosition:
+        """The vehicle's home position."""
+        return self._server.home
+
+    @property
+    def current_seq(self) -> int:
+        """The current mission item (MISSION_SET_CURRENT / MAV_CMD_DO_SET_MISSION_CURRENT)."""
+        return self._server.current_seq
+
+    @property
+    def completed_uploads(self) -> int:
+        """How many uploads the vehicle has stored (the final item received and accepted)."""
+        return self._server.completed_uploads
+
+    @property
+    def busy(self) -> bool:
+        """Whether a mission transfer is in progress."""
+        return self._server.busy
+
+    @property
+    def fault_events(self) -> list[FaultEvent]:
+        """Every link fault injected so far, up then down, in order."""
+        return list(self._up.events) + list(self._down.events)
+
+    # -- link ---------------------------------------------------------------------------------
+
+    def _setup_signing(self, key: bytes, require: bool) -> None:
+        signing = self._mav.signing
+        signing.secret_key = key
+        signing.sign_outgoing = True
+        signing.link_id = 0
+        # 10 us units since 2015-01-01, as the MAVLink signing spec and pymavlink set it.
+        signing.timestamp = int((max(time.time(), 1420070400) - 1420070400) * 100_000)
+        if require:
+            signing.allow_unsigned_callback = self._reject_unsigned
+        else:
+            signing.allow_unsigned_callback = lambda _mav, _msgid: True
+
+    def _reject_unsigned(self, _mav, _msgid: int) -> bool:
+        self.rejected_unsigned += 1
+        return False
+
+    def _open(self) -> None:
+        if self._conn is None:
+            self._conn = mavutil.mavlink_connection(
+                self.url,
+                baud=self.baud,
+                source_system=self.system_id,
+                source_component=self.component_id,
+                input=True,
+            )
+
+    def _close(self) -> None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            with contextlib.suppress(OSError):  # closing an already dead socket
+                conn.close()
+
+    def _send(self, msg) -> None:
+        """Pack ``msg`` (sequence number, signature) and hand it to the downlink fault pipe."""
+        buf = msg.pack(self._mav)
+        self._mav.seq = (self._mav.seq + 1) % 256
+        self._down.push(bytes(buf), msg.get_type(), self._clock())
+
+    # -- the loop -----------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                self._step()
+        except BaseException as exc:  # pragma: no cover - reported through .error
+            self._error = exc
+            log.exception("SimVehicle on %s stopped", self.url)
+            if isinstance(exc, KeyboardInterrupt):
+                raise
+
+    def _step(self) -> None:
+        conn = self._conn
+        now = self._clock()
+        if now >= self._next_heartbeat_s:
+            self._send_heartbeat()
+            self._next_heartbeat_s = now + self.heartbeat_period_s
+            self._ready.set()
+        wait_s = min(0.01, max(0.0, self._next_heartbeat_s - now))
+        release = min(
+            (t for t in (self._up.next_release_s(), self._down.next_release_s()) if t is not None),
+            default=None,
+        )
+        if release is not None:
+            wait_s = min(wait_s, max(0.0, release - now))
+        conn.select(wait_s)
+        while True:
+            data = conn.recv(4096)
+            if not data:
+                break
+            if isinstance(data, str):  # pragma: no cover - old pymavlink returns "" / str
+                data = data.encode("latin-1")
+            msgs = self._mav.parse_buffer(data) or []
+            now = self._clock()
+            for msg in msgs:
+                if msg.get_type() == "BAD_DATA":
+                    continue
+                self._up.push(msg, msg.get_type(), now)
+        now = self._clock()
+        for msg in self._up.pop_due(now):
+            self.messages_received += 1
+            self._handle(msg, now)
+        self._server.tick(now)
+        for buf in self._down.pop_due(self._clock()):
+            conn.write(buf)
+
+    def _handle(self, msg, now: float) -> None:
+        kind = msg.get_type()
+        if kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._on_command(msg)
+        else:
+            self._server.handle(msg, now)
+
+    # -- telemetry and commands ---------------------------------------------------------------
+
+    def _mode(self) -> tuple[int, int]:
+        """(base_mode, custom_mode) as the autopilot reports them."""
+        armed = M.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
+        if self.dialect.name == "px4":
+            sub = _PX4_AUTO_MISSION if self.flying_mission else _PX4_AUTO_LOITER
+            base = (
+                M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                | M.MAV_MODE_FLAG_AUTO_ENABLED
+                | M.MAV_MODE_FLAG_GUIDED_ENABLED
+                | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+            )
+            return base | armed, (_PX4_AUTO << 16) | (sub << 24)
+        base = (
+            M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | M.MAV_MODE_FLAG_STABILIZE_ENABLED
+            | M.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        )
+        if self.flying_mission:
+            return base | M.MAV_MODE_FLAG_GUIDED_ENABLED | armed, _COPTER_AUTO
+        return base | armed, _COPTER_STABILIZE
+
+    def _send_heartbeat(self) -> None:
+        base_mode, custom_mode = self._mode()
+        status = M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+        self._send(
+            self._mav.heartbeat_encode(
+                self.frame.mav_type, self.dialect.mav_autopilot, base_mode, custom_mode, status, 3
+            )
+        )
+        self._send(self._server.mission_current_message(flying=self.flying_mission))
+
+    def _home_position_message(self):
+        home = self.home
+        return self._mav.home_position_encode(
+            home.lat_e7,
+            home.lon_e7,
+            int(round(home.alt_amsl_m * 1000)),
+            0.0,
+            0.0,
+            0.0,
+            [1.0, 0.0, 0.0, 0.0],
+            0.0,
+            0.0,
+            0.0,
+        )
+
+    def _autopilot_version_message(self):
+        return self._mav.autopilot_version_encode(
+            _CAPABILITIES, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, self.system_id
+        )
+
+    def _on_command(self, msg) -> None:
+        if msg.target_system not in (0, self.system_id) or msg.target_component not in (
+            0,
+            self.component_id,
+        ):
+            return
+        partner = (msg.get_srcSystem(), msg.get_srcComponent())
+        command = msg.command
+        result = M.MAV_RESULT_ACCEPTED
+        follow_up = None
+        if command == M.MAV_CMD_REQUEST_MESSAGE:
+            wanted = int(msg.param1)
+            if wanted == M.MAVLINK_MSG_ID_HOME_POSITION:
+                follow_up = self._home_position_message()
+            elif wanted == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+                follow_up = self._autopilot_version_message()
+            elif wanted == M.MAVLINK_MSG_ID_MISSION_CURRENT:
+                follow_up = self._server.mission_current_message(flying=self.flying_mission)
+            else:
+                result = M.MAV_RESULT_UNSUPPORTED
+        elif command == M.MAV_CMD_GET_HOME_POSITION:
+            follow_up = self._home_position_message()
+        elif command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+            follow_up = self._autopilot_version_message()
+        elif command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
+            if self._server.set_current(int(msg.param1)):
+                follow_up = self._server.mission_current_message(flying=self.flying_mission)
+            else:
+                result = M.MAV_RESULT_DENIED
+        elif command == M.MAV_CMD_COMPONENT_ARM_DISARM:
+            self.armed = msg.param1 >= 0.5
+        else:
+            result = M.MAV_RESULT_UNSUPPORTED
+        self._send(self._mav.command_ack_encode(command, result, 0, 0, partner[0], partner[1]))
+        if follow_up is not None:
+            self._send(follow_up)
