@@ -169,11 +169,12 @@ def _link_options(args) -> dict:
     )
 
 
-def _describe_items(mission) -> list[dict]:
+def _describe_items(items) -> list[dict]:
+    """Link items (seq order) as rows a person or a script can read."""
     from pymavlink.dialects.v20 import common as mavlink
 
     rows = []
-    for seq, item in enumerate(mission.link_items()):
+    for seq, item in enumerate(items):
         name = (
             mavlink.enums["MAV_CMD"][item.command].name
             if item.command in mavlink.enums["MAV_CMD"]
@@ -193,22 +194,46 @@ def _describe_items(mission) -> list[dict]:
     return rows
 
 
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def _start_embedded_sim(mission):
+    """A simulated vehicle of the mission's frame and autopilot, in-process on loopback UDP.
+
+    It talks to ``udpin:127.0.0.1:PORT`` on a free port, as a SITL talks to a ground station,
+    and its home is the mission's planned home.
+    """
+    from mavplan.sim import SimVehicle
+    from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
+
+    frame = FRAME_OF_MAV_TYPE.get(mission.vehicle_type)
+    autopilot = AUTOPILOT_OF_NUMBER.get(mission.autopilot)
+    if frame is None or autopilot is None:
+        raise InputError(
+            "--sim",
+            "",
+            "the file does not say which frame and autopilot it is for: give --frame and --autopilot",
+        )
+    port = _free_udp_port()
+    sim = SimVehicle(
+        f"udpout:127.0.0.1:{port}", frame=frame.name, autopilot=autopilot.name, home=mission.home
+    )
+    sim.start()
+    log.info("simulated %s %s started on udp 127.0.0.1:%d", autopilot.name, frame.name, port)
+    return sim, f"udpin:127.0.0.1:{port}"
+
+
 def cmd_upload(args: argparse.Namespace) -> dict:
     from mavplan.link import connect
 
     mission = _mission_from_file(args)
     if args.sim:
-        from mavplan.sim import SimVehicle
-        from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
-
-        frame = FRAME_OF_MAV_TYPE[mission.vehicle_type].name
-        autopilot = AUTOPILOT_OF_NUMBER[mission.autopilot].name
-        url = args.connect or "udpin:127.0.0.1:14550"
-        port = url.rsplit(":", 1)[-1]
-        sim = SimVehicle(f"udpout:127.0.0.1:{port}", frame=frame, autopilot=autopilot)
-        log.info("simulated %s %s vehicle started on udp 127.0.0.1:%s", autopilot, frame, port)
-        sim.start()
-        link_url = f"udpin:127.0.0.1:{port}"
+        sim, link_url = _start_embedded_sim(mission)
     else:
         if not args.connect:
             raise InputError("--connect", "", "a connection string is required (or --sim)")
@@ -222,19 +247,19 @@ def cmd_upload(args: argparse.Namespace) -> dict:
                 force=args.force,
                 progress=_progress_printer(not args.json, "upload"),
             )
-            held = link.download() if not args.no_verify or args.sim else None
         finally:
             link.close()
     finally:
         if sim is not None:
             sim.stop()
+    held = list(report.read_back) if report.read_back is not None else None
     summary = {
         "status": "ok",
-        "connect": link_url if not args.sim else "sim",
-        "mission_items": len(mission.link_items()),
-        "verified": not args.no_verify,
-        "vehicle": getattr(report, "vehicle", None),
-        "time_s": round(float(getattr(report, "elapsed_s", 0.0)), 3),
+        "connect": "sim" if args.sim else link_url,
+        "mission_items": report.items,
+        "verified": report.verified,
+        "upload_time_s": round(report.elapsed_s, 3),
+        "resends": report.resends,
     }
     if held is not None:
         summary["vehicle_holds"] = _describe_items(held)
@@ -244,7 +269,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
             + (" and read them back: identical" if not args.no_verify else " (not verified)")
         )
         if held is not None:
-            print(f"the vehicle now holds {len(held.link_items())} items:")
+            print(f"the vehicle now holds {len(held)} items:")
             for row in summary["vehicle_holds"]:
                 print(
                     f"  {row['seq']:4d} {row['command']:22s} {row['lat_deg']:.7f} {row['lon_deg']:.7f} {row['alt_m']:.2f}"
@@ -254,14 +279,17 @@ def cmd_upload(args: argparse.Namespace) -> dict:
 
 def cmd_download(args: argparse.Namespace) -> dict:
     from mavplan.link import connect
-    from mavplan.mission.files import write_mission
+    from mavplan.mission.files import write_mission_file
 
+    output = Path(args.output)
+    if output.suffix.lower() not in (".plan", ".waypoints", ".txt"):
+        raise InputError(str(output), "-o", "the output must be a .plan or .waypoints file")
     link = connect(args.connect, **_link_options(args))
     try:
         mission = link.download(progress=_progress_printer(not args.json, "download"))
     finally:
         link.close()
-    path = write_mission(mission, Path(args.output))
+    path = write_mission_file(mission, output)
     if not args.json:
         print(f"downloaded {len(mission.link_items())} items into {path}")
     return {"status": "ok", "files": [str(path)], "mission_items": len(mission.link_items())}

@@ -31,7 +31,7 @@ from mavplan.link.transfer import (
     UploadTransfer,
 )
 from mavplan.mission.compare import ItemDifference, compare_items
-from mavplan.mission.items import HomePosition, Mission
+from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
 
 if TYPE_CHECKING:
@@ -55,6 +55,8 @@ class UploadReport:
         verified: the read-back matched (False when ``verify=False``).
         verify_s: read-back time, seconds (0 without it).
         transfer: the state machine's result.
+        read_back: the items the vehicle returned on read-back (seq order, ArduPilot's home
+            first), or None without it.
     """
 
     items: int
@@ -64,6 +66,7 @@ class UploadReport:
     verified: bool
     verify_s: float
     transfer: TransferResult
+    read_back: tuple[MissionItem, ...] | None = None
 
 
 def _describe(mav_type: int, autopilot: int) -> str:
@@ -163,7 +166,10 @@ class VehicleLink:
         if force:
             return
         info = self.info
-        if mission.vehicle_type != info.mav_type or mission.autopilot != info.autopilot:
+        # A .waypoints file read without --frame/--autopilot says neither (GENERIC): nothing to check.
+        frame_differs = mission.vehicle_type not in (mavlink.MAV_TYPE_GENERIC, info.mav_type)
+        autopilot_differs = mission.autopilot not in (mavlink.MAV_AUTOPILOT_GENERIC, info.autopilot)
+        if frame_differs or autopilot_differs:
             raise MissionRejectedError(
                 f"the mission is for a {_describe(mission.vehicle_type, mission.autopilot)} "
                 f"but vehicle {info.system_id} reports a {_describe(info.mav_type, info.autopilot)}; "
@@ -206,13 +212,19 @@ class VehicleLink:
             LinkError: no answer after the retries (the message says what the vehicle holds).
         """
         self.check_mission_fits(mission, force=force)
-        items = replace(mission, mission_type=int(mission_type)).link_items()
+        # The items go in the vehicle's dialect whatever the file was made for (a forced or
+        # GENERIC upload): ArduPilot needs home at seq 0, PX4 has none. Sending a PX4 list to
+        # ArduPilot would make the takeoff item its home.
+        items = replace(
+            mission, autopilot=self.info.autopilot, mission_type=int(mission_type)
+        ).link_items()
         machine = UploadTransfer(
             items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
         )
         result = self._run(machine)
         self._raise_for(result)
         verify_s = 0.0
+        read_back = None
         if verify:
             start = self._clock()
             received = self._download_items(mission_type, timeouts, None)
@@ -222,6 +234,7 @@ class VehicleLink:
             )
             if diffs:
                 raise MissionRejectedError(_differences_message(diffs, len(items)))
+            read_back = tuple(received.items)
         return UploadReport(
             items=len(items),
             mission_type=int(mission_type),
@@ -230,6 +243,7 @@ class VehicleLink:
             verified=verify,
             verify_s=verify_s,
             transfer=result,
+            read_back=read_back,
         )
 
     def _download_items(

@@ -38,6 +38,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.errors import InputError
@@ -217,6 +218,19 @@ def item_to_message(
     )
 
 
+def float32_decimal(value: float) -> float:
+    """The shortest decimal that is the same float32: what a float32 field really says.
+
+    Params and altitudes travel as float32, so 584.09 arrives as 584.0900268554688; written
+    to a file that way it reads as noise. The shortest decimal with the same float32 value
+    is what the sender meant (and what QGroundControl writes).
+
+    >>> float32_decimal(584.0900268554688)
+    584.09
+    """
+    return float(str(np.float32(value)))
+
+
 def item_from_message(msg) -> MissionItem:
     """A ``MISSION_ITEM_INT`` (or legacy float ``MISSION_ITEM``) as a :class:`MissionItem`."""
     if msg.get_type() == "MISSION_ITEM":
@@ -233,10 +247,10 @@ def item_from_message(msg) -> MissionItem:
     return MissionItem(
         command=msg.command,
         frame=msg.frame,
-        params=(msg.param1, msg.param2, msg.param3, msg.param4),
+        params=tuple(float32_decimal(p) for p in (msg.param1, msg.param2, msg.param3, msg.param4)),
         lat_e7=x,
         lon_e7=y,
-        alt_m=msg.z,
+        alt_m=float32_decimal(msg.z),
         autocontinue=bool(msg.autocontinue),
     )
 

@@ -96,6 +96,32 @@ def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) 
     return written
 
 
+def write_mission_file(mission: Mission, path: str | os.PathLike) -> Path:
+    """Write one mission file, ``.plan`` or ``.waypoints`` (``.txt``) by its extension, atomically.
+
+    Raises:
+        MissionFileError: the extension is neither.
+        ValueError: the mission cannot be written in that format.
+        OSError: the file cannot be written.
+    """
+    file_path = Path(path)
+    suffix = file_path.suffix.lower()
+    if suffix in PLAN_SUFFIXES:
+        text = format_plan(mission)
+    elif suffix in WAYPOINTS_SUFFIXES:
+        text = format_waypoints(mission)
+    else:
+        raise MissionFileError(
+            str(file_path),
+            "",
+            f"unknown mission file type {file_path.suffix!r}; expected .plan or .waypoints",
+        )
+    if file_path.parent != Path("."):
+        file_path.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(file_path, text)
+    return file_path
+
+
 def read_mission_file(
     path: str | os.PathLike,
     *,
