@@ -6,16 +6,25 @@ Prints, for this machine:
 * a single ``segment_free`` far from everything in a world of ~10 obstacles (the RRT's
   common case), and one that passes close to an obstacle (exact kernels run);
 * batched ``segments_free`` of 1000 random segments against 1000 and 5000 random obstacles;
-* batched ``segments_clearance`` on the same worlds.
+* batched ``segments_clearance`` on the same worlds;
+* the median time per ``multi_rrt`` iteration on the paper scenes 1 and 3 (seeds 1..20,
+  clearance + 0.1 m, start (0, 0, 50), goal (4000, 4000, 4000), 200 m steps).
 """
 
 from __future__ import annotations
 
+import statistics
+import time
 import timeit
+from pathlib import Path
 
 import numpy as np
 
 from mavplan.geometry import Bounds, Box, Cylinder, Prism, Sphere, World
+from mavplan.planning.rrt import multi_rrt
+from mavplan.scenario import load_scenario
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
 
 
 def random_obstacles(rng: np.random.Generator, n: int, size_m: float, extent_m: float) -> list:
@@ -85,5 +94,24 @@ def main() -> None:
         print(f"point_free (single), {n} obstacles: {t * 1e6:8.2f} us")
 
 
+def rrt_iteration_us(mission: str) -> tuple[float, float]:
+    """(median microseconds per multi_rrt iteration, median iterations) over seeds 1..20."""
+    world = load_scenario(MISSIONS / mission).world(extra_clearance_m=0.1)
+    per_iteration, iterations = [], []
+    for seed in range(1, 21):
+        t0 = time.perf_counter()
+        result = multi_rrt(
+            world, (0, 0, 50), (4000, 4000, 4000), np.random.default_rng(seed),
+            step_m=200, max_iterations=20000,
+        )  # fmt: skip
+        elapsed = time.perf_counter() - t0
+        per_iteration.append(elapsed / max(result.iterations, 1) * 1e6)
+        iterations.append(result.iterations)
+    return statistics.median(per_iteration), statistics.median(iterations)
+
+
 if __name__ == "__main__":
     main()
+    for name in ("paper-case-1.yaml", "paper-case-3.yaml"):
+        us, its = rrt_iteration_us(name)
+        print(f"multi_rrt on {name}: {us:8.1f} us per iteration (median {its:.0f} iterations)")

@@ -22,7 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from mavplan.geometry.distance import PieceSet, slab_hits
+from mavplan.geometry.distance import (
+    BLOCKED,
+    SPHERE,
+    UNSURE,
+    PieceSet,
+    scalar_pieces,
+    segment_piece_verdict,
+    slab_hits,
+)
 from mavplan.geometry.index import UniformGrid
 from mavplan.geometry.obstacles import Bounds, Obstacle
 
@@ -35,6 +43,12 @@ _PYTHON_LOOP_PIECES = 48
 _PYTHON_MAX_CELLS = 64
 #: Pairs per all-pairs step (small worlds, batched queries).
 _PAIR_CHUNK = 1_000_000
+#: A single segment with at most this many candidate pieces is decided by the scalar
+#: kernels (:func:`mavplan.geometry.distance.segment_piece_verdict`); numpy's per-call
+#: overhead dominates below that.
+_SCALAR_MAX_PIECES = 8
+#: Batches of at most this many segments loop over the scalar path one segment at a time.
+_SCALAR_MAX_SEGMENTS = 16
 
 
 def _as_points(name: str, values: Any) -> np.ndarray:
@@ -64,6 +78,8 @@ class _Shared:
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
         self.lo_list = self.pieces.lo.tolist()
         self.hi_list = self.pieces.hi.tolist()
+        self.scalar = scalar_pieces(self.pieces)
+        self.is_sphere = [p[0] == SPHERE for p in self.scalar]
 
 
 class World:
@@ -103,6 +119,7 @@ class World:
         self._clearance_m = c
         self._shared = shared
         self._inflated: list[tuple[float, ...]] | None = None
+        self._fast: tuple | None = None  # what the scalar path reads, gathered on first use
         lo, hi = bounds.min_m, bounds.max_m
         self._b = (lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])
 
@@ -189,47 +206,6 @@ class World:
             dist = self._shared.pieces.segment_distances(a[seg], d[seg], pid, stop_below)
             np.minimum.at(out, seg, dist)
         return out
-
-    def _python_segment_candidates(self, a, b) -> list[int] | None:
-        """Pieces whose inflated box the segment meets, in pure Python; None: use numpy."""
-        ax, ay, az = a
-        bx, by, bz = b
-        dx, dy, dz = bx - ax, by - ay, bz - az
-        x0, x1 = (ax, bx) if ax <= bx else (bx, ax)
-        y0, y1 = (ay, by) if ay <= by else (by, ay)
-        z0, z1 = (az, bz) if az <= bz else (bz, az)
-        boxes = self._inflated_boxes()
-        grid = self._shared.grid
-        if grid is None:
-            ids: Iterable[int] = range(len(boxes))
-        else:
-            c = self._clearance_m
-            found = grid.cells_of_box(
-                (x0 - c, y0 - c, z0 - c), (x1 + c, y1 + c, z1 + c), _PYTHON_MAX_CELLS
-            )
-            if found is None:
-                return None
-            ids = found
-        hits = []
-        for i in ids:
-            lx, ly, lz, hx, hy, hz = boxes[i]
-            if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
-                continue
-            # Slab test (the boxes overlap, so a flat axis is already inside its slab).
-            t_in, t_out = 0.0, 1.0
-            for p, q, lo, hi in ((ax, dx, lx, hx), (ay, dy, ly, hy), (az, dz, lz, hz)):
-                if q != 0.0:
-                    t1 = (lo - p) / q
-                    t2 = (hi - p) / q
-                    if t1 > t2:
-                        t1, t2 = t2, t1
-                    if t1 > t_in:
-                        t_in = t1
-                    if t2 < t_out:
-                        t_out = t2
-            if t_in <= t_out:
-                hits.append(i)
-        return hits
 
     def _inside_bounds(self, x: float, y: float, z: float) -> bool:
         b = self._b
@@ -356,16 +332,96 @@ class World:
             return False
         if self._shared.pieces.count == 0:
             return True
-        ids = self._python_segment_candidates(pa, pb)
-        if ids is None:
+        free = self._scalar_segment_free(pa, pb)
+        if free is None:
             return bool(self.segments_free(np.array([pa]), np.array([pb]))[0])
-        if not ids:
+        return free
+
+    def _scalar_segment_free(self, pa, pb) -> bool | None:
+        """segment_free for ends inside the bounds, in pure Python; None: use numpy.
+
+        The cheap exact decisions come first: a piece whose clearance-inflated bounding
+        box the segment misses cannot block it. The others (at most _SCALAR_MAX_PIECES)
+        are tried one at a time and the first "blocked" ends the test. A piece the scalar
+        kernel cannot decide (the segment grazes its inflated surface to within BAND_M) goes
+        to the vectorised kernels, so both paths answer the same.
+        """
+        ax, ay, az = pa
+        bx, by, bz = pb
+        dx, dy, dz = bx - ax, by - ay, bz - az
+        x0, x1 = (ax, bx) if ax <= bx else (bx, ax)
+        y0, y1 = (ay, by) if ay <= by else (by, ay)
+        z0, z1 = (az, bz) if az <= bz else (bz, az)
+        c = self._clearance_m
+        fast = self._fast
+        if fast is None:
+            shared = self._shared
+            boxes = self._inflated_boxes()
+            fast = self._fast = (boxes, shared.grid, shared.is_sphere, shared.scalar)
+        boxes, grid, spheres, scalar = fast
+        if grid is None:
+            ids: Iterable[int] = range(len(boxes))
+        else:
+            found = grid.cells_of_box(
+                (x0 - c, y0 - c, z0 - c), (x1 + c, y1 + c, z1 + c), _PYTHON_MAX_CELLS
+            )
+            if found is None:
+                return None
+            ids = found
+        hits = []
+        for i in ids:
+            lx, ly, lz, hx, hy, hz = boxes[i]
+            if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
+                continue
+            if spheres[i]:
+                hits.append(i)  # its closed form costs no more than the slab test
+                continue
+            # Slab test (the boxes overlap, so a flat axis is already inside its slab).
+            t_in, t_out = 0.0, 1.0
+            if dx != 0.0:
+                t1, t2 = (lx - ax) / dx, (hx - ax) / dx
+                if t1 > t2:
+                    t1, t2 = t2, t1
+                if t1 > t_in:
+                    t_in = t1
+                if t2 < t_out:
+                    t_out = t2
+            if dy != 0.0:
+                t1, t2 = (ly - ay) / dy, (hy - ay) / dy
+                if t1 > t2:
+                    t1, t2 = t2, t1
+                if t1 > t_in:
+                    t_in = t1
+                if t2 < t_out:
+                    t_out = t2
+            if dz != 0.0:
+                t1, t2 = (lz - az) / dz, (hz - az) / dz
+                if t1 > t2:
+                    t1, t2 = t2, t1
+                if t1 > t_in:
+                    t_in = t1
+                if t2 < t_out:
+                    t_out = t2
+            if t_in <= t_out:
+                hits.append(i)
+        if not hits:
             return True
-        n = len(ids)
+        if len(hits) > _SCALAR_MAX_PIECES:
+            return None
+        unsure = []
+        for i in hits:
+            verdict = segment_piece_verdict(scalar[i], ax, ay, az, dx, dy, dz, c)
+            if verdict == BLOCKED:
+                return False
+            if verdict == UNSURE:
+                unsure.append(i)
+        if not unsure:
+            return True
+        n = len(unsure)
         a_arr = np.repeat(np.array([pa]), n, axis=0)
-        d_arr = np.repeat(np.array([pb]) - np.array([pa]), n, axis=0)
+        d_arr = np.repeat(np.array([(dx, dy, dz)]), n, axis=0)
         dist = self._shared.pieces.segment_distances(
-            a_arr, d_arr, np.array(ids, dtype=np.int64), self._clearance_m
+            a_arr, d_arr, np.array(unsure, dtype=np.int64), c
         )
         return bool(self._is_free(dist).all())
 
@@ -385,6 +441,34 @@ class World:
         b = _as_points("ends", ends)
         if a.shape != b.shape:
             raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
+        if 0 < len(a) <= _SCALAR_MAX_SEGMENTS and self._shared.pieces.count:
+            # A short batch (an RRT CONNECT step): one segment at a time in pure Python.
+            out = []
+            undecided = []
+            lx, ly, lz, hx, hy, hz = self._b
+            for k, (pa, pb) in enumerate(zip(a.tolist(), b.tolist(), strict=True)):
+                if not (
+                    lx <= pa[0] <= hx
+                    and ly <= pa[1] <= hy
+                    and lz <= pa[2] <= hz
+                    and lx <= pb[0] <= hx
+                    and ly <= pb[1] <= hy
+                    and lz <= pb[2] <= hz
+                ):
+                    out.append(False)
+                    continue
+                free_k = self._scalar_segment_free(pa, pb)
+                if free_k is None:
+                    undecided.append(k)
+                    free_k = False
+                out.append(free_k)
+            free = np.array(out, dtype=bool)
+            if undecided:
+                rows = np.array(undecided, dtype=np.int64)
+                c = self._clearance_m
+                dist = self._min_segment_distance(a[rows], b[rows] - a[rows], c, c)
+                free[rows] = self._is_free(dist)
+            return free
         free = self._bounds.contains_points(a) & self._bounds.contains_points(b)
         if self._shared.pieces.count == 0 or not free.any():
             return free

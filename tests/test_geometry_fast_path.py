@@ -1,0 +1,170 @@
+"""The scalar fast path (single segments, short batches) answers exactly as the vectorised one."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mavplan.geometry import Bounds, Box, Cylinder, Prism, Sphere, World
+from mavplan.geometry.distance import (
+    BAND_M,
+    BLOCKED,
+    FREE,
+    UNSURE,
+    PieceSet,
+    scalar_pieces,
+    segment_piece_distance,
+    segment_piece_verdict,
+)
+from tests.test_geometry_world import obstacle_and_segment, obstacles, segments
+
+PROPS = settings(
+    max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
+BIG = Bounds((-500, -500, -500), (500, 500, 500))
+#: Batches longer than this take the vectorised path (world._SCALAR_MAX_SEGMENTS is 16).
+LONG_BATCH = 40
+
+
+def _vectorised_free(world: World, a, b) -> bool:
+    """segment_free through the vectorised kernels: the segment inside a long batch."""
+    starts = np.repeat(np.asarray(a, float)[None], LONG_BATCH, axis=0)
+    ends = np.repeat(np.asarray(b, float)[None], LONG_BATCH, axis=0)
+    free = world.segments_free(starts, ends)
+    assert free.all() or not free.any()
+    return bool(free[0])
+
+
+def _pairs(obstacle, a, b):
+    """(vectorised distance, scalar piece) per convex piece of the obstacle."""
+    pieces = PieceSet([obstacle])
+    n = pieces.count
+    a_arr = np.repeat(np.asarray(a, float)[None], n, axis=0)
+    d_arr = np.repeat((np.asarray(b, float) - np.asarray(a, float))[None], n, axis=0)
+    dist = pieces.segment_distances(a_arr, d_arr, np.arange(n))
+    return list(zip(dist.tolist(), scalar_pieces(pieces), strict=True))
+
+
+@PROPS
+@given(case=obstacle_and_segment())
+def test_scalar_segment_distance_matches_the_vectorised_kernel_within_a_nanometre(case):
+    obstacle, a, b = case
+    d = (b - a).tolist()
+    for vectorised, piece in _pairs(obstacle, a, b):
+        scalar = segment_piece_distance(piece, *a.tolist(), *d)
+        assert scalar == pytest.approx(vectorised, abs=1e-9)
+
+
+@PROPS
+@given(case=obstacle_and_segment(), clearance=st.floats(0.05, 8.0))
+def test_scalar_verdicts_agree_with_the_vectorised_distance(case, clearance):
+    obstacle, a, b = case
+    d = (b - a).tolist()
+    for vectorised, piece in _pairs(obstacle, a, b):
+        verdict = segment_piece_verdict(piece, *a.tolist(), *d, clearance)
+        if verdict == FREE:
+            assert vectorised >= clearance
+        elif verdict == BLOCKED:
+            assert vectorised < clearance
+        else:
+            # Only a segment grazing the inflated surface is left to the vectorised kernels.
+            assert abs(vectorised - clearance) <= BAND_M + 1e-9
+
+
+@PROPS
+@given(
+    scene=st.lists(obstacles, min_size=1, max_size=6),
+    seg=segments(),
+    clearance=st.floats(0.0, 8.0),
+)
+def test_single_segment_and_long_batch_give_the_same_answer(scene, seg, clearance):
+    a, b = seg
+    world = World(Bounds((-45, -45, -45), (45, 45, 45)), scene, clearance_m=clearance)
+    assert world.segment_free(a, b) == _vectorised_free(world, a, b)
+    assert bool(world.segments_free(a[None], b[None])[0]) == _vectorised_free(world, a, b)
+
+
+def _grazing_cases(gap_m: float):
+    """(obstacle, a, b) whose segment passes its obstacle exactly gap_m from the surface."""
+    g = gap_m
+    yield Box((0, 0, 0), (10, 20, 30)), (-5, -5, 30 + g), (15, 25, 30 + g)  # over the top face
+    yield Box((0, 0, 0), (10, 20, 30)), (10 + g, -5, 3), (10 + g, 25, 28)  # beside a side face
+    yield Sphere((1, 2, 3), 7), (-20, 2, 3 + 7 + g), (20, 2, 3 + 7 + g)  # tangent to the ball
+    yield Cylinder((5, 5), 4, 0, 30), (-20, 5 + 4 + g, 2), (20, 5 + 4 + g, 29)  # beside the side
+    yield Cylinder((5, 5), 4, 0, 30), (-20, 5, 30 + g), (20, 5, 30 + g)  # over the top disc
+    square = [(0, 0), (10, 0), (10, 10), (0, 10)]
+    yield Prism(square, 0, 12), (10 + g, -5, 1), (10 + g, 15, 11)  # beside a wall
+    ell = [(0, 0), (10, 0), (10, 4), (4, 4), (4, 10), (0, 10)]  # non-convex: 4 triangles
+    yield Prism(ell, 0, 12), (-5, 10 + g, 6), (15, 10 + g, 6)
+    yield Prism(ell, 0, 12), (2, 2, 12 + g), (20, 20, 12 + g)  # over the roof, then the notch
+
+
+@pytest.mark.parametrize("clearance", [0.5, 30.0])
+@pytest.mark.parametrize("offset_m", [0.0, 1e-12, -1e-12, 1e-8, -1e-8, 1e-3, -1e-3])
+def test_segments_grazing_the_inflated_surface_get_the_same_answer_on_both_paths(
+    clearance, offset_m
+):
+    for obstacle, a, b in _grazing_cases(clearance + offset_m):
+        world = World(BIG, [obstacle], clearance_m=clearance)
+        fast = world.segment_free(a, b)
+        assert fast == _vectorised_free(world, a, b), (obstacle, offset_m)
+        assert bool(world.segments_free(np.array([a]), np.array([b]))[0]) == fast
+        if abs(offset_m) >= 1e-8:  # clearly on one side: the answer a user expects
+            assert fast == (offset_m > 0), (obstacle, offset_m)
+
+
+def test_scalar_kernels_decide_every_segment_not_grazing_the_clearance():
+    """The fast path really decides: only near-tangent segments reach the numpy kernels."""
+    rng = np.random.default_rng(5)
+    shapes = [
+        Box((-10, -10, -10), (10, 10, 10)),
+        Sphere((0, 0, 0), 10),
+        Cylinder((0, 0), 10, -10, 10),
+        Prism([(-10, -10), (10, -10), (0, 10)], -10, 10),
+    ]
+    clearance = 3.0
+    for shape in shapes:
+        (piece,) = scalar_pieces(PieceSet([shape]))
+        undecided = 0
+        for _ in range(300):
+            a = rng.uniform(-30, 30, 3)
+            d = rng.normal(size=3) * rng.choice([1.0, 10.0, 40.0])
+            verdict = segment_piece_verdict(piece, *a.tolist(), *d.tolist(), clearance)
+            undecided += verdict == UNSURE
+        assert undecided == 0, shape
+
+
+def test_short_batch_matches_long_batch_across_a_scene_of_every_kind():
+    rng = np.random.default_rng(11)
+    scene = [
+        Box((100, -400, 0), (140, 300, 400)),
+        Sphere((-150, 150, 200), 80),
+        Cylinder((200, 200), 60, 0, 450),
+        Prism([(-300, -300), (-100, -300), (-100, -250), (-250, -250), (-250, -100)], 0, 300),
+    ]
+    world = World(BIG, scene, clearance_m=12.0)
+    a = rng.uniform(-480, 480, (16, 3))
+    for length_m in (20.0, 200.0, 900.0):
+        step = rng.normal(size=(16, 3))
+        b = np.clip(a + step / np.linalg.norm(step, axis=1)[:, None] * length_m, -499, 499)
+        short = world.segments_free(a, b)
+        long = world.segments_free(np.vstack([a] * 3), np.vstack([b] * 3))
+        np.testing.assert_array_equal(short, long[:16])
+        assert [world.segment_free(p, q) for p, q in zip(a, b, strict=True)] == short.tolist()
+
+
+def test_segment_through_a_box_is_blocked_at_zero_clearance_on_both_paths():
+    box = Box((0.1, 0.2, 0.3), (1.7, 1.9, 2.3))
+    world = World(Bounds((-10, -10, -10), (10, 10, 10)), [box], clearance_m=0.0)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        inside = rng.uniform(box.min_m, box.max_m)
+        direction = rng.normal(size=3)
+        a, b = inside - 7 * direction / math.sqrt(direction @ direction), inside + direction
+        a, b = np.clip(a, -9.9, 9.9), np.clip(b, -9.9, 9.9)
+        assert not world.segment_free(a, b)
+        assert not _vectorised_free(world, a, b)
