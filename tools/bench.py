@@ -34,6 +34,7 @@ from mavplan.mission.files import write_mission_files  # noqa: E402
 from mavplan.pipeline import (  # noqa: E402
     PLANNING_MARGIN_M,
     check_mission,
+    default_step_m,
     mission_for_plan,
     plan_path,
     polyline_length_m,
@@ -55,7 +56,7 @@ def bench_mavplan(scenario, runs: int, algorithm: str = "multi-rrt") -> dict:
             plan = plan_path(scenario, seed=seed, algorithm=algorithm)
             t1 = time.perf_counter()
             mission = mission_for_plan(scenario, plan)
-            check = check_mission(scenario, mission)
+            check = check_mission(scenario, mission, plan)
             write_mission_files(mission, Path(out), scenario.name)
             t2 = time.perf_counter()
             assert check.ok, check.problems
@@ -79,7 +80,7 @@ def bench_mavplan(scenario, runs: int, algorithm: str = "multi-rrt") -> dict:
     return {k: median([r[k] for r in rows]) for k in rows[0]}
 
 
-def bench_ompl(scenario, runs: int):
+def bench_ompl(scenario, runs: int, range_m: float | None = None):
     try:
         from ompl_baseline import ompl_rrtconnect
     except ImportError as error:  # the optional `bench` extra is not installed
@@ -89,7 +90,7 @@ def bench_ompl(scenario, runs: int):
     goal = np.asarray(scenario.goal.position_m, float)
     rows = []
     for seed in range(1, runs + 1):
-        r = ompl_rrtconnect(world, start, goal, timeout_s=10.0, seed=seed)
+        r = ompl_rrtconnect(world, start, goal, timeout_s=10.0, seed=seed, range_m=range_m)
         if not r.solved:
             continue
         rows.append(
@@ -135,7 +136,7 @@ def main(argv=None) -> int:
     )
     print()
     header = (
-        f"{'scene':26s} {'rrt':>9s} {'astar':>9s} {'bezier':>9s} {'legs':>9s} {'files':>9s} {'total':>9s}"
+        f"{'scene':26s} {'rrt':>9s} {'astar':>9s} {'bezier':>9s} {'legs':>9s} {'mission':>9s} {'total':>9s}"
         f" {'wp rrt/A*/legs':>15s} {'A* len m':>10s} {'flown m':>10s} {'items':>5s}"
     )
     print("## mavplan (multi-RRT + improved A* + Bezier + legs + files)")
@@ -177,23 +178,24 @@ def main(argv=None) -> int:
         )
     if args.no_ompl:
         return 0
-    print()
-    print("## OMPL RRTConnect + PathSimplifier.simplifyMax on the same worlds (same exact checks)")
-    print(
-        f"{'scene':26s} {'solve':>9s} {'simplify':>9s} {'total':>9s} {'wp':>4s} {'len m':>10s}"
-        f" | {'time ratio':>10s} {'len ratio':>9s} {'wp ratio':>8s}  (mavplan RRT+A* / OMPL)"
-    )
-    for name, scenario in scenes:
-        o, why = bench_ompl(scenario, args.runs)
-        if o is None:
-            print(f"{name:26s} OMPL not run: {why}")
-            continue
-        r = results[name]
-        mine = r["rrt_s"] + r["astar_s"]
+    for label, step_of in (("OMPL's default range", lambda sc: None), ("range = mavplan's step", default_step_m)):
+        print()
+        print(f"## OMPL RRTConnect ({label}) + PathSimplifier.simplifyMax, same worlds and exact checks")
         print(
-            f"{name:26s} {ms(o['solve_s'])} {ms(o['simplify_s'])} {ms(o['total_s'])} {o['wp']:4.0f} {o['len']:10.1f}"
-            f" | {mine / o['total_s']:10.3f} {r['astar_len'] / o['len']:9.3f} {r['astar_wp'] / o['wp']:8.3f}"
+            f"{'scene':26s} {'solve':>9s} {'simplify':>9s} {'total':>9s} {'wp':>4s} {'len m':>10s}"
+            f" | {'time ratio':>10s} {'len ratio':>9s} {'wp ratio':>8s}  (mavplan RRT+A* / OMPL)"
         )
+        for name, scenario in scenes:
+            o, why = bench_ompl(scenario, args.runs, range_m=step_of(scenario))
+            if o is None:
+                print(f"{name:26s} OMPL not run: {why}")
+                continue
+            r = results[name]
+            mine = r["rrt_s"] + r["astar_s"]
+            print(
+                f"{name:26s} {ms(o['solve_s'])} {ms(o['simplify_s'])} {ms(o['total_s'])} {o['wp']:4.0f} {o['len']:10.1f}"
+                f" | {mine / o['total_s']:10.3f} {r['astar_len'] / o['len']:9.3f} {r['astar_wp'] / o['wp']:8.3f}"
+            )
     return 0
 
 

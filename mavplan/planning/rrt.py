@@ -179,8 +179,9 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
     """Greedily grow ``tree`` towards ``target`` in steps of ``step_m`` (RRT-Connect's CONNECT).
 
     The steps tile one straight segment, so with an exact segment test "every step is free"
-    is the same as "the whole segment is free"; all steps are tested in one batched
-    ``segments_free`` call and the free prefix is added.
+    is the same as "the whole segment is free": that is asked first, in one call. Only when
+    it is blocked are the steps tested in order, stopping at the first blocked one, and the
+    free prefix is added (the same nodes a step-by-step CONNECT adds).
 
     Returns:
         (reached, index): whether ``target`` is reachable from node ``index`` by a free
@@ -198,12 +199,13 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
     frac = np.minimum(np.arange(1, n_steps + 1) * (step_m / dist), 1.0)
     points = np.vstack([start, start + frac[:, None] * delta])
     points[-1] = target
-    free = world.segments_free(points[:-1], points[1:])
-    if bool(free.all()):
+    if world.segment_free(start, target):
         if n_steps > 1:
             near = tree.add_chain(points[1:-1], near)
         return True, near
-    n_free = int(np.argmin(free))  # index of the first blocked step = number of free steps
+    n_free = 0
+    while n_free < n_steps and world.segment_free(points[n_free], points[n_free + 1]):
+        n_free += 1
     if n_free > 0:
         near = tree.add_chain(points[1 : n_free + 1], near)
     return False, near
