@@ -433,7 +433,7 @@ def check_mission(
     return MissionCheck(flown, polyline_length_m(flown), min_clearance, tuple(problems))
 
 
-def legs_deviation_m(plan: PlanResult, samples: int = 400) -> float:
+def legs_deviation_m(plan: PlanResult, samples: int = 100) -> float:
     """Largest distance from a densely sampled point of the smoothed curve to the flown legs."""
     curve = curve_points_m(plan.smooth, samples)
     legs = plan.legs_m
