@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import math
 
 import numpy as np
@@ -13,6 +14,7 @@ from mavplan.errors import PlanningError
 from mavplan.geometry import Bounds, Sphere, World
 from mavplan.planning.astar import heading_cost_factor, improved_astar
 from mavplan.planning.rrt import multi_rrt
+from mavplan.planning.status import AstarResult
 
 SIN = lambda deg: math.sin(math.radians(deg))  # noqa: E731
 BIG = Bounds((-5000.0, -5000.0, -5000.0), (5000.0, 5000.0, 5000.0))
@@ -266,3 +268,212 @@ def test_refined_rrt_path_is_a_clear_shorter_subsequence_with_its_cost_recomputa
     # Dropping waypoints of a polyline never makes it longer (triangle inequality).
     assert result.path_length_m <= rrt.path_length_m + 1e-6
     assert result.cost == pytest.approx(reference_cost(result.path, start_heading), rel=1e-9)
+
+
+# ----------------------------------------------------------------- the fast search matches the general one
+#
+# A frozen copy of improved_astar as it was before its leg-pair fast path (the general search
+# over (node, incoming climb, heading) states, numpy work per expansion), with its helpers:
+# the reference the current implementation must match exactly (indices, expansions, cost).
+
+_REF_VERTICAL_RATIO = 1e-9
+_REF_VERTICAL_MIN_M = 1e-3
+
+
+def _ref_angle_term(angle_deg):
+    """f(a) of eqs 2-9: sin(a) for a <= 90 deg, 1 + sin(a - 90 deg) for a > 90 deg.
+
+    f rises continuously from 0 (a = 0) through 1 (a = 90) to 2 (a = 180).
+    """
+    a = np.radians(angle_deg)
+    return np.where(angle_deg <= 90.0, np.sin(a), 1.0 + np.sin(a - np.pi / 2))
+
+
+def _ref_wrapped_difference_deg(a_deg, b_deg):
+    """|a - b| wrapped to [0, 180] degrees."""
+    return np.abs((np.asarray(a_deg) - b_deg + 180.0) % 360.0 - 180.0)
+
+
+def _ref_leg_tables(points: np.ndarray):
+    """Length, climb angle and compass bearing of every leg i -> j.
+
+    Returns:
+        (dist_m, climb_deg, bearing_deg), each (k, k). climb is the elevation angle in
+        [-90, 90] deg and NaN for a zero-length leg; bearing is clockwise from north in
+        [0, 360) and NaN for a vertical or zero-length leg.
+    """
+    delta = points[None, :, :] - points[:, None, :]
+    dist_m = np.linalg.norm(delta, axis=2)
+    horizontal_m = np.hypot(delta[..., 0], delta[..., 1])
+    with np.errstate(invalid="ignore"):
+        climb_deg = np.degrees(np.arctan2(delta[..., 2], horizontal_m))
+        bearing_deg = np.degrees(np.arctan2(delta[..., 0], delta[..., 1])) % 360.0
+    climb_deg[dist_m == 0.0] = np.nan
+    vertical = horizontal_m <= np.maximum(_REF_VERTICAL_RATIO * dist_m, _REF_VERTICAL_MIN_M)
+    bearing_deg[vertical] = np.nan
+    return dist_m, climb_deg, bearing_deg
+
+
+def reference_improved_astar(world, waypoints_m, start_heading_deg, goal_heading_deg):
+    """improved_astar before the fast path, verbatim (validation of the input left out)."""
+    points = np.array(waypoints_m, dtype=float)
+    k = len(points)
+    if k == 1:
+        return AstarResult(points.copy(), np.array([0]), 0.0, 0)
+    goal = k - 1
+    start_heading = None if start_heading_deg is None else float(start_heading_deg) % 360.0
+    goal_heading = None if goal_heading_deg is None else float(goal_heading_deg) % 360.0
+
+    dist_m, climb_deg, bearing_deg = _ref_leg_tables(points)
+    first, second = np.triu_indices(k, 1)
+    visible = np.zeros((k, k), dtype=bool)
+    visible[first, second] = np.asarray(
+        world.segments_free(points[first], points[second]), dtype=bool
+    )
+
+    # Per-node line to the goal for H (eqs 6-9).
+    to_goal_m = dist_m[:, goal]
+    to_goal_climb = climb_deg[:, goal]
+    to_goal_bearing = bearing_deg[:, goal]
+
+    # State: (node, incoming climb angle, heading); heading None = not known/not charged.
+    start_state = (0, 0.0, start_heading)
+    best_g = {start_state: 0.0}
+    came_from: dict[tuple, tuple | None] = {start_state: None}
+    closed: set[tuple] = set()
+    counter = 0  # insertion order breaks ties deterministically
+    open_heap = [(0.0, counter, start_state)]
+    expansions = 0
+    while open_heap:
+        _, _, state = heapq.heappop(open_heap)
+        if state in closed:
+            continue
+        closed.add(state)
+        expansions += 1
+        node, climb_in, heading = state
+        g = best_g[state]
+        if node == goal:
+            chain = []
+            s: tuple | None = state
+            while s is not None:
+                chain.append(s[0])
+                s = came_from[s]
+            indices = np.array(chain[::-1])
+            return AstarResult(points[indices], indices, float(g), expansions)
+
+        succ = np.flatnonzero(visible[node])
+        if len(succ) == 0:
+            continue
+        leg_climb = climb_deg[node, succ]
+        leg_bearing = bearing_deg[node, succ]
+        # A zero-length leg keeps the climb angle; a vertical one keeps the heading.
+        new_climb = np.where(np.isnan(leg_climb), climb_in, leg_climb)
+        climb_change = np.abs(new_climb - climb_in)
+        if heading is None:
+            yaw_change = np.zeros(len(succ))
+            new_heading = leg_bearing
+        else:
+            yaw_change = np.nan_to_num(_ref_wrapped_difference_deg(leg_bearing, heading), nan=0.0)
+            new_heading = np.where(np.isnan(leg_bearing), heading, leg_bearing)
+        # Eqs 2-5: G_j = Dis * (1 + f(climb change) + f(yaw change)) + G_i.
+        g_new = g + dist_m[node, succ] * (
+            1.0 + _ref_angle_term(climb_change) + _ref_angle_term(yaw_change)
+        )
+
+        # Eqs 6-9: H_j from the straight line j -> goal.
+        h_climb = np.abs(
+            np.where(np.isnan(to_goal_climb[succ]), new_climb, to_goal_climb[succ]) - new_climb
+        )
+        reference = np.full(len(succ), goal_heading if goal_heading is not None else np.nan)
+        if goal_heading is None:
+            reference = new_heading
+        h_yaw = np.nan_to_num(
+            _ref_wrapped_difference_deg(to_goal_bearing[succ], reference), nan=0.0
+        )
+        h = to_goal_m[succ] * (1.0 + _ref_angle_term(h_climb) + _ref_angle_term(h_yaw))
+        h[succ == goal] = 0.0
+
+        for idx, j in enumerate(succ.tolist()):
+            hj = new_heading[idx]
+            new_state = (j, float(new_climb[idx]), None if np.isnan(hj) else float(hj))
+            if new_state in closed:
+                continue
+            gj = float(g_new[idx])
+            if gj < best_g.get(new_state, math.inf):
+                best_g[new_state] = gj
+                came_from[new_state] = state
+                counter += 1
+                heapq.heappush(open_heap, (gj + float(h[idx]), counter, new_state))
+    blocked = [i for i in range(k - 1) if not visible[i, i + 1]]
+    raise PlanningError(
+        f"improved A*: no chain of collision-free legs joins waypoint 0 to waypoint {goal}; "
+        f"the input path's legs {blocked} are not free in this world"
+    )
+
+
+def assert_same_outcome(world, waypoints, start_heading, goal_heading):
+    """improved_astar returns what the reference returns, or raises the same PlanningError."""
+    try:
+        expected = reference_improved_astar(world, waypoints, start_heading, goal_heading)
+    except PlanningError as error:
+        with pytest.raises(PlanningError) as raised:
+            improved_astar(world, waypoints, start_heading, goal_heading)
+        assert str(raised.value) == str(error)
+        return
+    result = improved_astar(world, waypoints, start_heading, goal_heading)
+    assert result.indices.tolist() == expected.indices.tolist()
+    assert np.array_equal(result.path, expected.path)
+    assert result.expansions == expected.expansions
+    assert result.cost == pytest.approx(expected.cost, rel=1e-9, abs=0.0)
+
+
+def test_collinear_predecessors_share_one_search_state_as_in_the_general_search():
+    # 0 -> 2 and 0 -> 1 -> 2 reach node 2 level and facing north at the same cost: one state,
+    # so the second arrival is neither queued nor expanded again (the expansions match).
+    waypoints = [(0, 0, 0), (0, 400, 0), (0, 800, 0), (300, 1200, 0), (0, 1600, 0)]
+    world = World(BIG, [Sphere((0.0, 1200.0, 0.0), 100.0)], clearance_m=10.0)
+    assert reference_improved_astar(world, waypoints, 0.0, None).indices.tolist() == [0, 3, 4]
+    assert_same_outcome(world, waypoints, 0.0, None)
+    assert_same_outcome(world, waypoints, 0.0, 180.0)
+
+
+@pytest.mark.parametrize("goal_heading_deg", [None, 0.0, 90.0])
+def test_mirror_image_detours_tie_the_same_way_as_the_general_search(goal_heading_deg):
+    # Facing east, the detours north and south of the blocked direct leg cost exactly the same.
+    world = World(BIG, [Sphere((500.0, 0.0, 0.0), 150.0)], clearance_m=10.0)
+    waypoints = [(0, 0, 0), (500, 500, 0), (500, -500, 0), (1000, 0, 0)]
+    assert_same_outcome(world, waypoints, 90.0, goal_heading_deg)
+    assert_same_outcome(world, [waypoints[i] for i in (0, 2, 1, 3)], 90.0, goal_heading_deg)
+
+
+# Waypoints either anywhere (every leg has a bearing: the leg-pair search) or on a coarse grid
+# (repeated points, vertical legs for the general search, collinear legs, exact cost ties).
+free_point = st.tuples(*[st.floats(0.0, 1000.0, allow_subnormal=False)] * 3)
+grid_point = st.tuples(*[st.integers(0, 4).map(lambda i: 250.0 * i)] * 3)
+heading = st.one_of(
+    st.none(), st.sampled_from([0.0, 45.0, 90.0, 180.0, 270.0]), st.floats(0.0, 720.0)
+)
+
+
+@settings(max_examples=150, derandomize=True, deadline=None)
+@given(
+    waypoints=st.one_of(
+        st.lists(free_point, min_size=2, max_size=14),
+        st.lists(grid_point, min_size=2, max_size=14),
+    ),
+    spheres=st.lists(
+        st.tuples(st.tuples(*[st.floats(0.0, 1000.0)] * 3), st.floats(30.0, 250.0)), max_size=4
+    ),
+    start_heading=heading,
+    goal_heading=heading,
+)
+def test_improved_astar_matches_the_general_search_exactly(
+    waypoints, spheres, start_heading, goal_heading
+):
+    # Spheres that swallow a waypoint would only make every example a planning error.
+    clear = [
+        Sphere(c, r)
+        for c, r in spheres
+        if np.linalg.norm(np.array(waypoints) - c, axis=1).min() > r + 20.0
+    ]
+    assert_same_outcome(World(BIG, clear, clearance_m=10.0), waypoints, start_heading, goal_heading)

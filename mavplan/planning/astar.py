@@ -155,7 +155,6 @@ def improved_astar(
     k = len(points)
     if k == 1:
         return AstarResult(points.copy(), np.array([0]), 0.0, 0)
-    goal = k - 1
     start_heading = None if start_heading_deg is None else float(start_heading_deg) % 360.0
     goal_heading = None if goal_heading_deg is None else float(goal_heading_deg) % 360.0
 
@@ -165,7 +164,181 @@ def improved_astar(
     visible[first, second] = np.asarray(
         world.segments_free(points[first], points[second]), dtype=bool
     )
+    tables = (points, dist_m, climb_deg, bearing_deg, visible, start_heading, goal_heading)
+    # A vertical or zero-length leg carries the previous heading (or climb) through, so the
+    # state after it is not fixed by the leg alone: only then is the general search needed.
+    if np.isnan(bearing_deg[visible]).any():
+        return _search_general(*tables)
+    return _search_by_leg(*tables)
 
+
+def _no_chain_error(visible: np.ndarray) -> PlanningError:
+    """The error for a waypoint graph in which the goal cannot be reached."""
+    k = len(visible)
+    blocked = [i for i in range(k - 1) if not visible[i, i + 1]]
+    return PlanningError(
+        f"improved A*: no chain of collision-free legs joins waypoint 0 to waypoint {k - 1}; "
+        f"the input path's legs {blocked} are not free in this world"
+    )
+
+
+def _search_by_leg(
+    points: np.ndarray,
+    dist_m: np.ndarray,
+    climb_deg: np.ndarray,
+    bearing_deg: np.ndarray,
+    visible: np.ndarray,
+    start_heading: float | None,
+    goal_heading: float | None,
+) -> AstarResult:
+    """The search of :func:`improved_astar` when every free leg has a climb angle and a bearing.
+
+    Then the state reached over a leg i -> j is (j, climb angle of i -> j, bearing of i -> j),
+    fixed by the leg alone, so the cost of every leg pair i -> j -> l (eqs 2-5) and the
+    estimate H of every leg (eqs 6-9) are computed once here with numpy, and the A* loop
+    runs over plain lists. Legs with the same (node, climb, bearing), as along a straight
+    line, share one state, exactly as the general search's state tuples do; the pops,
+    tie-breaks and results are those of :func:`_search_general`.
+
+    Args:
+        points: (k, 3) ENU metres, k >= 2.
+        dist_m, climb_deg, bearing_deg: (k, k) leg tables from :func:`_leg_tables`.
+        visible: (k, k) bool, free legs i -> j (i < j); none of them vertical or zero-length.
+        start_heading: degrees in [0, 360) or ``None``.
+        goal_heading: degrees in [0, 360) or ``None``.
+
+    Returns:
+        The :class:`AstarResult` of :func:`improved_astar`.
+
+    Raises:
+        PlanningError: the goal cannot be reached over free legs.
+    """
+    k = len(points)
+    goal = k - 1
+    # Legs in row-major order: grouped by origin, destinations increasing (the general
+    # search's successor order, which sets the insertion counter and so the tie-breaks).
+    leg_from, leg_to = np.nonzero(visible)
+    n_legs = len(leg_from)
+    leg_m = dist_m[leg_from, leg_to]
+    leg_climb = climb_deg[leg_from, leg_to]
+    leg_bearing = bearing_deg[leg_from, leg_to]
+    out_first = np.searchsorted(leg_from, np.arange(k + 1))  # legs out of n: [n], [n + 1]
+
+    # Leg pairs (incoming leg, outgoing leg); the start is a pseudo incoming leg numbered
+    # n_legs (climb 0: the vehicle starts level), its pairs last.
+    n_out = out_first[leg_to + 1] - out_first[leg_to]
+    n_out = np.append(n_out, out_first[1] - out_first[0])
+    pair_first = np.zeros(n_legs + 2, dtype=np.intp)
+    np.cumsum(n_out, out=pair_first[1:])
+    pair_in = np.repeat(np.arange(n_legs + 1), n_out)
+    in_out_first = np.append(out_first[leg_to], out_first[0])
+    pair_out = in_out_first[pair_in] + (np.arange(pair_first[-1]) - pair_first[pair_in])
+    in_climb = np.append(leg_climb, 0.0)[pair_in]
+    in_bearing = np.append(leg_bearing, 0.0)[pair_in]  # the start's entry is replaced below
+    out_m, out_climb, out_bearing = leg_m[pair_out], leg_climb[pair_out], leg_bearing[pair_out]
+    climb_change = np.abs(out_climb - in_climb)
+    yaw_change = _wrapped_difference_deg(out_bearing, in_bearing)
+    from_start = pair_in == n_legs
+    if start_heading is None:
+        yaw_change[from_start] = 0.0  # no start heading: the first leg costs no yaw change
+    else:
+        yaw_change[from_start] = _wrapped_difference_deg(out_bearing[from_start], start_heading)
+    # Eqs 2-5: the leg's share of G, Dis * (1 + f(climb change) + f(yaw change)).
+    pair_cost = out_m * (1.0 + _angle_term(climb_change) + _angle_term(yaw_change))
+
+    # Eqs 6-9: H after each leg i -> j, from the straight line j -> goal (that line may be
+    # blocked, vertical or of zero length: it is an estimate, as in the general search).
+    to_goal_climb = climb_deg[leg_to, goal]
+    h_climb = np.abs(np.where(np.isnan(to_goal_climb), leg_climb, to_goal_climb) - leg_climb)
+    reference = leg_bearing if goal_heading is None else goal_heading
+    h_yaw = np.nan_to_num(_wrapped_difference_deg(bearing_deg[leg_to, goal], reference), nan=0.0)
+    leg_h = dist_m[leg_to, goal] * (1.0 + _angle_term(h_climb) + _angle_term(h_yaw))
+    leg_h[leg_to == goal] = 0.0
+
+    # One state per distinct (node, climb, bearing): the general search's state tuples
+    # compare by value, so equal legs (collinear predecessors) must share a state.
+    state_of_leg = np.arange(n_legs)
+    order = np.lexsort((leg_bearing, leg_climb, leg_to))
+    same = (
+        (np.diff(leg_to[order]) == 0)
+        & (np.diff(leg_climb[order]) == 0.0)
+        & (np.diff(leg_bearing[order]) == 0.0)
+    )
+    if same.any():
+        group_start = np.maximum.accumulate(np.where(np.append(False, same), 0, np.arange(n_legs)))
+        state_of_leg[order] = order[group_start]
+
+    start = n_legs
+    successor = state_of_leg[pair_out].tolist()
+    cost = pair_cost.tolist()
+    first_pair = pair_first.tolist()
+    h = leg_h.tolist()
+    node_of = leg_to.tolist() + [0]
+    came_from = [-1] * (n_legs + 1)
+    best_g = [math.inf] * (n_legs + 1)
+    best_g[start] = 0.0
+    closed = [False] * (n_legs + 1)
+    counter = 0  # insertion order breaks ties deterministically
+    open_heap = [(0.0, counter, start)]
+    expansions = 0
+    pop, push = heapq.heappop, heapq.heappush
+    while open_heap:
+        state = pop(open_heap)[2]
+        if closed[state]:
+            continue
+        closed[state] = True
+        expansions += 1
+        if node_of[state] == goal:
+            g_goal = best_g[state]
+            chain = []
+            while state >= 0:
+                chain.append(node_of[state])
+                state = came_from[state]
+            indices = np.array(chain[::-1])
+            return AstarResult(points[indices], indices, float(g_goal), expansions)
+        g = best_g[state]
+        for pair in range(first_pair[state], first_pair[state + 1]):
+            nxt = successor[pair]
+            if closed[nxt]:
+                continue
+            g_next = g + cost[pair]
+            if g_next < best_g[nxt]:
+                best_g[nxt] = g_next
+                came_from[nxt] = state
+                counter += 1
+                push(open_heap, (g_next + h[nxt], counter, nxt))
+    raise _no_chain_error(visible)
+
+
+def _search_general(
+    points: np.ndarray,
+    dist_m: np.ndarray,
+    climb_deg: np.ndarray,
+    bearing_deg: np.ndarray,
+    visible: np.ndarray,
+    start_heading: float | None,
+    goal_heading: float | None,
+) -> AstarResult:
+    """The search of :func:`improved_astar` over (node, incoming climb, heading) states.
+
+    Handles every input, including vertical and zero-length legs (which keep the previous
+    heading or climb angle), with numpy work per expansion.
+
+    Args:
+        points: (k, 3) ENU metres, k >= 2.
+        dist_m, climb_deg, bearing_deg: (k, k) leg tables from :func:`_leg_tables`.
+        visible: (k, k) bool, free legs i -> j (i < j).
+        start_heading: degrees in [0, 360) or ``None``.
+        goal_heading: degrees in [0, 360) or ``None``.
+
+    Returns:
+        The :class:`AstarResult` of :func:`improved_astar`.
+
+    Raises:
+        PlanningError: the goal cannot be reached over free legs.
+    """
+    k = len(points)
+    goal = k - 1
     # Per-node line to the goal for H (eqs 6-9).
     to_goal_m = dist_m[:, goal]
     to_goal_climb = climb_deg[:, goal]
@@ -235,8 +408,4 @@ def improved_astar(
                 came_from[new_state] = state
                 counter += 1
                 heapq.heappush(open_heap, (gj + float(h[idx]), counter, new_state))
-    blocked = [i for i in range(k - 1) if not visible[i, i + 1]]
-    raise PlanningError(
-        f"improved A*: no chain of collision-free legs joins waypoint 0 to waypoint {goal}; "
-        f"the input path's legs {blocked} are not free in this world"
-    )
+    raise _no_chain_error(visible)
