@@ -84,4 +84,6 @@ def autopilot_dialect(name: str) -> AutopilotDialect:
     try:
         return AUTOPILOTS[name]
     except KeyError:
-        raise KeyError(f"unknown autopilot {name!r}; expected one of {sorted(AUTOPILOTS)}") from None
+        raise KeyError(
+            f"unknown autopilot {name!r}; expected one of {sorted(AUTOPILOTS)}"
+        ) from None

@@ -119,7 +119,9 @@ class MissionItem:
         """Equality that treats NaN params as equal and altitudes within ``alt_tol_m``."""
 
         def same_param(a: float, b: float) -> bool:
-            return (math.isnan(a) and math.isnan(b)) or a == b or abs(a - b) <= 1e-6 * max(1, abs(a))
+            return (
+                (math.isnan(a) and math.isnan(b)) or a == b or abs(a - b) <= 1e-6 * max(1, abs(a))
+            )
 
         return (
             self.command == other.command
