@@ -601,7 +601,8 @@ class _ScenarioModel(_Section):
     goal: _PoseModel
     bounds: _BoundsModel
     clearance: NonNegative
-    obstacles: Annotated[list[_Obstacle], BeforeValidator(_empty_if_null)]
+    # The contract lists obstacles without "(required)": a missing key is an empty scene.
+    obstacles: Annotated[list[_Obstacle], BeforeValidator(_empty_if_null)] = []
     planner: Annotated[_PlannerModel, BeforeValidator(_section_or_default)] = _PlannerModel()
     mission: Annotated[_MissionModel, BeforeValidator(_section_or_default)] = _MissionModel()
 
@@ -638,10 +639,7 @@ def _error_message(err: dict[str, Any]) -> tuple[str, str]:
             at = at[1:]
         return path + at, ctx["problem"]
     if kind == "missing":
-        hint = ""
-        if path == "obstacles":
-            hint = " (write `obstacles: []` for a scene without obstacles)"
-        return path, f"is required{hint}"
+        return path, "is required"
     if kind == "extra_forbidden":
         return path, "is not a known key"
     if kind in ("model_type", "model_attributes_type", "dict_type"):

@@ -512,3 +512,16 @@ def test_takeoff_column_near_an_obstacle_names_the_obstacle_and_distance():
         parse_scenario(text, "near.yaml")
     assert caught.value.key_path == "mission.takeoff_altitude"
     assert "within clearance (30 m) of obstacles[0] (box): 10 m away" in caught.value.problem
+
+
+def test_a_scenario_without_an_obstacles_key_is_an_empty_scene():
+    # The contract marks obstacles "may be empty" and not "(required)".
+    text = """
+vehicle: {frame: quad, autopilot: px4}
+origin: {lat: 24.12, lon: 120.67, alt: 80}
+start: {position: [0, 0, 0]}
+goal: {position: [100, 0, 20]}
+bounds: {min: [-10, -10, 0], max: [110, 10, 50]}
+clearance: 3
+"""
+    assert parse_scenario(text, "open.yaml").obstacles == ()
