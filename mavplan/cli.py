@@ -127,36 +127,81 @@ def _read_signing_key(args) -> bytes | None:
 
 
 def _mission_from_file(args):
-    """A Mission from a .plan, .waypoints or scenario file (planned on the spot)."""
+    """A Mission from a .plan, .waypoints or scenario file (planned on the spot).
+
+    Returns:
+        (mission, plan summary): the summary (as ``mavplan plan --json`` has it) when FILE is
+        a scenario, else None.
+    """
     from mavplan.mission.files import read_mission_file, write_mission_files
     from mavplan.vehicles import AUTOPILOTS, FRAMES
 
     path = Path(args.file)
     if path.suffix.lower() in SCENARIO_SUFFIXES:
         scenario, planned = _load_and_plan(str(path), args.seed, None)
+        files = []
         if args.output:
-            for f in write_mission_files(planned.mission, Path(args.output), scenario.name):
+            files = write_mission_files(planned.mission, Path(args.output), scenario.name)
+            for f in files:
                 log.info("wrote %s", f)
-        return planned.mission
+        return planned.mission, _plan_summary(planned, files)
     autopilot = AUTOPILOTS[args.autopilot].mav_autopilot if args.autopilot else None
     vehicle_type = FRAMES[args.frame].mav_type if args.frame else None
-    return read_mission_file(path, autopilot=autopilot, vehicle_type=vehicle_type)
+    return read_mission_file(path, autopilot=autopilot, vehicle_type=vehicle_type), None
 
 
-def _progress_printer(enabled: bool, label: str):
-    """A progress bar on stderr when it is a terminal; nothing in a pipe or with --json."""
-    if not enabled or not sys.stderr.isatty():
-        return None
+class _ProgressBar:
+    """A progress bar on stderr (``label [#####.....] done/total``), redrawn in place.
 
-    def progress(done: int, total: int) -> None:
-        width = 30
-        filled = int(width * done / total) if total else width
-        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
-        if done >= total:
+    Call it with (done, total); :meth:`close` ends a bar left unfinished (an error or Ctrl-C)
+    so that the next message starts on its own line.
+    """
+
+    WIDTH = 30
+
+    def __init__(self, label: str):
+        self.label = label
+        self._open = False
+
+    def __call__(self, done: int, total: int) -> None:
+        filled = int(self.WIDTH * done / total) if total else self.WIDTH
+        bar = "#" * filled + "." * (self.WIDTH - filled)
+        sys.stderr.write(f"\r{self.label} [{bar}] {done}/{total}")
+        self._open = done < total
+        if not self._open:
             sys.stderr.write("\n")
         sys.stderr.flush()
 
-    return progress
+    def close(self) -> None:
+        if self._open:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+            self._open = False
+
+
+def _progress_printer(enabled: bool, label: str) -> _ProgressBar | None:
+    """A progress bar on stderr when it is a terminal; nothing in a pipe or with --json."""
+    if not enabled or not sys.stderr.isatty():
+        return None
+    return _ProgressBar(label)
+
+
+class _Interrupted(Exception):
+    """Ctrl-C during a transfer, with what it means for the vehicle (exit 1)."""
+
+
+def _cancelled_message(operation: str, url: str) -> str:
+    if operation == "upload":
+        return (
+            f"interrupted: the upload to {url} (or its read-back) was cancelled on the vehicle "
+            f"with MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED); if the upload was not finished, "
+            f"PX4 keeps its previous mission and ArduPilot may hold part of the new one: check "
+            f"with mavplan download"
+        )
+    return (
+        f"interrupted: the download from {url} was cancelled with "
+        f"MISSION_ACK(MAV_MISSION_OPERATION_CANCELLED); nothing was written"
+    )
 
 
 def _link_options(args) -> dict:
@@ -231,29 +276,33 @@ def _start_embedded_sim(mission):
 def cmd_upload(args: argparse.Namespace) -> dict:
     from mavplan.link import connect
 
-    mission = _mission_from_file(args)
+    mission, plan_summary = _mission_from_file(args)
     if args.sim:
         sim, link_url = _start_embedded_sim(mission)
     else:
         if not args.connect:
             raise InputError("--connect", "", "a connection string is required (or --sim)")
         sim, link_url = None, args.connect
+    progress = _progress_printer(not args.json, "upload")
     try:
         link = connect(link_url, **_link_options(args))
         try:
             report = link.upload(
-                mission,
-                verify=not args.no_verify,
-                force=args.force,
-                progress=_progress_printer(not args.json, "upload"),
+                mission, verify=not args.no_verify, force=args.force, progress=progress
             )
+        except KeyboardInterrupt:
+            raise _Interrupted(_cancelled_message("upload", link_url)) from None
         finally:
+            if progress is not None:
+                progress.close()
             link.close()
     finally:
         if sim is not None:
             sim.stop()
     held = list(report.read_back) if report.read_back is not None else None
     summary = {
+        # A scenario FILE was planned here: its plan summary (contract section 3) comes first.
+        **(plan_summary or {}),
         "status": "ok",
         "connect": "sim" if args.sim else link_url,
         "mission_items": report.items,
@@ -285,14 +334,51 @@ def cmd_download(args: argparse.Namespace) -> dict:
     if output.suffix.lower() not in (".plan", ".waypoints", ".txt"):
         raise InputError(str(output), "-o", "the output must be a .plan or .waypoints file")
     link = connect(args.connect, **_link_options(args))
+    progress = _progress_printer(not args.json, "download")
     try:
-        mission = link.download(progress=_progress_printer(not args.json, "download"))
+        mission = link.download(progress=progress)
+    except KeyboardInterrupt:
+        raise _Interrupted(_cancelled_message("download", args.connect)) from None
     finally:
+        if progress is not None:
+            progress.close()
         link.close()
+    mission = _with_known_home(mission)
     path = write_mission_file(mission, output)
     if not args.json:
         print(f"downloaded {len(mission.link_items())} items into {path}")
-    return {"status": "ok", "files": [str(path)], "mission_items": len(mission.link_items())}
+    return {
+        "status": "ok",
+        "files": [str(path)],
+        "mission_items": len(mission.link_items()),
+        "home_source": mission.extras.get("home_source", "unknown"),
+    }
+
+
+def _with_known_home(mission):
+    """The downloaded mission with a home a file can hold.
+
+    A vehicle that neither keeps home in its mission (ArduPilot's seq 0) nor answers with
+    HOME_POSITION (e.g. MAVSDK's mission server, some companion autopilots) leaves the home
+    unknown (NaN altitude), which neither file format can carry. The file then gets the first
+    positioned item's latitude/longitude at 0 m AMSL, with a warning: relative altitudes do not
+    depend on it, and ArduPilot replaces seq 0 with its own home on upload.
+    """
+    import math
+    from dataclasses import replace
+
+    from mavplan.mission.items import HomePosition
+
+    if math.isfinite(mission.home.alt_amsl_m):
+        return mission
+    first = next((item for item in mission.items if item.is_global), None)
+    lat_e7, lon_e7 = (first.lat_e7, first.lon_e7) if first is not None else (0, 0)
+    log.warning(
+        "the vehicle did not report its home position: the file's home is %s at 0 m AMSL",
+        "the first waypoint's position" if first is not None else "latitude 0, longitude 0",
+    )
+    extras = {**mission.extras, "home_source": "substituted (vehicle sent none)"}
+    return replace(mission, home=HomePosition(lat_e7, lon_e7, 0.0), extras=extras)
 
 
 def cmd_sim(args: argparse.Namespace) -> dict:
@@ -455,8 +541,11 @@ def main(argv: list[str] | None = None) -> int:
                 }
             )
         return error.exit_status
-    except KeyboardInterrupt:
-        log.error("interrupted")
+    except (KeyboardInterrupt, _Interrupted) as error:
+        message = str(error) if isinstance(error, _Interrupted) else "interrupted"
+        log.error("%s", message)
+        if getattr(args, "json", False):
+            _emit_json({"status": "interrupted", "error": message, "exit_status": 1})
         return 1
     except Exception as error:  # the contract's "anything else": exit 1, with the reason
         log.error("unexpected error: %s: %s", type(error).__name__, error)
