@@ -1,12 +1,17 @@
-"""Benchmark mission upload over loopback UDP: mavplan's VehicleLink vs a bare pymavlink loop.
+"""Benchmark mission upload: mavplan vs a bare pymavlink loop vs MAVSDK, clean, lossy, serial.
 
-Both upload the same 50 / 300 / 700-item missions to the same SimVehicle in the same run; the
-bare loop sends MISSION_COUNT and answers every request with no checks, no retries, no
-time-outs other than an overall deadline (so with packet loss it usually stalls: "failed").
+For 50 / 300 / 700 items (median of ``--repeat`` runs, a fresh vehicle and connection each):
 
-    /tmp/venv/bin/python tools/bench_link.py [--loss 0.2] [--sizes 50,300,700] [--repeat 3]
+* mavplan's ``VehicleLink.upload`` (no read-back) over loopback UDP, loss-free;
+* the floor: a bare pymavlink loop that answers every request with no checks, same run;
+* MAVSDK's ``MissionRaw.upload_mission`` (mavsdk 4.x wheel) to the same simulated vehicle;
+* mavplan with 20 % loss each way (``--loss``), the vehicle's re-request timer adaptive;
+* mavplan over an emulated 57,600-baud serial line (two ptys; the vehicle paces both
+  directions), against the time the upload's bytes need at that rate.
 
-Prints one JSON object per line: size, loss, tool, seconds (median of repeats) or "failed".
+    /tmp/venv/bin/python tools/bench_link.py [--sizes 50,300,700] [--repeat 5] [--loss 0.2]
+
+Prints a table (and ``--json`` one object per row).
 """
 
 from __future__ import annotations
@@ -14,19 +19,22 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import select
 import socket
 import statistics
+import threading
 import time
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from mavplan.link import Timeouts, connect
+from mavplan.link import connect
 from mavplan.link.transfer import item_to_message
 from mavplan.mission.items import HomePosition, Mission, MissionItem
-from mavplan.sim.faults import FaultConfig
+from mavplan.sim.faults import BITS_PER_BYTE, FaultConfig
 from mavplan.sim.vehicle import SimVehicle
 
 HOME = HomePosition(241203000, 1206736000, 80.0)
+BAUD = 57600
 
 
 def free_port() -> int:
@@ -86,53 +94,180 @@ def bare_upload(url: str, m: Mission, deadline_s: float) -> float | None:
 
 
 def mavplan_upload(url: str, m: Mission) -> float | None:
+    """Wall time of ``VehicleLink.upload`` (default time-outs, no read-back), or None."""
     with connect(url, heartbeat_timeout_s=10) as link:
         start = time.monotonic()
         try:
-            link.upload(m, verify=False, timeouts=Timeouts(handshake_s=0.5, item_s=0.1, retries=8))
+            link.upload(m, verify=False)
         except Exception as exc:  # a benchmark reports, it does not stop
             print(json.dumps({"error": str(exc)}))
             return None
         return time.monotonic() - start
 
 
+def mavsdk_upload(port: int, m: Mission) -> float | None:
+    """Wall time of MAVSDK's ``MissionRaw.upload_mission`` (vehicle sends to our udpin)."""
+    try:
+        from mavsdk import ComponentType, Configuration, Mavsdk
+        from mavsdk.plugins.mission_raw import MissionItem as RawItem
+        from mavsdk.plugins.mission_raw import MissionRaw, MissionRawResult
+    except ImportError:
+        return None
+    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = sdk.first_autopilot(5.0)
+        if system is None:
+            return None
+        raw = MissionRaw(system)
+        items = [
+            RawItem(
+                seq,
+                it.link_frame,
+                it.command,
+                int(seq == 0),
+                1,
+                *it.params,
+                it.lat_e7,
+                it.lon_e7,
+                it.alt_m,
+                0,
+            )
+            for seq, it in enumerate(m.link_items())
+        ]
+        start = time.monotonic()
+        ok = raw.upload_mission(items) == MissionRawResult.SUCCESS
+        return time.monotonic() - start if ok else None
+    finally:
+        sdk.destroy()
+
+
+class PtyCable:
+    """Two pseudo-terminals joined by relay threads (a null-modem cable)."""
+
+    def __init__(self) -> None:
+        self._masters = [os.openpty() for _ in range(2)]
+        self.vehicle_path, self.gcs_path = (os.ttyname(s) for _, s in self._masters)
+        self._stop = threading.Event()
+        (a, _), (b, _) = self._masters
+        self._threads = [
+            threading.Thread(target=self._pump, args=(x, y), daemon=True)
+            for x, y in ((a, b), (b, a))
+        ]
+        for t in self._threads:
+            t.start()
+
+    def _pump(self, src: int, dst: int) -> None:
+        while not self._stop.is_set():
+            if select.select([src], [], [], 0.05)[0]:
+                try:
+                    os.write(dst, os.read(src, 4096))
+                except OSError:
+                    return
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(1.0)
+        for master, slave in self._masters:
+            os.close(master)
+            os.close(slave)
+
+
+def upload_bytes(m: Mission) -> int:
+    """Bytes of a clean upload on the wire: COUNT, n x (REQUEST_INT + ITEM_INT), ACK."""
+    mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    items = m.link_items()
+    total = len(mavlink.MAVLink_mission_count_message(1, 1, len(items), 0).pack(mav))
+    for seq, item in enumerate(items):
+        total += len(mavlink.MAVLink_mission_request_int_message(255, 190, seq, 0).pack(mav))
+        msg = item_to_message(item, seq, target_system=1, target_component=1, mission_type=0)
+        total += len(msg.pack(mav))
+    return total + len(mavlink.MAVLink_mission_ack_message(255, 190, 0, 0).pack(mav))
+
+
+def run_udp(tool: str, m: Mission, faults: FaultConfig, seed: int) -> float | None:
+    port = free_port()
+    with SimVehicle(
+        f"udpout:127.0.0.1:{port}",
+        autopilot="px4",
+        capacity=1000,
+        faults=faults,
+        seed=seed,
+        adaptive_timers=True,
+    ):
+        if tool == "mavsdk":
+            return mavsdk_upload(port, m)
+        url = f"udpin:127.0.0.1:{port}"
+        return mavplan_upload(url, m) if tool == "mavplan" else bare_upload(url, m, 10.0)
+
+
+def run_serial(m: Mission) -> float | None:
+    cable = PtyCable()
+    try:
+        with SimVehicle(
+            cable.vehicle_path,
+            autopilot="px4",
+            capacity=1000,
+            line_rate_bps=BAUD,
+            adaptive_timers=True,
+        ):
+            return mavplan_upload(cable.gcs_path, m)
+    finally:
+        cable.close()
+
+
+def median(times: list[float | None]) -> float | None:
+    ok = [t for t in times if t is not None]
+    return statistics.median(ok) if ok else None
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--loss", type=float, default=0.0, help="packet loss each way, 0..1")
+    ap.add_argument("--loss", type=float, default=0.2, help="packet loss each way, 0..1")
     ap.add_argument("--sizes", default="50,300,700")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--serial-repeat", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    faults = FaultConfig(loss_up=args.loss, loss_down=args.loss)
+    clean, lossy = FaultConfig(), FaultConfig(loss_up=args.loss, loss_down=args.loss)
+    rows = []
     for n in (int(s) for s in args.sizes.split(",")):
         m = mission(n)
-        for tool in ("mavplan", "bare"):
-            times = []
-            for r in range(args.repeat):
-                port = free_port()
-                with SimVehicle(
-                    f"udpout:127.0.0.1:{port}",
-                    frame="quad",
-                    autopilot="px4",
-                    capacity=1000,
-                    faults=faults,
-                    seed=args.seed + r,
-                ):
-                    url = f"udpin:127.0.0.1:{port}"
-                    t = mavplan_upload(url, m) if tool == "mavplan" else bare_upload(url, m, 10.0)
-                times.append(t)
-            ok = [t for t in times if t is not None]
-            print(
-                json.dumps(
-                    {
-                        "items": n,
-                        "loss": args.loss,
-                        "tool": tool,
-                        "median_s": round(statistics.median(ok), 4) if ok else "failed",
-                        "failed_runs": len(times) - len(ok),
-                    }
-                )
-            )
+        row = {"items": n}
+        for key, tool, faults in (
+            ("mavplan_s", "mavplan", clean),
+            ("floor_s", "bare", clean),
+            ("mavsdk_s", "mavsdk", clean),
+            ("lossy_s", "mavplan", lossy),
+        ):
+            row[key] = median([run_udp(tool, m, faults, args.seed + r) for r in range(args.repeat)])
+        row["serial_s"] = median([run_serial(m) for _ in range(args.serial_repeat)])
+        row["bytes_at_rate_s"] = upload_bytes(m) * BITS_PER_BYTE / BAUD
+        rows.append(row)
+        if args.json:
+            print(json.dumps(row))
+
+    def ratio(a, b):
+        return f"{a / b:5.2f}x" if a and b else "  n/a"
+
+    def sec(t):
+        return f"{t:8.3f}" if t is not None else "  failed"
+
+    print(
+        f"{'items':>5} | {'mavplan':>8} {'floor':>8} {'ratio':>6} | {'MAVSDK':>8} {'ratio':>6} | "
+        f"{f'{args.loss:.0%} loss':>8} {'ratio':>6} | {'57600 Bd':>8} {'bytes':>8} {'ratio':>6}"
+    )
+    for r in rows:
+        print(
+            f"{r['items']:>5} | {sec(r['mavplan_s'])} {sec(r['floor_s'])} "
+            f"{ratio(r['mavplan_s'], r['floor_s'])} | {sec(r['mavsdk_s'])} "
+            f"{ratio(r['mavplan_s'], r['mavsdk_s'])} | {sec(r['lossy_s'])} "
+            f"{ratio(r['lossy_s'], r['mavplan_s'])} | {sec(r['serial_s'])} "
+            f"{sec(r['bytes_at_rate_s'])} {ratio(r['serial_s'], r['bytes_at_rate_s'])}"
+        )
+    print("seconds, median; ratios: mavplan/floor, mavplan/MAVSDK, lossy/loss-free, serial/bytes")
 
 
 if __name__ == "__main__":

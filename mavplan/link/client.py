@@ -25,6 +25,7 @@ from mavplan.link.transfer import (
     MissionType,
     Outcome,
     Progress,
+    RttEstimator,
     SetCurrentTransfer,
     Timeouts,
     TransferResult,
@@ -40,6 +41,11 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 _POLL_S = 0.05  # longest receive wait between ticks
+#: Times a PX4 transfer aborted by MAV_MISSION_ERROR mid-way is started again (see _restartable).
+_RESTARTS = 6
+#: Before starting again, discard what the aborted transfer left in flight (late duplicates,
+#: its error ACK): the link must have been quiet this long, seconds.
+_DRAIN_QUIET_S = 0.02
 _MAX_LISTED_DIFFERENCES = 10
 
 
@@ -84,6 +90,11 @@ class VehicleLink:
         connection: an open :class:`~mavplan.link.connection.Connection` whose vehicle is known.
         timeouts: the default :class:`~mavplan.link.transfer.Timeouts` (per call overridable).
         clock: monotonic clock, seconds.
+
+    Attributes:
+        rtt: the link's :class:`~mavplan.link.transfer.RttEstimator`, shared by every transfer
+            on this connection (the first transfer's COUNT waits the fixed time-out; later
+            ones start from the measured round trip).
     """
 
     def __init__(
@@ -94,6 +105,7 @@ class VehicleLink:
         self.connection = connection
         self.timeouts = timeouts or Timeouts()
         self._clock = clock
+        self.rtt = RttEstimator(min_rto_s=self.timeouts.min_rto_s)
 
     @property
     def info(self) -> VehicleInfo:
@@ -113,6 +125,7 @@ class VehicleLink:
 
     # -- running a state machine -----------------------------------------------------------
     def _machine_kwargs(self, mission_type: int, timeouts: Timeouts | None) -> dict:
+        self.rtt.min_rto_s = (timeouts or self.timeouts).min_rto_s
         return dict(
             target_system=self.info.system_id,
             target_component=self.info.component_id,
@@ -123,6 +136,7 @@ class VehicleLink:
             own_system=self.connection.source_system,
             own_component=self.connection.source_component,
             autopilot=self.info.autopilot,
+            rtt=self.rtt,
         )
 
     def _run(self, machine) -> TransferResult:
@@ -137,6 +151,45 @@ class VehicleLink:
             machine.cancel()
             raise
         return machine.result
+
+    def _restartable(self, result: TransferResult) -> bool:
+        """A PX4 transfer the vehicle aborted with MAV_MISSION_ERROR after it had begun.
+
+        PX4 aborts a transfer with MAV_MISSION_ERROR when a stale packet arrives late: a
+        download request that is neither the expected seq nor the one before it, or a
+        MISSION_COUNT repeated after the items began (a reordering link). It is then idle and
+        an upload left its old mission in place (atomic swap), so starting again is safe. A
+        download that stalls after it began (that MAV_MISSION_ERROR lost: PX4 ignores requests
+        when idle) is started again too; a read changes nothing on the vehicle.
+        """
+        if self.info.autopilot != mavlink.MAV_AUTOPILOT_PX4:
+            return False
+        read = result.operation == "download"
+        if result.done == 0 and not (read and result.total > 0):
+            return False  # nothing had begun (COUNT refused, no answer): a refusal to report
+        aborted = (
+            result.outcome is Outcome.REJECTED and result.ack_result == mavlink.MAV_MISSION_ERROR
+        )
+        stalled_read = result.outcome is Outcome.TIMEOUT and read
+        return aborted or stalled_read
+
+    def _drain(self, quiet_s: float, limit_s: float = 1.0) -> None:
+        """Read and drop messages until none came for ``quiet_s`` (at most ``limit_s``)."""
+        end = self._clock() + limit_s
+        while self._clock() < end and self.connection.recv(quiet_s) is not None:
+            pass
+
+    def _run_restarting(self, make_machine) -> TransferResult:
+        result = self._run(make_machine())
+        for _ in range(_RESTARTS):
+            if not self._restartable(result):
+                break
+            log.info(
+                "%s aborted by the vehicle (%s); starting again", result.operation, result.message
+            )
+            self._drain(_DRAIN_QUIET_S)
+            result = self._run(make_machine())
+        return result
 
     def _raise_for(self, result: TransferResult) -> None:
         if result.outcome is Outcome.SUCCESS:
@@ -218,10 +271,11 @@ class VehicleLink:
         items = replace(
             mission, autopilot=self.info.autopilot, mission_type=int(mission_type)
         ).link_items()
-        machine = UploadTransfer(
-            items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
+        result = self._run_restarting(
+            lambda: UploadTransfer(
+                items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
+            )
         )
-        result = self._run(machine)
         self._raise_for(result)
         verify_s = 0.0
         read_back = None
@@ -249,10 +303,11 @@ class VehicleLink:
     def _download_items(
         self, mission_type: int, timeouts: Timeouts | None, progress: Progress | None
     ) -> TransferResult:
-        machine = DownloadTransfer(
-            progress=progress, **self._machine_kwargs(mission_type, timeouts)
+        result = self._run_restarting(
+            lambda: DownloadTransfer(
+                progress=progress, **self._machine_kwargs(mission_type, timeouts)
+            )
         )
-        result = self._run(machine)
         self._raise_for(result)
         return result
 

@@ -16,10 +16,19 @@ tests) and the protocol page https://mavlink.io/en/services/mission.html:
   ``MISSION_CURRENT`` with the requested seq.
 
 Time-outs follow the protocol's recommendation ("Timeout (default): 1500 ms; Timeout
-(mission items): 250 ms; Retries (max): 5"). In an upload the *vehicle* re-requests lost
-items, so while waiting for its next request we use the handshake time-out and, when it
-expires, re-send the item we last sent (an out-of-sequence item is dropped by the vehicle,
-so the re-send is harmless). In a download *we* re-request, after the item time-out.
+(mission items): 250 ms; Retries (max): 5"), made adaptive as TCP's (RFC 6298): every
+exchange sent once (Karn's rule) gives a round-trip sample (COUNT -> first request, item ->
+next request or the final ACK, REQUEST_LIST -> COUNT, request -> item), and we re-send after
+``RTO = SRTT + max(G, 4 * RTTVAR)``, clamped between :attr:`Timeouts.min_rto_s` and the fixed
+time-out of the step; before the first sample the fixed time-out is used. Each time-out
+doubles the RTO (up to the fixed time-out) until a clean sample arrives. The patience before
+giving up is unchanged: ``(retries + 1)`` fixed time-outs without a sign of progress.
+
+In an upload the *vehicle* re-requests lost items; when its next request does not come
+within the RTO we re-send the item we last sent (it recovers a lost item at once; PX4
+ignores an item whose seq is not the one it expects, and answers a repeated last item after
+the upload with its ACK again, so the re-send is harmless) or the COUNT. In a download *we*
+re-request after the RTO.
 
 Dialects: ArduPilot answers an item that is not the one it asked for with
 ``MISSION_ACK(MAV_MISSION_INVALID_SEQUENCE)`` but keeps its upload open and re-requests the
@@ -83,12 +92,21 @@ class Timeouts:
         handshake_s: wait for the answer to COUNT / REQUEST_LIST / CLEAR_ALL / SET_CURRENT,
             and (upload) for the vehicle's next request (protocol default 1.5 s).
         item_s: wait for a requested item during a download (protocol default 0.25 s).
-        retries: re-sends after the first send before giving up (protocol max 5).
+        retries: re-sends after the first send before giving up (protocol max 5). With
+            ``adaptive`` the patience is the same, ``(retries + 1)`` fixed time-outs without
+            progress, but re-sends come after the (shorter) RTO and so may be more.
+        adaptive: re-send after the measured RTO (RFC 6298) instead of the fixed time-out.
+        min_rto_s: the RTO's floor, seconds. A re-send that comes too early costs one
+            duplicate packet (the vehicle answers or drops duplicates), so the floor only has
+            to stay above timer and scheduling jitter, not above delayed acknowledgements as
+            TCP's 1 s floor does.
     """
 
     handshake_s: float = 1.5
     item_s: float = 0.25
     retries: int = 5
+    adaptive: bool = True
+    min_rto_s: float = 0.0002
 
     def __post_init__(self) -> None:
         if not (self.handshake_s > 0 and self.item_s > 0):
@@ -97,6 +115,8 @@ class Timeouts:
             )
         if self.retries < 0:
             raise ValueError(f"retries must be >= 0, not {self.retries}")
+        if not self.min_rto_s > 0:
+            raise ValueError(f"min_rto_s must be positive, not {self.min_rto_s}")
 
     @classmethod
     def slow_link(cls) -> Timeouts:
@@ -106,6 +126,94 @@ class Timeouts:
 
 DEFAULT_TIMEOUTS = Timeouts()
 SLOW_LINK_TIMEOUTS = Timeouts.slow_link()
+
+
+class RttEstimator:
+    """One link's smoothed round-trip time and retransmission time-out (RFC 6298).
+
+    ``SRTT`` and ``RTTVAR`` follow RFC 6298 section 2 (alpha = 1/8, beta = 1/4, K = 4); the
+    RTO is ``SRTT + max(G, K * RTTVAR)`` times the back-off factor (section 5.5: doubled on
+    each time-out), clamped between
+    ``min_rto_s`` and the ceiling the caller gives (the protocol's fixed time-out), which is
+    also the RTO before any sample. A :class:`~mavplan.link.client.VehicleLink` keeps one per
+    connection, so later transfers start from what earlier ones measured.
+
+    Karn's rule: an exchange that was re-sent gives no sample. TCP keeps the backed-off RTO
+    until the next clean sample, because its losses mean congestion; a radio's losses are
+    random, and carrying the back-off into the next exchange made every loss after a loss
+    cost 2, 4, 8 RTOs. So the back-off restarts with each exchange, unless
+    :attr:`CARRY_AFTER` exchanges in a row needed a re-send: then the RTO itself is probably
+    too short (the link got slower) and the back-off is kept until a sample fixes it.
+
+    Args:
+        min_rto_s: floor of the RTO, seconds.
+        granularity_s: ``G``, the clock and scheduling granularity, seconds.
+
+    >>> rtt = RttEstimator(min_rto_s=0.001, granularity_s=0.001)
+    >>> rtt.rto_s(1.5)
+    1.5
+    >>> rtt.observe(0.010); round(rtt.rto_s(1.5), 6)
+    0.03
+    >>> rtt.back_off(); round(rtt.rto_s(1.5), 6)
+    0.06
+    """
+
+    ALPHA = 1 / 8
+    BETA = 1 / 4
+    K = 4
+    MAX_BACKOFF = 64
+    CARRY_AFTER = 3
+
+    def __init__(self, *, min_rto_s: float = 0.0002, granularity_s: float = 0.0002) -> None:
+        if not (min_rto_s > 0 and granularity_s >= 0):
+            raise ValueError(
+                f"need min_rto_s > 0 and granularity_s >= 0, not {min_rto_s}, {granularity_s}"
+            )
+        self.min_rto_s = min_rto_s
+        self.granularity_s = granularity_s
+        self.srtt_s: float | None = None
+        self.rttvar_s = 0.0
+        self.backoff = 1
+        self.samples = 0
+        self.resent_run = 0  # exchanges in a row that needed a re-send
+
+    def resent_exchange_done(self) -> None:
+        """An exchange that was re-sent got its answer: no sample (Karn), maybe no back-off."""
+        self.resent_run += 1
+        if self.resent_run < self.CARRY_AFTER:
+            self.backoff = 1
+
+    def observe(self, rtt_s: float) -> None:
+        """Take one round-trip sample (seconds) of an exchange that was sent only once."""
+        if not (math.isfinite(rtt_s) and rtt_s >= 0):
+            return
+        self.resent_run = 0
+        if self.srtt_s is None:
+            self.srtt_s = rtt_s
+            self.rttvar_s = rtt_s / 2
+        else:
+            self.rttvar_s = (1 - self.BETA) * self.rttvar_s + self.BETA * abs(self.srtt_s - rtt_s)
+            self.srtt_s = (1 - self.ALPHA) * self.srtt_s + self.ALPHA * rtt_s
+        self.backoff = 1
+        self.samples += 1
+
+    def back_off(self) -> None:
+        """A time-out fired: double the RTO (RFC 6298 section 5.5) until the next sample."""
+        self.backoff = min(self.backoff * 2, self.MAX_BACKOFF)
+
+    def rto_s(self, ceiling_s: float) -> float:
+        """The time-out to wait now, seconds: the RTO clamped to [min_rto_s, ceiling_s]."""
+        if self.srtt_s is None:
+            return ceiling_s
+        base_s = self.srtt_s + max(self.granularity_s, self.K * self.rttvar_s)
+        return min(max(base_s, self.min_rto_s) * self.backoff, ceiling_s)
+
+    def __repr__(self) -> str:
+        srtt = "none" if self.srtt_s is None else f"{self.srtt_s * 1e3:.3f} ms"
+        return (
+            f"RttEstimator(srtt={srtt}, rttvar={self.rttvar_s * 1e3:.3f} ms, "
+            f"backoff={self.backoff}, samples={self.samples})"
+        )
 
 
 class Step(enum.Enum):
@@ -335,6 +443,7 @@ class _Transfer:
         own_system: int = 255,
         own_component: int = mavlink.MAV_COMP_ID_MISSIONPLANNER,
         autopilot: int = mavlink.MAV_AUTOPILOT_PX4,
+        rtt: RttEstimator | None = None,
     ) -> None:
         self.addr = _Addressing(target_system, target_component, own_system, own_component)
         self._send = send
@@ -342,10 +451,14 @@ class _Transfer:
         self.mission_type = int(MissionType(mission_type))
         self.timeouts = timeouts
         self.autopilot = autopilot
+        #: The link's round-trip estimate (shared between transfers when the caller passes one).
+        self.rtt = rtt if rtt is not None else RttEstimator(min_rto_s=timeouts.min_rto_s)
         self.step = Step.NOT_STARTED
         self.result: TransferResult | None = None
         self._deadline = math.inf
         self._retries_done = 0  # consecutive time-outs on the current step
+        self._give_up_at = math.inf  # (retries + 1) fixed time-outs after the last progress
+        self._probe_s: float | None = None  # when the exchange awaiting a reply was sent once
         self._resends = 0
         self._started_at = 0.0
 
@@ -375,11 +488,15 @@ class _Transfer:
             return
         if self._now() < self._deadline:
             return
-        if self._retries_done >= self.timeouts.retries:
+        # The epsilon absorbs float sums: (retries + 1) fixed time-outs end the transfer.
+        if self._now() >= self._give_up_at - 1e-9:
             self._finish(Outcome.TIMEOUT, self._timeout_message(), self._holds_after_failure())
             return
         self._retries_done += 1
         self._resends += 1
+        self._probe_s = None  # Karn: the reply to a re-sent message is no RTT sample
+        if self.timeouts.adaptive:
+            self.rtt.back_off()
         log.debug(
             "%s: time-out in %s, re-send %d", self.operation, self.step.name, self._retries_done
         )
@@ -425,7 +542,7 @@ class _Transfer:
         waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
         return (
             f"{self.operation}: no answer from system {self.addr.target_system} while "
-            f"{self.step.value}, after {self.timeouts.retries} re-sends (~{waited_s:.1f} s)"
+            f"{self.step.value}, after {self._retries_done} re-sends (~{waited_s:.1f} s)"
         )
 
     def _holds_after_failure(self) -> VehicleHolds:
@@ -435,9 +552,35 @@ class _Transfer:
         self._send(msg)
 
     def _arm(self, timeout_s: float, *, reset_retries: bool) -> None:
+        """Wait for the answer: the RTO (``timeout_s`` before any sample, and at most that).
+
+        Args:
+            timeout_s: the step's fixed protocol time-out (the RTO's ceiling), seconds.
+            reset_retries: progress was made; the patience starts again.
+        """
+        now = self._now()
         if reset_retries:
             self._retries_done = 0
-        self._deadline = self._now() + timeout_s
+            self._give_up_at = now + timeout_s * (self.timeouts.retries + 1)
+        wait_s = self.rtt.rto_s(timeout_s) if self.timeouts.adaptive else timeout_s
+        self._deadline = min(now + wait_s, self._give_up_at)
+
+    def _sent_first(self) -> None:
+        """The message awaiting a reply went out for the first time: time its round trip."""
+        self._probe_s = self._now()
+
+    def _sent_again(self) -> None:
+        """The message awaiting a reply was sent again: its reply is no sample (Karn)."""
+        self._probe_s = None
+
+    def _replied(self) -> None:
+        """The reply to the pending exchange came: one RTT sample if it was sent once."""
+        if self.timeouts.adaptive:
+            if self._probe_s is not None:
+                self.rtt.observe(self._now() - self._probe_s)
+            else:
+                self.rtt.resent_exchange_done()
+        self._probe_s = None
 
     def _finish(
         self,
@@ -521,6 +664,7 @@ class UploadTransfer(_Transfer):
         self._highest_sent = -1  # highest seq answered so far
         self._last_seq = -1  # seq of the last item sent (for the re-send on time-out)
         self._requests_seen = False
+        self._busy_retries = 0  # COUNTs re-sent after a "busy" MAV_MISSION_ERROR
 
     @property
     def count(self) -> int:
@@ -529,6 +673,7 @@ class UploadTransfer(_Transfer):
     def _begin(self) -> None:
         self.step = Step.SEND_COUNT
         self._send_count()
+        self._sent_first()
         self._arm(self.timeouts.handshake_s, reset_retries=True)
         if self._progress:
             self._progress(0, self.count)
@@ -568,10 +713,15 @@ class UploadTransfer(_Transfer):
         self.step = Step.SEND_ITEMS
         self._requests_seen = True
         new_item = seq > self._highest_sent
-        if not new_item:
+        if new_item:
+            self._replied()  # the answer to our COUNT or to the previous item
+        else:
             # A duplicate or backwards request: the vehicle lost our item. Answer again.
             self._resends += 1
+            self._sent_again()
         self._send_item(seq)
+        if new_item:
+            self._sent_first()
         self._highest_sent = max(self._highest_sent, seq)
         # Any request is a sign of life: the retry count restarts (the vehicle drives it).
         self._arm(self.timeouts.handshake_s, reset_retries=True)
@@ -582,6 +732,7 @@ class UploadTransfer(_Transfer):
         done = self._highest_sent + 1
         if result == mavlink.MAV_MISSION_ACCEPTED:
             if done == self.count:
+                self._replied()
                 self._finish(
                     Outcome.SUCCESS,
                     f"uploaded {self.count} items",
@@ -602,6 +753,32 @@ class UploadTransfer(_Transfer):
             return
         if self._ack_is_nonfatal(result):
             log.debug("upload: ArduPilot %s, waiting for its re-request", result_name(result))
+            return
+        if (
+            result == mavlink.MAV_MISSION_ERROR
+            and self.step is Step.SEND_COUNT
+            and self.autopilot != _ARDUPILOT
+            and self._busy_retries < self.timeouts.retries
+        ):
+            # PX4 answers MISSION_COUNT with MAV_MISSION_ERROR while it is busy, e.g. still
+            # serving our previous download because its final MISSION_ACK was lost (it waits
+            # 5 s for it: MavlinkMissionManager::handle_mission_count). Send that ACK again
+            # (PX4 ignores an ACK from anyone but its transfer partner) and retry, up to
+            # ``retries`` times (the ACK may be lost too).
+            self._busy_retries += 1
+            log.debug("upload: MAV_MISSION_ERROR on MISSION_COUNT; ending a stale download")
+            self._send_msg(
+                mavlink.MAVLink_mission_ack_message(
+                    self.addr.target_system,
+                    self.addr.target_component,
+                    mavlink.MAV_MISSION_ACCEPTED,
+                    self.mission_type,
+                )
+            )
+            self._send_count()
+            self._resends += 1
+            self._sent_again()
+            self._arm(self.timeouts.handshake_s, reset_retries=False)
             return
         holds = self._holds_after_failure()
         self._finish(
@@ -646,7 +823,7 @@ class UploadTransfer(_Transfer):
         waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
         return (
             f"upload timed out: {what}, from system {self.addr.target_system}, after "
-            f"{self.timeouts.retries} re-sends (~{waited_s:.1f} s); the vehicle holds {holds.value}"
+            f"{self._retries_done} re-sends (~{waited_s:.1f} s); the vehicle holds {holds.value}"
         )
 
     def _finish(self, outcome, message, holds, **kw) -> None:
@@ -672,6 +849,7 @@ class DownloadTransfer(_Transfer):
     def _begin(self) -> None:
         self.step = Step.REQUEST_LIST
         self._send_list()
+        self._sent_first()
         self._arm(self.timeouts.handshake_s, reset_retries=True)
 
     def _send_list(self) -> None:
@@ -700,6 +878,7 @@ class DownloadTransfer(_Transfer):
         if not self._type_matches(msg):
             return
         if mtype == "MISSION_COUNT" and self.step is Step.REQUEST_LIST:
+            self._replied()
             self._count = msg.count
             if msg.count == 0:
                 self._send_ack(mavlink.MAV_MISSION_ACCEPTED)
@@ -709,10 +888,12 @@ class DownloadTransfer(_Transfer):
             if self._progress:
                 self._progress(0, self._count)
             self._request(0)
+            self._sent_first()
             self._arm(self.timeouts.item_s, reset_retries=True)
         elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and self.step is Step.REQUEST_ITEMS:
             if msg.seq != len(self._items):
                 return  # a late duplicate or out of sequence: dropped, re-requested on time-out
+            self._replied()
             self._items.append(item_from_message(msg))
             if self._progress:
                 self._progress(len(self._items), self._count)
@@ -721,6 +902,7 @@ class DownloadTransfer(_Transfer):
                 self._finish(Outcome.SUCCESS, f"downloaded {self._count} items", VehicleHolds.OLD)
                 return
             self._request(len(self._items))
+            self._sent_first()
             self._arm(self.timeouts.item_s, reset_retries=True)
         elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
             self._finish(
@@ -748,7 +930,7 @@ class DownloadTransfer(_Transfer):
             what = f"item {len(self._items)} of {self._count} never came"
         return (
             f"download timed out: {what}, from system {self.addr.target_system}, after "
-            f"{self.timeouts.retries} re-requests (~{waited_s:.1f} s)"
+            f"{self._retries_done} re-requests (~{waited_s:.1f} s)"
         )
 
     def _finish(self, outcome, message, holds, **kw) -> None:
@@ -846,6 +1028,7 @@ __all__ = [
     "DownloadTransfer",
     "MissionType",
     "Outcome",
+    "RttEstimator",
     "SetCurrentTransfer",
     "Step",
     "Timeouts",

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import enum
 import random
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Generic, TypeVar
 
@@ -30,6 +31,7 @@ __all__ = [
     "FaultConfig",
     "FaultEvent",
     "FaultPipe",
+    "LinePacer",
     "ScriptedFailure",
     "parse_fault_spec",
 ]
@@ -371,3 +373,63 @@ class FaultPipe(Generic[T]):
         if self._held is not None:
             times.append(self._held.release_s)
         return min(times) if times else None
+
+
+#: Bits on the wire per byte of a serial line at 8N1: a start bit, 8 data bits, a stop bit.
+BITS_PER_BYTE = 10
+
+
+class LinePacer:
+    """One direction of a serial line: bytes come out no faster than ``bits_per_s`` carries them.
+
+    A chunk pushed at ``t`` starts when the line is free (``max(t, end of the previous
+    chunk)``) and is delivered whole when its last byte has crossed, ``len * 10 / bits_per_s``
+    later (8N1 framing: 57,600 baud is 5,760 bytes/s). The sender's queue is unbounded, as a
+    serial driver's buffer that is never allowed to fill.
+
+    Args:
+        bits_per_s: the line rate (the baud rate), bits per second.
+
+    Raises:
+        ValueError: a rate that is not a positive number.
+
+    >>> line = LinePacer(57600)
+    >>> line.push(b"x" * 576, 0.0)
+    >>> line.next_release_s()
+    0.1
+    >>> line.pop_due(0.05), len(line.pop_due(0.1)[0])
+    ([], 576)
+    """
+
+    def __init__(self, bits_per_s: float) -> None:
+        if not (bits_per_s > 0):
+            raise ValueError(f"a line rate is a positive number of bits/s, not {bits_per_s!r}")
+        self.bits_per_s = float(bits_per_s)
+        self.bytes_carried = 0
+        self._free_at_s = 0.0
+        self._queue: deque[tuple[float, bytes]] = deque()
+
+    @property
+    def bytes_per_s(self) -> float:
+        """Bytes the line carries per second."""
+        return self.bits_per_s / BITS_PER_BYTE
+
+    def push(self, data: bytes, now_s: float) -> None:
+        """Queue ``data`` for the line at time ``now_s`` (seconds)."""
+        if not data:
+            return
+        start_s = max(now_s, self._free_at_s)
+        self._free_at_s = start_s + len(data) * BITS_PER_BYTE / self.bits_per_s
+        self._queue.append((self._free_at_s, bytes(data)))
+        self.bytes_carried += len(data)
+
+    def pop_due(self, now_s: float) -> list[bytes]:
+        """The chunks whose last byte has crossed the line by ``now_s``, in order."""
+        out = []
+        while self._queue and self._queue[0][0] <= now_s:
+            out.append(self._queue.popleft()[1])
+        return out
+
+    def next_release_s(self) -> float | None:
+        """When the next chunk is through, or None when the line is idle."""
+        return self._queue[0][0] if self._queue else None

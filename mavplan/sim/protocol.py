@@ -16,11 +16,17 @@ asks for items with            ``MISSION_REQUEST_INT`` (legacy             legac
                                ``MISSION_REQUEST`` after a float item)
 re-request timeout             250 ms, until 5 s without a message         1 s, until 8 s without an item, then
                                                                            ``MISSION_ACK`` OPERATION_CANCELLED
-item out of sequence           ignored                                     ``MISSION_ACK`` INVALID_SEQUENCE
+item out of sequence           ignored (also the repeated last item:       ``MISSION_ACK`` INVALID_SEQUENCE
+                               no re-request, ``handle_mission_item_both``)
 ``MISSION_COUNT`` mid-upload   re-request item 0 if none received yet,     restart the upload
                                else ``MISSION_ACK`` ERROR
 download                       must request seq n or n-1, else ERROR       any seq; out of range: INVALID_SEQUENCE
 =============================  ==========================================  ==========================================
+
+With ``ProtocolTimings(adaptive=True)`` the re-request timer is adaptive instead (not what
+either firmware does): the vehicle measures request -> item round trips and re-requests after
+``RTO = SRTT + max(G, 4 * RTTVAR)`` (RFC 6298, Karn's rule, doubled per time-out), clamped
+between ``min_rto_s`` and ``request_timeout_s`` (also the time-out before any sample).
 
 Both answer ``MISSION_COUNT`` beyond their capacity with ``MAV_MISSION_NO_SPACE`` and reject
 commands they do not fly (PX4: ``MAV_CMD_NAV_SPLINE_WAYPOINT``) with ``MAV_MISSION_UNSUPPORTED``.
@@ -45,7 +51,13 @@ from mavplan.sim.storage import (
     px4_store,
 )
 
-__all__ = ["MissionServer", "ProtocolTimings", "default_timings", "DEFAULT_CAPACITY"]
+__all__ = [
+    "MissionServer",
+    "ProtocolTimings",
+    "RequestTimer",
+    "default_timings",
+    "DEFAULT_CAPACITY",
+]
 
 log = logging.getLogger(__name__)
 M = mavlink
@@ -71,12 +83,17 @@ class ProtocolTimings:
     """The vehicle's own timers.
 
     Attributes:
-        request_timeout_s: re-send the pending item request after this long without the item.
+        request_timeout_s: re-send the pending item request after this long without the item
+            (with ``adaptive``: the RTO's ceiling and the time-out before any sample).
         transfer_timeout_s: abandon a transfer after this long without a message from the GCS.
+        adaptive: re-request after the measured RTO (RFC 6298) rather than the fixed time-out.
+        min_rto_s: the adaptive RTO's floor, seconds.
     """
 
     request_timeout_s: float
     transfer_timeout_s: float
+    adaptive: bool = False
+    min_rto_s: float = 0.0002
 
     def __post_init__(self) -> None:
         if not (0 < self.request_timeout_s <= self.transfer_timeout_s):
@@ -84,6 +101,65 @@ class ProtocolTimings:
                 f"need 0 < request_timeout_s <= transfer_timeout_s, got "
                 f"{self.request_timeout_s!r} and {self.transfer_timeout_s!r}"
             )
+        if not self.min_rto_s > 0:
+            raise ValueError(f"min_rto_s must be positive, not {self.min_rto_s!r}")
+
+
+class RequestTimer:
+    """The vehicle's own re-request time-out: RFC 6298 over request -> item round trips.
+
+    A separate implementation from the ground station's (``mavplan.sim`` does not import
+    ``mavplan.link``), as a vehicle's would be. ``SRTT``/``RTTVAR`` with alpha = 1/8,
+    beta = 1/4; ``RTO = SRTT + max(G, 4 * RTTVAR)``, times a back-off doubled on each time-out,
+    clamped to ``[min_rto_s, ceiling]``; the ceiling before any sample. A repeated request
+    gives no sample (Karn); its back-off ends with the item unless three requests in a row
+    needed repeating (then the RTO is likely too short and the back-off stays).
+
+    >>> timer = RequestTimer(min_rto_s=0.001, granularity_s=0.001)
+    >>> timer.rto_s(0.25)
+    0.25
+    >>> timer.observe(0.02); round(timer.rto_s(0.25), 6)
+    0.06
+    """
+
+    def __init__(self, *, min_rto_s: float, granularity_s: float = 0.0002) -> None:
+        self.min_rto_s = min_rto_s
+        self.granularity_s = granularity_s
+        self.srtt_s: float | None = None
+        self.rttvar_s = 0.0
+        self.backoff = 1
+        self.samples = 0
+        self.repeated_run = 0
+
+    def repeated_request_done(self) -> None:
+        """The item came after a repeated request: no sample; the back-off usually ends."""
+        self.repeated_run += 1
+        if self.repeated_run < 3:
+            self.backoff = 1
+
+    def observe(self, rtt_s: float) -> None:
+        """One request -> item sample, seconds (the request was sent once)."""
+        if rtt_s < 0:
+            return
+        self.repeated_run = 0
+        if self.srtt_s is None:
+            self.srtt_s, self.rttvar_s = rtt_s, rtt_s / 2
+        else:
+            self.rttvar_s = 0.75 * self.rttvar_s + 0.25 * abs(self.srtt_s - rtt_s)
+            self.srtt_s = 0.875 * self.srtt_s + 0.125 * rtt_s
+        self.backoff = 1
+        self.samples += 1
+
+    def back_off(self) -> None:
+        """A re-request went out: double the RTO until the next clean sample."""
+        self.backoff = min(self.backoff * 2, 64)
+
+    def rto_s(self, ceiling_s: float) -> float:
+        """The wait before re-requesting, seconds."""
+        if self.srtt_s is None:
+            return ceiling_s
+        base_s = self.srtt_s + max(self.granularity_s, 4 * self.rttvar_s)
+        return min(max(base_s, self.min_rto_s) * self.backoff, ceiling_s)
 
 
 def default_timings(autopilot: str) -> ProtocolTimings:
@@ -103,6 +179,7 @@ class _Upload:
     last_recv_s: float
     last_request_s: float
     next_seq: int = 0
+    request_repeated: bool = False  # the pending request went out more than once (Karn)
     current_seq: int = -1  # the item flagged current, if any
     buffer: list[MissionItem] = field(default_factory=list)
 
@@ -157,6 +234,8 @@ class MissionServer:
         self.home = home
         self.capacity = {**DEFAULT_CAPACITY[autopilot], **(capacity or {})}
         self.timings = timings or default_timings(autopilot)
+        #: The adaptive re-request timer (used when ``timings.adaptive``); kept across uploads.
+        self.request_timer = RequestTimer(min_rto_s=self.timings.min_rto_s)
         self.script = script
         self.error_ack = error_ack
         self.lock = threading.RLock()
@@ -245,6 +324,23 @@ class MissionServer:
         with self.lock:
             handler(self, msg, partner, now_s)
 
+    def _request_wait_s(self) -> float:
+        if self.timings.adaptive:
+            return self.request_timer.rto_s(self.timings.request_timeout_s)
+        return self.timings.request_timeout_s
+
+    def next_timer_s(self) -> float | None:
+        """When :meth:`tick` next has something to do (monotonic seconds), or None."""
+        with self.lock:
+            times = []
+            up = self._upload
+            if up is not None:
+                times.append(up.last_request_s + self._request_wait_s())
+                times.append(up.last_recv_s + self.timings.transfer_timeout_s)
+            if self._download is not None and self.is_px4:
+                times.append(self._download.last_recv_s + self.timings.transfer_timeout_s)
+            return min(times) if times else None
+
     def tick(self, now_s: float) -> None:
         """Run the vehicle's timers: re-request a missing item, abandon a silent transfer."""
         with self.lock:
@@ -256,8 +352,10 @@ class MissionServer:
                         self._statustext(M.MAV_SEVERITY_CRITICAL, "Operation timeout")
                     else:
                         self._ack(up.partner, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
-                elif now_s - up.last_request_s > self.timings.request_timeout_s:
-                    self._request_item(up, up.next_seq, now_s)
+                elif now_s - up.last_request_s > self._request_wait_s():
+                    if self.timings.adaptive:
+                        self.request_timer.back_off()
+                    self._request_item(up, up.next_seq, now_s, again=True)
             down = self._download
             if (
                 down is not None
@@ -287,7 +385,7 @@ class MissionServer:
                 up.last_recv_s = now_s
                 if up.next_seq == 0:
                     # "looks like our MISSION_REQUEST was lost, try again"
-                    self._request_item(up, 0, now_s)
+                    self._request_item(up, 0, now_s, again=True)
                 else:
                     self._statustext(M.MAV_SEVERITY_CRITICAL, "WPM: REJ. CMD: Busy")
                     self._ack(partner, M.MAV_MISSION_ERROR, mission_type)
@@ -326,9 +424,10 @@ class MissionServer:
             del store[count:]
         self._request_item(self._upload, 0, now_s)
 
-    def _request_item(self, up: _Upload, seq: int, now_s: float) -> None:
-        """Ask for item ``seq`` (or misbehave as the script says)."""
+    def _request_item(self, up: _Upload, seq: int, now_s: float, *, again: bool = False) -> None:
+        """Ask for item ``seq`` (or misbehave as the script says); ``again``: a repeat."""
         up.last_request_s = now_s
+        up.request_repeated = again
         script = self.script
         if script is S.WRITE_REQUEST_1_NO_RESPONSE and seq == 1:
             return
@@ -392,6 +491,11 @@ class MissionServer:
             else:
                 self._ack(partner, M.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
             return
+        if self.timings.adaptive:
+            if up.request_repeated:
+                self.request_timer.repeated_request_done()
+            else:
+                self.request_timer.observe(now_s - up.last_request_s)
         up.last_recv_s = now_s
         result, stored = (px4_store if self.is_px4 else ardupilot_store)(item)
         if result != M.MAV_MISSION_ACCEPTED or stored is None:

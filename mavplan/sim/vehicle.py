@@ -30,7 +30,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.mission.items import HomePosition, MissionItem
-from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe
+from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe, LinePacer
 from mavplan.sim.protocol import MISSION, MissionServer, ProtocolTimings, default_timings
 from mavplan.vehicles import autopilot_dialect, frame_profile
 
@@ -94,6 +94,14 @@ class SimVehicle:
             PX4 5 s, ArduPilot 8 s).
         heartbeat_period_s: HEARTBEAT (and MISSION_CURRENT) period.
         clock: monotonic clock in seconds (injected for tests).
+        adaptive_timers: re-request a missing item after the measured RTO (RFC 6298, floor
+            ``min_rto_s``, ceiling ``request_timeout_s``) instead of the autopilot's fixed
+            timer. Off by default: PX4 and ArduPilot use fixed timers.
+        min_rto_s: the adaptive RTO's floor, seconds.
+        line_rate_bps: emulate a serial line of this many bits/s (8N1, 10 bits a byte) in
+            both directions, on any transport: received bytes reach the vehicle, and its
+            packets leave, no faster than the line carries them. None: no limit. (``baud``
+            only configures a real serial port; a pty ignores it.)
 
     Raises:
         KeyError: unknown frame or autopilot (the message lists the choices).
@@ -120,6 +128,9 @@ class SimVehicle:
         transfer_timeout_s: float | None = None,
         heartbeat_period_s: float = 1.0,
         clock: Callable[[], float] = time.monotonic,
+        adaptive_timers: bool = False,
+        min_rto_s: float = 0.0002,
+        line_rate_bps: float | None = None,
     ):
         self.url = url
         self.frame = frame_profile(frame)
@@ -137,6 +148,8 @@ class SimVehicle:
         self.timings = ProtocolTimings(
             request_timeout_s if request_timeout_s is not None else defaults.request_timeout_s,
             transfer_timeout_s if transfer_timeout_s is not None else defaults.transfer_timeout_s,
+            adaptive=adaptive_timers,
+            min_rto_s=min_rto_s,
         )
         self.faults = faults or FaultConfig()
         self.seed = seed
@@ -168,6 +181,12 @@ class SimVehicle:
         )
         self._up: FaultPipe = FaultPipe(self.faults, Direction.UP, seed)
         self._down: FaultPipe = FaultPipe(self.faults, Direction.DOWN, seed)
+        self._pipes_lock = threading.Lock()
+        self._line_up = LinePacer(line_rate_bps) if line_rate_bps is not None else None
+        self._line_down = LinePacer(line_rate_bps) if line_rate_bps is not None else None
+        #: Bytes read from / written to the link (after the line emulation, before faults).
+        self.bytes_received = 0
+        self.bytes_sent = 0
         self._conn = None
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -270,7 +289,34 @@ class SimVehicle:
     @property
     def fault_events(self) -> list[FaultEvent]:
         """Every link fault injected so far, up then down, in order."""
-        return list(self._up.events) + list(self._down.events)
+        with self._pipes_lock:
+            return list(self._up.events) + list(self._down.events)
+
+    @property
+    def request_timer(self):
+        """The adaptive re-request timer (:class:`~mavplan.sim.protocol.RequestTimer`)."""
+        return self._server.request_timer
+
+    def reset_faults(self, faults: FaultConfig | None = None, *, seed: int | None = None) -> None:
+        """Start the link faults again from ``seed`` (and ``faults``), keeping the link open.
+
+        Packets still queued in the old fault pipes are dropped; the events list restarts.
+        A soak test uses it to run many seeded uploads over one connection.
+
+        Args:
+            faults: the new configuration (None keeps the current one); its scripted failure
+                applies from now on.
+            seed: the new seed (None keeps the current one).
+        """
+        with self._pipes_lock, self._server.lock:
+            if faults is not None:
+                self.faults = faults
+                self._server.script = faults.script
+                self._server.error_ack = faults.error_ack
+            if seed is not None:
+                self.seed = seed
+            self._up = FaultPipe(self.faults, Direction.UP, self.seed)
+            self._down = FaultPipe(self.faults, Direction.DOWN, self.seed)
 
     # -- link ---------------------------------------------------------------------------------
 
@@ -310,7 +356,8 @@ class SimVehicle:
         """Pack ``msg`` (sequence number, signature) and hand it to the downlink fault pipe."""
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
-        self._down.push(bytes(buf), msg.get_type(), self._clock())
+        with self._pipes_lock:
+            self._down.push(bytes(buf), msg.get_type(), self._clock())
 
     # -- the loop -----------------------------------------------------------------------------
 
@@ -324,6 +371,25 @@ class SimVehicle:
             if isinstance(exc, KeyboardInterrupt):
                 raise
 
+    def _next_event_s(self) -> float | None:
+        """The earliest time a queued packet, a line or a protocol timer needs the loop."""
+        with self._pipes_lock:
+            times = [self._up.next_release_s(), self._down.next_release_s()]
+        times.append(self._server.next_timer_s())
+        for line in (self._line_up, self._line_down):
+            if line is not None:
+                times.append(line.next_release_s())
+        return min((t for t in times if t is not None), default=None)
+
+    def _parse(self, data: bytes, now: float) -> None:
+        self.bytes_received += len(data)
+        msgs = self._mav.parse_buffer(data) or []
+        with self._pipes_lock:
+            for msg in msgs:
+                if msg.get_type() == "BAD_DATA":
+                    continue
+                self._up.push(msg, msg.get_type(), now)
+
     def _step(self) -> None:
         conn = self._conn
         now = self._clock()
@@ -332,12 +398,9 @@ class SimVehicle:
             self._next_heartbeat_s = now + self.heartbeat_period_s
             self._ready.set()
         wait_s = min(0.01, max(0.0, self._next_heartbeat_s - now))
-        release = min(
-            (t for t in (self._up.next_release_s(), self._down.next_release_s()) if t is not None),
-            default=None,
-        )
-        if release is not None:
-            wait_s = min(wait_s, max(0.0, release - now))
+        event_s = self._next_event_s()
+        if event_s is not None:
+            wait_s = min(wait_s, max(0.0, event_s - now))
         conn.select(wait_s)
         while True:
             data = conn.recv(4096)
@@ -345,18 +408,29 @@ class SimVehicle:
                 break
             if isinstance(data, str):  # pragma: no cover - old pymavlink returns "" / str
                 data = data.encode("latin-1")
-            msgs = self._mav.parse_buffer(data) or []
+            if self._line_up is not None:
+                self._line_up.push(data, self._clock())
+            else:
+                self._parse(data, self._clock())
+        if self._line_up is not None:
             now = self._clock()
-            for msg in msgs:
-                if msg.get_type() == "BAD_DATA":
-                    continue
-                self._up.push(msg, msg.get_type(), now)
+            for chunk in self._line_up.pop_due(now):
+                self._parse(chunk, now)
         now = self._clock()
-        for msg in self._up.pop_due(now):
+        with self._pipes_lock:
+            due = self._up.pop_due(now)
+        for msg in due:
             self.messages_received += 1
             self._handle(msg, now)
         self._server.tick(now)
-        for buf in self._down.pop_due(self._clock()):
+        with self._pipes_lock:
+            out = self._down.pop_due(self._clock())
+        if self._line_down is not None:
+            for buf in out:
+                self._line_down.push(buf, self._clock())
+            out = self._line_down.pop_due(self._clock())
+        for buf in out:
+            self.bytes_sent += len(buf)
             conn.write(buf)
 
     def _handle(self, msg, now: float) -> None:
