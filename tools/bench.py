@@ -111,6 +111,15 @@ def ms(seconds: float) -> str:
     return f"{seconds * 1000:9.2f}"
 
 
+def stage_row(name: str, r: dict) -> str:
+    """One scene's line of the per-stage tables."""
+    return (
+        f"{name:26s} {ms(r['rrt_s'])} {ms(r['astar_s'])} {ms(r['bezier_s'])} {ms(r['legs_s'])}"
+        f" {ms(r['files_s'])} {ms(r['total_s'])} {r['rrt_wp']:5.0f}/{r['astar_wp']:3.0f}/{r['legs_wp']:4.0f}"
+        f" {r['astar_len']:10.1f} {r['flown_len']:10.1f} {r['items']:5.0f}"
+    )
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7, help="plans per scene (median)")
@@ -145,11 +154,7 @@ def main(argv=None) -> int:
     for name, scenario in scenes:
         r = bench_mavplan(scenario, args.runs)
         results[name] = r
-        print(
-            f"{name:26s} {ms(r['rrt_s'])} {ms(r['astar_s'])} {ms(r['bezier_s'])} {ms(r['legs_s'])}"
-            f" {ms(r['files_s'])} {ms(r['total_s'])} {r['rrt_wp']:5.0f}/{r['astar_wp']:3.0f}/{r['legs_wp']:4.0f}"
-            f" {r['astar_len']:10.1f} {r['flown_len']:10.1f} {r['items']:5.0f}"
-        )
+        print(stage_row(name, r))
     print()
     print(
         "## baseline: RRT + Dijkstra over the RRT graph (paper Table 4), then Bezier + legs + files"
@@ -161,11 +166,7 @@ def main(argv=None) -> int:
             continue
         r = bench_mavplan(scenario, args.dijkstra_runs, algorithm="rrt-dijkstra")
         dijkstra[name] = r
-        print(
-            f"{name:26s} {ms(r['rrt_s'])} {ms(r['astar_s'])} {ms(r['bezier_s'])} {ms(r['legs_s'])}"
-            f" {ms(r['files_s'])} {ms(r['total_s'])} {r['rrt_wp']:5.0f}/{r['astar_wp']:3.0f}/{r['legs_wp']:4.0f}"
-            f" {r['astar_len']:10.1f} {r['flown_len']:10.1f} {r['items']:5.0f}"
-        )
+        print(stage_row(name, r))
     print()
     print(
         "## ratios: multi-RRT + improved A* vs RRT + Dijkstra (paper: 0.225 s vs 12.804 s = 0.018)"
@@ -178,9 +179,14 @@ def main(argv=None) -> int:
         )
     if args.no_ompl:
         return 0
-    for label, step_of in (("OMPL's default range", lambda sc: None), ("range = mavplan's step", default_step_m)):
+    for label, step_of in (
+        ("OMPL's default range", lambda sc: None),
+        ("range = mavplan's step", default_step_m),
+    ):
         print()
-        print(f"## OMPL RRTConnect ({label}) + PathSimplifier.simplifyMax, same worlds and exact checks")
+        print(
+            f"## OMPL RRTConnect ({label}) + PathSimplifier.simplifyMax, same worlds and exact checks"
+        )
         print(
             f"{'scene':26s} {'solve':>9s} {'simplify':>9s} {'total':>9s} {'wp':>4s} {'len m':>10s}"
             f" | {'time ratio':>10s} {'len ratio':>9s} {'wp ratio':>8s}  (mavplan RRT+A* / OMPL)"
