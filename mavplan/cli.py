@@ -204,6 +204,15 @@ def _cancelled_message(operation: str, url: str) -> str:
     )
 
 
+def _timeouts(args):
+    """The mission protocol's time-outs: the defaults, or the slow-radio preset."""
+    if not getattr(args, "slow_link", False):
+        return None
+    from mavplan.link import SLOW_LINK_TIMEOUTS
+
+    return SLOW_LINK_TIMEOUTS
+
+
 def _link_options(args) -> dict:
     return dict(
         baud=args.baud,
@@ -288,7 +297,11 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         link = connect(link_url, **_link_options(args))
         try:
             report = link.upload(
-                mission, verify=not args.no_verify, force=args.force, progress=progress
+                mission,
+                verify=not args.no_verify,
+                force=args.force,
+                progress=progress,
+                timeouts=_timeouts(args),
             )
         except KeyboardInterrupt:
             raise _Interrupted(_cancelled_message("upload", link_url)) from None
@@ -336,7 +349,7 @@ def cmd_download(args: argparse.Namespace) -> dict:
     link = connect(args.connect, **_link_options(args))
     progress = _progress_printer(not args.json, "download")
     try:
-        mission = link.download(progress=progress)
+        mission = link.download(progress=progress, timeouts=_timeouts(args))
     except KeyboardInterrupt:
         raise _Interrupted(_cancelled_message("download", args.connect)) from None
     finally:
@@ -455,6 +468,11 @@ def build_parser() -> argparse.ArgumentParser:
         )
         p.add_argument(
             "--heartbeat-timeout", type=float, default=10.0, help="seconds to wait for the vehicle"
+        )
+        p.add_argument(
+            "--slow-link",
+            action="store_true",
+            help="longer time-outs and more retries, for slow or lossy telemetry radios",
         )
         p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 

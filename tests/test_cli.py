@@ -115,3 +115,12 @@ def test_console_script_runs_as_a_module():
         check=False,
     )
     assert result.returncode == 0 and "mavplan" in result.stdout
+
+
+def test_upload_to_the_embedded_sim_with_slow_radio_timeouts(capsys):
+    status, out, _ = run(
+        ["upload", str(MISSIONS / "narrow-gap.yaml"), "--sim", "--slow-link", "--json"], capsys
+    )
+    assert status == 0
+    summary = json.loads(out)
+    assert summary["verified"] and summary["mission_items"] == len(summary["vehicle_holds"])
