@@ -292,7 +292,7 @@ def free_port() -> int:
         return probe.getsockname()[1]
 
 
-def mission(n: int, variant: int) -> Mission:
+def mission(n: int, variant: int, autopilot: int = M.MAV_AUTOPILOT_PX4) -> Mission:
     """``n`` waypoints, different for every ``variant`` (a stale mission cannot pass for it)."""
     items = tuple(
         MissionItem(
@@ -305,46 +305,43 @@ def mission(n: int, variant: int) -> Mission:
         )
         for i in range(n)
     )
-    return Mission(items, HOME, M.MAV_AUTOPILOT_PX4, M.MAV_TYPE_QUADROTOR)
+    return Mission(items, HOME, autopilot, M.MAV_TYPE_QUADROTOR)
 
 
-SOAK_UPLOADS = 200
+#: Uploads per autopilot: 2 x 100 take ~2.5 min on 2 cores (read-backs included).
+SOAK_UPLOADS = 100
 SOAK_ITEMS = 300
 SOAK_FAULTS = FaultConfig(loss_up=0.2, loss_down=0.2, duplicate=0.05, reorder=0.05)
+AUTOPILOT_NUMBER = {"px4": M.MAV_AUTOPILOT_PX4, "ardupilot": M.MAV_AUTOPILOT_ARDUPILOTMEGA}
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="PX4 aborts a download on a late copy of an old request (Req. WP was unexpected); "
-    "with duplicate+reorder 5% about half of the 300-item read-backs abort, and the restarts "
-    "(client._run_restarting) still leave ~2-5% unverified and a rare upload refused with "
-    "MAV_MISSION_ERROR after the busy retries; the run takes ~4 min on 2 cores",
-)
-@pytest.mark.timeout(300)
-def test_200_seeded_lossy_uploads_of_300_items_end_verified_or_say_why():
-    """Every upload that reports success holds exactly what was sent, on the vehicle and read
-    back; none hangs or succeeds with other items. PX4 aborts a download when a late copy
-    of an old request arrives (``Req. WP was unexpected``: a request neither n nor n - 1),
-    which a link that duplicates and reorders makes happen in about half of the 300-item
-    read-backs; the client starts the read again (up to 6 times), and the few uploads whose
-    read-back still fails must say so with MissionRejectedError / LinkError."""
+@pytest.mark.timeout(200)
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_100_seeded_lossy_uploads_of_300_items_all_end_verified_and_identical(autopilot):
+    """Every upload ends verified: the read-back and the vehicle's store are exactly what was
+    sent. The link loses 20 % each way and duplicates and reorders 5 %, so the client meets
+    what a real vehicle does on such a link: PX4 aborts about half of the 300-item read-backs
+    (a late copy of an old request: ``Req. WP was unexpected``), and the client starts them
+    again; ArduPilot does not answer a repeated last item, so a lost final ACK leaves only a
+    read-back to prove the upload complete (reported as a warning)."""
     port = free_port()
-    verified, failed = 0, []
+    number = AUTOPILOT_NUMBER[autopilot]
+    failed, warned, resends = [], 0, 0
     with (
         SimVehicle(
             f"udpout:127.0.0.1:{port}",
-            autopilot="px4",
+            autopilot=autopilot,
             faults=SOAK_FAULTS,
             adaptive_timers=True,
             heartbeat_period_s=0.5,
+            home=HOME,
         ) as vehicle,
         connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=10.0) as link,
     ):
         started = time.monotonic()
-        resends = 0
         for seed in range(SOAK_UPLOADS):
             vehicle.reset_faults(seed=seed)
-            sent = mission(SOAK_ITEMS, seed)
+            sent = mission(SOAK_ITEMS, seed, number)
             items = sent.link_items()
             try:
                 report = link.upload(sent)
@@ -352,22 +349,21 @@ def test_200_seeded_lossy_uploads_of_300_items_end_verified_or_say_why():
                 failed.append((seed, str(exc)))
                 continue
             resends += report.resends
+            warned += bool(report.warnings)
             held = vehicle.mission()
-            assert report.verified and report.items == SOAK_ITEMS, f"seed {seed}"
+            assert report.verified and report.items == len(items), f"seed {seed}"
             # The read-back is the store as the wire carries it (float32 as shortest decimals).
             assert len(report.read_back) == len(held) and all(
                 r.same_as(h, alt_tol_m=0.0) for r, h in zip(report.read_back, held, strict=True)
             ), f"seed {seed}: the read-back differs from what the vehicle stores"
-            assert compare_items(items, held, M.MAV_AUTOPILOT_PX4) == [], f"seed {seed}"
-            verified += 1
+            assert compare_items(items, held, number) == [], f"seed {seed}"
         elapsed_s = time.monotonic() - started
         events = vehicle.fault_events
     print(
-        f"\n{SOAK_UPLOADS} uploads + read-backs of {SOAK_ITEMS} items: {elapsed_s:.1f} s, "
-        f"{verified} verified, {len(failed)} failed read-backs, {resends} upload re-sends"
+        f"\n{autopilot}: {SOAK_UPLOADS} uploads + read-backs of {SOAK_ITEMS} items: "
+        f"{elapsed_s:.1f} s, {len(failed)} failed, {warned} with a lost final ACK, "
+        f"{resends} upload re-sends"
     )
-    for seed, message in failed:
-        assert "download" in message, f"seed {seed}: the upload itself failed: {message}"
-    assert verified >= 0.9 * SOAK_UPLOADS, failed
-    assert resends > verified * 50, "the faults should have forced many re-sends"
+    assert failed == [], failed
+    assert resends > SOAK_UPLOADS * 50, "the faults should have forced many re-sends"
     assert {e.action for e in events} == {"lost", "duplicated", "reordered"}

@@ -228,17 +228,31 @@ UPLOADS: dict[tuple[ScriptedFailure, str], Fails | None] = {
     ),
     (S.WRITE_REQUEST_1_FIRST_NO_RESPONSE, "px4"): COMPLETES,
     (S.WRITE_REQUEST_1_FIRST_NO_RESPONSE, "ardupilot"): COMPLETES,
-    # The vehicle keeps asking for the item after the one it is missing. PX4 ignores the
-    # out-of-sequence answers; the client must give up (as MAVSDK does: it ignores a request
-    # ahead of sequence and counts repeated ones as retries).
-    (S.WRITE_REQUEST_0_WRONG_SEQUENCE, "px4"): Fails(LinkError, r"upload", VehicleHolds.OLD),
-    (S.WRITE_REQUEST_1_WRONG_SEQUENCE, "px4"): Fails(LinkError, r"upload", VehicleHolds.OLD),
-    # ArduPilot NACKs each out-of-sequence item and cancels the upload after its time-out.
+    # The vehicle keeps asking for the item after the one it is missing. The client ignores a
+    # request ahead of what it sent (as MAVSDK does), counts it as a retry, re-sends what is
+    # due and gives up after its patience; PX4 ignores the re-sends (out of sequence) and
+    # keeps its old mission.
+    (S.WRITE_REQUEST_0_WRONG_SEQUENCE, "px4"): Fails(
+        LinkError,
+        r"kept requesting item 1 where item 0 was due .*0 of {n} items sent",
+        VehicleHolds.OLD,
+    ),
+    (S.WRITE_REQUEST_1_WRONG_SEQUENCE, "px4"): Fails(
+        LinkError,
+        r"kept requesting item 2 where item 1 was due .*1 of {n} items sent",
+        VehicleHolds.OLD,
+    ),
+    # ArduPilot got the COUNT (it truncated its mission to 13 items) and, for -1, item 0:
+    # the client gives up before ArduPilot's own upload time-out.
     (S.WRITE_REQUEST_0_WRONG_SEQUENCE, "ardupilot"): Fails(
-        LinkError, r"MAV_MISSION_OPERATION_CANCELLED", VehicleHolds.PARTIAL
+        LinkError,
+        r"kept requesting item 1 where item 0 was due .*0 of {n} items sent",
+        VehicleHolds.PARTIAL,
     ),
     (S.WRITE_REQUEST_1_WRONG_SEQUENCE, "ardupilot"): Fails(
-        LinkError, r"MAV_MISSION_OPERATION_CANCELLED", VehicleHolds.PARTIAL
+        LinkError,
+        r"kept requesting item 2 where item 1 was due .*1 of {n} items sent",
+        VehicleHolds.PARTIAL,
     ),
     (S.WRITE_REQUEST_0_ERROR_ACK, "px4"): Fails(
         MissionRejectedError, rf"{ACK_NAME} after 0 of {{n}} items", VehicleHolds.OLD
@@ -253,43 +267,28 @@ UPLOADS: dict[tuple[ScriptedFailure, str], Fails | None] = {
         MissionRejectedError, rf"{ACK_NAME} after 1 of {{n}} items", VehicleHolds.PARTIAL
     ),
     # PX4 answers the re-sent last item with the ACK again (MavlinkMissionManager): fixed by
-    # the retry. ArduPilot stays silent: every item went out, only the ACK is missing.
+    # the retry. ArduPilot stays silent; the client reads the mission back, finds exactly what
+    # it sent and reports success with a warning (see the test below).
     (S.WRITE_FINAL_ACK_NO_RESPONSE, "px4"): COMPLETES,
-    (S.WRITE_FINAL_ACK_NO_RESPONSE, "ardupilot"): Fails(
-        LinkError, r"sent all {n} items but no MISSION_ACK came", VehicleHolds.UNKNOWN
-    ),
-    # The vehicle refused to commit: PX4 certainly kept its old mission; ArduPilot has
-    # overwritten every item already but says it failed.
+    (S.WRITE_FINAL_ACK_NO_RESPONSE, "ardupilot"): COMPLETES,
+    # The vehicle refused to commit: PX4 certainly kept its old mission (atomic swap);
+    # ArduPilot has overwritten every item already but says it failed.
     (S.WRITE_FINAL_ACK_ERROR, "px4"): Fails(
-        MissionRejectedError, rf"{ACK_NAME}|MAV_MISSION_ERROR", VehicleHolds.OLD
+        MissionRejectedError,
+        r"MAV_MISSION_ERROR after {n} of {n} items were sent",
+        VehicleHolds.OLD,
     ),
     (S.WRITE_FINAL_ACK_ERROR, "ardupilot"): Fails(
         MissionRejectedError, r"MAV_MISSION_ERROR after {n} of {n} items", VehicleHolds.UNKNOWN
     ),
 }
 
-#: Known client bugs (mavplan/link/transfer.py), each failing its row above.
-UPLOAD_BUGS = {
-    (S.WRITE_REQUEST_0_WRONG_SEQUENCE, "px4"): (
-        "transfer.UploadTransfer._on_request answers every request, even one ahead of "
-        "sequence, and resets the retry count on each: a PX4 that keeps requesting the wrong "
-        "item (and ignores the out-of-sequence answers) keeps the upload alive forever"
-    ),
-    (S.WRITE_REQUEST_1_WRONG_SEQUENCE, "px4"): (
-        "transfer.UploadTransfer._on_request: a repeated request resets the retries, so "
-        "the same livelock as write-request-0-wrong-sequence; the client never gives up"
-    ),
-    (S.WRITE_FINAL_ACK_ERROR, "px4"): (
-        "transfer.UploadTransfer._holds_after_failure says UNKNOWN whenever every item was "
-        "sent, even after an error MISSION_ACK from PX4, whose atomic swap means it kept the "
-        "old mission; it should say OLD for a PX4 NACK (UNKNOWN only for a missing ACK)"
-    ),
-}
-
 DOWNLOADS: dict[ScriptedFailure, Fails | None] = {
     S.READ_LIST_NO_RESPONSE: Fails(LinkError, r"no MISSION_COUNT after MISSION_REQUEST_LIST"),
     S.READ_LIST_FIRST_NO_RESPONSE: COMPLETES,
-    S.READ_LIST_ERROR_ACK: Fails(MissionRejectedError, rf"refused the download with {ACK_NAME}"),
+    S.READ_LIST_ERROR_ACK: Fails(
+        MissionRejectedError, rf"refused the download with {ACK_NAME} instead of the item count"
+    ),
     S.READ_REQUEST_0_NO_RESPONSE: Fails(LinkError, r"item 0 of {n} never came"),
     S.READ_REQUEST_1_NO_RESPONSE: Fails(LinkError, r"item 1 of {n} never came"),
     S.READ_REQUEST_1_FIRST_NO_RESPONSE: COMPLETES,
@@ -313,11 +312,8 @@ def test_every_scripted_failure_has_an_expected_outcome_here():
 
 
 def _upload_cases():
-    for (failure, autopilot), _ in UPLOADS.items():
-        marks = ()
-        if (failure, autopilot) in UPLOAD_BUGS:
-            marks = pytest.mark.xfail(strict=True, reason=UPLOAD_BUGS[failure, autopilot])
-        yield pytest.param(failure, autopilot, id=f"{failure.value}-{autopilot}", marks=marks)
+    for failure, autopilot in UPLOADS:
+        yield pytest.param(failure, autopilot, id=f"{failure.value}-{autopilot}")
 
 
 def _same_at(sent: list[MissionItem], held: list[MissionItem], seq: int, autopilot: int) -> bool:
@@ -387,21 +383,16 @@ def test_upload_accepted_after_only_three_items_fails_loudly(bench, autopilot):
     assert len(b.held()) == 3 and not b.holds_exactly(b.new)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "transfer.UploadTransfer._on_ack ends an early MISSION_ACK(ACCEPTED) as PROTOCOL_ERROR "
-        "with a message that does not say what the vehicle holds (its first 3 items only), and "
-        "client._raise_for turns it into LinkError (exit 4, 'link failure'); the vehicle "
-        "answered and holds a mission other than the one sent, which is exit 5"
-    ),
-)
 @pytest.mark.parametrize("autopilot", AUTOPILOTS)
 def test_upload_accepted_after_only_three_items_says_the_vehicle_holds_three(bench, autopilot):
+    """Exit 5, not a link failure: the vehicle answered, and now holds a mission other than the
+    one sent; the message says what (read back: its first three items)."""
     b = bench(S.WRITE_FINAL_ACK_MISSING_REQUESTS, autopilot)
+    n = len(b.new.link_items())
     outcome = bounded(bench, lambda: b.link.upload(b.new, timeouts=LINK))
     assert isinstance(outcome, MissionRejectedError), repr(outcome)
-    assert re.search(r"holds .*\b3\b", str(outcome)), str(outcome)
+    assert outcome.exit_status == 5
+    assert f"it holds 3 items (the first 3 of the {n} sent)" in str(outcome), str(outcome)
 
 
 # ------------------------------------------------------------------ downloads
@@ -429,16 +420,6 @@ def test_download_meeting_a_scripted_failure_completes_or_fails_without_partial_
     assert outcome.exit_status == (4 if expected.error is LinkError else 5)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason=(
-        "client.VehicleLink._run starts a transfer without discarding messages queued before "
-        "it, and transfer.DownloadTransfer._on_message ends on any non-ACCEPTED MISSION_ACK: "
-        "ArduPilot's MISSION_ACK(OPERATION_CANCELLED) for the upload it abandoned (its transfer "
-        "time-out, 8 s on a real vehicle) fails the next download of the same session with "
-        "LinkError; a stale ACK that arrived before REQUEST_LIST went out should be ignored"
-    ),
-)
 def test_download_after_an_upload_the_vehicle_abandoned_is_not_failed_by_its_stale_ack(bench):
     b = bench(S.WRITE_REQUEST_1_NO_RESPONSE, "ardupilot")
     outcome = bounded(bench, lambda: b.link.upload(b.new, timeouts=LINK))
@@ -447,3 +428,25 @@ def test_download_after_an_upload_the_vehicle_abandoned_is_not_failed_by_its_sta
     back = bounded(bench, lambda: b.link.download(timeouts=LINK))
     assert isinstance(back, Mission), repr(back)
     assert not compare_items(b.held(), back.link_items(), b.link.info.autopilot)
+
+
+def test_upload_whose_final_ack_never_comes_is_read_back_and_reported_with_a_warning(bench):
+    """ArduPilot does not answer a repeated last item: with the final ACK lost the client cannot
+    know from the protocol; it reads the mission back and, finding exactly what it sent,
+    succeeds and says the ACK was lost."""
+    b = bench(S.WRITE_FINAL_ACK_NO_RESPONSE, "ardupilot")
+    outcome = bounded(bench, lambda: b.link.upload(b.new, timeouts=LINK, verify=False))
+    assert not isinstance(outcome, BaseException), repr(outcome)
+    assert outcome.verified, "a success without a final ACK must rest on a read-back"
+    assert len(outcome.warnings) == 1 and "MISSION_ACK was lost" in outcome.warnings[0]
+    assert b.holds_exactly(b.new)
+
+
+def test_upload_ignores_requests_ahead_of_sequence_and_does_not_send_those_items(bench):
+    """write-request-0-wrong-sequence on PX4: the vehicle asks for item 1 first; item 1 must
+    never go out before item 0 (PX4 would ignore it; ArduPilot would NACK it)."""
+    b = bench(S.WRITE_REQUEST_0_WRONG_SEQUENCE, "px4")
+    outcome = bounded(bench, lambda: b.link.upload(b.new, timeouts=LINK))
+    assert isinstance(outcome, LinkError)
+    assert re.search(r"\(\d+ requests ahead of sequence ignored", str(outcome)), str(outcome)
+    assert b.holds_exactly(b.old)

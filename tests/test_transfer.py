@@ -358,3 +358,141 @@ def test_set_current_waits_for_mission_current_with_the_requested_seq():
     assert types(sent) == ["MISSION_SET_CURRENT", "MISSION_SET_CURRENT"]
     s.handle(from_vehicle(mavlink.MAVLink_mission_current_message(4)))
     assert s.result.ok
+
+
+# ------------------------------------------------------------------ misbehaving vehicles
+
+
+def test_upload_ignores_a_request_ahead_of_the_items_sent_and_gives_up_after_its_patience():
+    up, sent, clock = make_upload(3, timeouts=Timeouts(handshake_s=0.5, retries=2))
+    for _ in range(40):  # a vehicle asking for item 1 before item 0, ten times a second
+        clock.advance(0.1)
+        up.handle(request(1))
+        up.tick()
+        if up.done:
+            break
+    assert set(item_seqs(sent)) <= {0}  # item 1 never goes out before item 0
+    r = up.result
+    assert r is not None and r.outcome is Outcome.TIMEOUT
+    assert clock.t - 100.0 == pytest.approx(1.5, abs=0.11)  # (retries + 1) x 0.5 s
+    assert "kept requesting item 1 where item 0 was due" in r.message
+    assert r.vehicle_holds is VehicleHolds.OLD
+
+
+def test_upload_does_not_renew_its_patience_for_a_vehicle_stuck_repeating_one_request():
+    up, sent, clock = make_upload(3, timeouts=Timeouts(handshake_s=0.5, retries=2))
+    up.handle(request(0))
+    up.handle(request(1))
+    while not up.done and clock.t < 110:
+        clock.advance(0.1)
+        up.handle(request(1))  # it never takes our item 1
+        up.tick()
+    assert up.result.outcome is Outcome.TIMEOUT
+    assert clock.t - 100.0 == pytest.approx(1.5, abs=0.11)
+    assert up.result.resends >= 14  # each repeat was answered
+
+
+def test_upload_renews_its_patience_while_the_vehicle_advances_even_over_resent_items():
+    """ArduPilot restarts an upload after a late duplicate MISSION_COUNT: it asks for 0, 1, ...
+    again; each step forward is progress although those items went out before."""
+    up, _, clock = make_upload(
+        40, timeouts=Timeouts(handshake_s=0.5, retries=2), autopilot=ARDUPILOT
+    )
+    for seq in range(30):
+        up.handle(request(seq))
+    for seq in range(40):
+        clock.advance(0.1)  # slower than the patience would allow without progress
+        up.handle(request(seq))
+    up.handle(ack(mavlink.MAV_MISSION_ACCEPTED))
+    assert up.result.ok
+
+
+def test_px4_error_ack_after_every_item_says_the_old_mission_is_kept():
+    up, _, clock = make_upload(2)
+    up.handle(request(0))
+    up.handle(request(1))
+    up.handle(ack(mavlink.MAV_MISSION_ERROR))  # may be a late duplicate COUNT's "busy"
+    assert not up.done
+    clock.advance(1.5)
+    up.tick()  # the last item again: PX4, idle now, answers "No transfer"
+    up.handle(ack(mavlink.MAV_MISSION_ERROR))
+    r = up.result
+    assert r.outcome is Outcome.REJECTED and r.vehicle_holds is VehicleHolds.OLD
+    assert "MAV_MISSION_ERROR after 2 of 2 items were sent" in r.message
+    assert "previous items, unchanged" in r.message
+
+
+def test_px4_error_ack_mid_upload_then_a_request_continues_the_upload():
+    up, _, _ = make_upload(3)
+    up.handle(request(0))
+    up.handle(ack(mavlink.MAV_MISSION_ERROR))  # "Busy": a late copy of our COUNT
+    up.handle(request(1))
+    up.handle(request(2))
+    up.handle(ack(mavlink.MAV_MISSION_ACCEPTED))
+    assert up.result.ok
+
+
+def test_px4_refusal_other_than_error_after_every_item_is_final_and_old_mission_kept():
+    up, _, _ = make_upload(2)
+    up.handle(request(0))
+    up.handle(request(1))
+    up.handle(ack(mavlink.MAV_MISSION_DENIED))
+    assert up.result.outcome is Outcome.REJECTED
+    assert up.result.vehicle_holds is VehicleHolds.OLD
+
+
+def test_upload_without_final_ack_ends_after_silent_resends_well_before_the_full_patience():
+    up, sent, clock = make_upload(2, timeouts=Timeouts(handshake_s=1.5, retries=5))
+    clock.advance(0.002)
+    up.handle(request(0))
+    clock.advance(0.002)
+    up.handle(request(1))
+    while not up.done:
+        clock.advance(0.001)
+        up.tick()
+    r = up.result
+    assert r.outcome is Outcome.TIMEOUT and r.vehicle_holds is VehicleHolds.UNKNOWN
+    assert "sent all 2 items but no MISSION_ACK came" in r.message
+    assert clock.t - 100.0 < 3.0  # not (retries + 1) x 1.5 s = 9 s
+    assert item_seqs(sent).count(1) == 1 + UploadTransfer.FINAL_ACK_PROBES
+
+
+def item_seqs(sent):
+    return [m.seq for m in sent if m.get_type() == "MISSION_ITEM_INT"]
+
+
+def test_upload_accepted_before_every_item_says_the_vehicle_holds_another_mission():
+    up, _, _ = make_upload(5)
+    for seq in range(3):
+        up.handle(request(seq))
+    up.handle(ack(mavlink.MAV_MISSION_ACCEPTED))
+    r = up.result
+    assert r.outcome is Outcome.PROTOCOL_ERROR
+    assert "accepted the upload after only 3 of 5 items" in r.message
+    assert "holds a mission other than the one sent" in r.message
+
+
+def test_download_ignores_a_stale_operation_cancelled_ack_from_an_abandoned_upload():
+    dl, _, _ = make_download(autopilot=ARDUPILOT)
+    dl.handle(ack(mavlink.MAV_MISSION_OPERATION_CANCELLED))
+    assert not dl.done
+    dl.handle(from_vehicle(mavlink.MAVLink_mission_count_message(255, 190, 1, 0)))
+    dl.handle(item_msg(0))
+    assert dl.result.ok
+
+
+def test_download_refused_instead_of_the_count_says_so_not_after_0_of_unknown_items():
+    dl, _, _ = make_download()
+    dl.handle(ack(mavlink.MAV_MISSION_DENIED))
+    assert dl.result.outcome is Outcome.REJECTED
+    assert "MAV_MISSION_DENIED instead of the item count" in dl.result.message
+    assert "?" not in dl.result.message
+
+
+def test_download_ignores_a_stale_invalid_sequence_nack_before_the_count():
+    dl, _, _ = make_download(autopilot=ARDUPILOT)
+    dl.handle(ack(mavlink.MAV_MISSION_INVALID_SEQUENCE))  # for a late duplicate upload item
+    assert not dl.done
+    dl.handle(from_vehicle(mavlink.MAVLink_mission_count_message(255, 190, 1, 0)))
+    dl.handle(item_msg(0))
+    assert dl.result.ok

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import select
 import socket
@@ -186,9 +187,46 @@ def upload_bytes(m: Mission) -> int:
     return total + len(mavlink.MAVLink_mission_ack_message(255, 190, 0, 0).pack(mav))
 
 
+def _serve_vehicle(url: str, kwargs: dict, ready) -> None:
+    """Child process: run a SimVehicle on ``url`` until terminated."""
+    vehicle = SimVehicle(url, **kwargs)
+    vehicle.start()
+    vehicle.wait_ready(5.0)
+    ready.set()
+    vehicle._thread.join()  # noqa: SLF001 - the child lives as long as the vehicle
+
+
+class VehicleProcess:
+    """A :class:`SimVehicle` in its own process (its own interpreter and GIL).
+
+    In the same process the simulated vehicle and the ground station share one GIL, while
+    MAVSDK's client runs in C++ threads that do not need it: the comparison would charge the
+    vehicle's Python to mavplan and the bare loop only. Every tool meets the same separate
+    vehicle process.
+    """
+
+    def __init__(self, url: str, **kwargs) -> None:
+        ctx = multiprocessing.get_context("spawn")
+        self._ready = ctx.Event()
+        self._proc = ctx.Process(
+            target=_serve_vehicle, args=(url, kwargs, self._ready), daemon=True
+        )
+
+    def __enter__(self) -> VehicleProcess:
+        self._proc.start()
+        if not self._ready.wait(20.0):
+            self._proc.terminate()
+            raise RuntimeError("the vehicle process did not start")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._proc.terminate()
+        self._proc.join(5.0)
+
+
 def run_udp(tool: str, m: Mission, faults: FaultConfig, seed: int) -> float | None:
     port = free_port()
-    with SimVehicle(
+    with VehicleProcess(
         f"udpout:127.0.0.1:{port}",
         autopilot="px4",
         capacity=1000,
@@ -205,7 +243,7 @@ def run_udp(tool: str, m: Mission, faults: FaultConfig, seed: int) -> float | No
 def run_serial(m: Mission) -> float | None:
     cable = PtyCable()
     try:
-        with SimVehicle(
+        with VehicleProcess(
             cable.vehicle_path,
             autopilot="px4",
             capacity=1000,
@@ -215,6 +253,24 @@ def run_serial(m: Mission) -> float | None:
             return mavplan_upload(cable.gcs_path, m)
     finally:
         cable.close()
+
+
+def profile_upload(n: int, out_path: str) -> None:
+    """cProfile one loss-free upload of ``n`` items (the ground station only) to ``out_path``."""
+    import cProfile
+    import pstats
+
+    port = free_port()
+    with (
+        VehicleProcess(f"udpout:127.0.0.1:{port}", autopilot="px4", capacity=1000),
+        connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=10) as link,
+    ):
+        prof = cProfile.Profile()
+        prof.enable()
+        link.upload(mission(n), verify=False)
+        prof.disable()
+    prof.dump_stats(out_path)
+    pstats.Stats(out_path).sort_stats("tottime").print_stats(15)
 
 
 def median(times: list[float | None]) -> float | None:
@@ -230,7 +286,11 @@ def main() -> None:
     ap.add_argument("--serial-repeat", type=int, default=1)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--profile", type=int, metavar="N", help="cProfile one N-item upload, exit")
     args = ap.parse_args()
+    if args.profile:
+        profile_upload(args.profile, "/tmp/bench_link.prof")
+        return
     clean, lossy = FaultConfig(), FaultConfig(loss_up=args.loss, loss_down=args.loss)
     rows = []
     for n in (int(s) for s in args.sizes.split(",")):

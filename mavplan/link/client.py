@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
@@ -30,6 +31,7 @@ from mavplan.link.transfer import (
     Timeouts,
     TransferResult,
     UploadTransfer,
+    item_to_message,
 )
 from mavplan.mission.compare import ItemDifference, compare_items
 from mavplan.mission.items import HomePosition, Mission, MissionItem
@@ -42,11 +44,15 @@ log = logging.getLogger(__name__)
 
 _POLL_S = 0.05  # longest receive wait between ticks
 #: Times a PX4 transfer aborted by MAV_MISSION_ERROR mid-way is started again (see _restartable).
-_RESTARTS = 6
+_RESTARTS = 20
+#: ... unless it is aborted this many times at the same item (then the vehicle means it).
+_SAME_ABORT_LIMIT = 3
 #: Before starting again, discard what the aborted transfer left in flight (late duplicates,
 #: its error ACK): the link must have been quiet this long, seconds.
 _DRAIN_QUIET_S = 0.02
 _MAX_LISTED_DIFFERENCES = 10
+#: Read-backs after a lost final ACK that ArduPilot may refuse (still receiving) before we stop.
+_READ_BACK_TRIES = 3
 
 
 @dataclass(frozen=True)
@@ -63,6 +69,8 @@ class UploadReport:
         transfer: the state machine's result.
         read_back: the items the vehicle returned on read-back (seq order, ArduPilot's home
             first), or None without it.
+        warnings: what went wrong but did not change the outcome, one sentence each (e.g.
+            the final MISSION_ACK was lost and the read-back proved the upload complete).
     """
 
     items: int
@@ -73,6 +81,7 @@ class UploadReport:
     verify_s: float
     transfer: TransferResult
     read_back: tuple[MissionItem, ...] | None = None
+    warnings: tuple[str, ...] = ()
 
 
 def _describe(mav_type: int, autopilot: int) -> str:
@@ -141,6 +150,9 @@ class VehicleLink:
 
     def _run(self, machine) -> TransferResult:
         """Drive ``machine`` until it is done; Ctrl-C cancels it on the vehicle too."""
+        # Whatever arrived before this transfer (a late ACK of the previous one, ArduPilot's
+        # OPERATION_CANCELLED for an upload it gave up on) cannot answer it: drop it unread.
+        self._drain(0.0, limit_s=0.2)
         try:
             machine.start()
             while not machine.done:
@@ -165,11 +177,16 @@ class VehicleLink:
         if self.info.autopilot != mavlink.MAV_AUTOPILOT_PX4:
             return False
         read = result.operation == "download"
-        if result.done == 0 and not (read and result.total > 0):
-            return False  # nothing had begun (COUNT refused, no answer): a refusal to report
         aborted = (
             result.outcome is Outcome.REJECTED and result.ack_result == mavlink.MAV_MISSION_ERROR
         )
+        # A read refused with MAV_MISSION_ERROR before the count: PX4 busy, or a late copy of
+        # the previous attempt's abort ACK (a duplicating link). Reading again is harmless;
+        # a vehicle that means it refuses the same way _SAME_ABORT_LIMIT times.
+        if read and aborted:
+            return True
+        if result.done == 0 and not (read and result.total > 0):
+            return False  # nothing had begun (COUNT refused, no answer): a refusal to report
         stalled_read = result.outcome is Outcome.TIMEOUT and read
         return aborted or stalled_read
 
@@ -180,10 +197,28 @@ class VehicleLink:
             pass
 
     def _run_restarting(self, make_machine) -> TransferResult:
+        """Run a transfer, starting it again after a PX4 abort (see :meth:`_restartable`).
+
+        On a link that duplicates and reorders, PX4 aborts about half of the 300-item reads
+        (a late copy of an old request), each attempt independently: ``_RESTARTS`` restarts
+        leave a chance of about 0.5 ** 21 that a read never completes. An abort at the same
+        item ``_SAME_ABORT_LIMIT`` times is no link accident: the vehicle's answer, reported
+        at once. A transfer that still fails says so: its message ends with the number of
+        restarts and the reasons.
+        """
         result = self._run(make_machine())
-        for _ in range(_RESTARTS):
-            if not self._restartable(result):
-                break
+        reasons: list[str] = []
+        while self._restartable(result):
+            what = result.ack_name or result.outcome.value
+            reason = f"{what} after {result.done} of {result.total} items"
+            reasons.append(reason)
+            if len(reasons) > _RESTARTS or reasons.count(reason) >= _SAME_ABORT_LIMIT:
+                shown = "; ".join(f"{r} (x{reasons.count(r)})" for r in dict.fromkeys(reasons))
+                return replace(
+                    result,
+                    message=f"{result.message} (gave up after {len(reasons) - 1} restarts from "
+                    f"the beginning; the vehicle aborted each: {shown})",
+                )
             log.info(
                 "%s aborted by the vehicle (%s); starting again", result.operation, result.message
             )
@@ -276,10 +311,42 @@ class VehicleLink:
                 items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
             )
         )
-        self._raise_for(result)
+        warnings: list[str] = []
+        received: TransferResult | None = None
         verify_s = 0.0
-        read_back = None
-        if verify:
+        if result.outcome is Outcome.TIMEOUT and result.total > 0 and result.done == result.total:
+            # Every item went out, the final MISSION_ACK never came (lost, or ArduPilot that
+            # does not answer a repeated last item). Only a read-back can tell what the
+            # vehicle stored; if it is exactly what we sent, that is a success.
+            start = self._clock()
+            received = self._read_back_after(result, items, mission_type, timeouts)
+            verify_s = self._clock() - start
+            diffs = compare_items(
+                items, received.items, self.info.autopilot, mission_type=int(mission_type)
+            )
+            if diffs:
+                raise LinkError(
+                    f"{self.connection.url}: {result.message}; a read-back shows "
+                    f"{_holds_description(received.items, items, self.info.autopilot)}: "
+                    f"{_differences_message(diffs, len(items))}"
+                )
+            warnings.append(
+                f"the vehicle never acknowledged the last item (the final MISSION_ACK was "
+                f"lost); a read-back shows it holds exactly the {len(items)} items sent"
+            )
+        elif result.outcome is Outcome.PROTOCOL_ERROR and result.ack_result == (
+            mavlink.MAV_MISSION_ACCEPTED
+        ):
+            # Accepted too early: say what it flies now.
+            try:
+                back = self._download_items(mission_type, timeouts, None).items
+                held = _holds_description(back, items, self.info.autopilot)
+            except (LinkError, MissionRejectedError) as exc:
+                held = f"unknown (the read-back failed: {exc})"
+            raise MissionRejectedError(f"{result.message}; read back, it holds {held}")
+        else:
+            self._raise_for(result)
+        if verify and received is None:
             start = self._clock()
             received = self._download_items(mission_type, timeouts, None)
             verify_s = self._clock() - start
@@ -288,16 +355,54 @@ class VehicleLink:
             )
             if diffs:
                 raise MissionRejectedError(_differences_message(diffs, len(items)))
-            read_back = tuple(received.items)
         return UploadReport(
             items=len(items),
             mission_type=int(mission_type),
             elapsed_s=result.elapsed_s,
             resends=result.resends,
-            verified=verify,
+            verified=received is not None,
             verify_s=verify_s,
             transfer=result,
-            read_back=read_back,
+            read_back=tuple(received.items) if received is not None else None,
+            warnings=tuple(warnings),
+        )
+
+    def _read_back_after(
+        self,
+        upload: TransferResult,
+        items: Sequence[MissionItem],
+        mission_type: int,
+        timeouts: Timeouts | None,
+    ) -> TransferResult:
+        """Download after an upload whose final ACK never came; LinkError if that fails too.
+
+        ArduPilot refuses a download (MAV_MISSION_DENIED) while it still receives an upload
+        (its request for the last item and all our re-sends were lost): the last item is
+        sent again, which completes that upload, and the read is tried again.
+        """
+        for _ in range(_READ_BACK_TRIES):
+            result = self._run_restarting(
+                lambda: DownloadTransfer(**self._machine_kwargs(mission_type, timeouts))
+            )
+            if result.ok or result.ack_result != mavlink.MAV_MISSION_DENIED:
+                break
+            seq = len(items) - 1
+            self.connection.send(
+                item_to_message(
+                    items[seq],
+                    seq,
+                    target_system=self.info.system_id,
+                    target_component=self.info.component_id,
+                    mission_type=int(mission_type),
+                    current=seq == 0,
+                )
+            )
+            self._drain(_DRAIN_QUIET_S)
+        if result.ok:
+            return result
+        raise LinkError(
+            f"{self.connection.url}: {upload.message}; the read-back to check what it stored "
+            f"failed too: {result.message}"
         )
 
     def _download_items(
@@ -396,6 +501,21 @@ class VehicleLink:
         """
         machine = SetCurrentTransfer(seq, **self._machine_kwargs(MissionType.MISSION, timeouts))
         self._raise_for(self._run(machine))
+
+
+def _holds_description(
+    held: Sequence[MissionItem], sent: Sequence[MissionItem], autopilot: int
+) -> str:
+    """What ``held`` is, against ``sent``: "3 items (the first 3 of the 13 sent)"."""
+    n = len(held)
+    words = f"{n} item{'s' if n != 1 else ''}"
+    if n <= len(sent) and not compare_items(list(sent[:n]), list(held), autopilot):
+        return (
+            f"{words} (all sent)"
+            if n == len(sent)
+            else (f"{words} (the first {n} of the {len(sent)} sent)")
+        )
+    return f"{words} (not the {len(sent)} sent)"
 
 
 def _differences_message(diffs: list[ItemDifference], count: int) -> str:

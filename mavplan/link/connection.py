@@ -185,8 +185,15 @@ class Connection:
     # -- receiving -------------------------------------------------------------------------
     def recv(self, timeout_s: float):
         """The next message within ``timeout_s`` seconds, or None; tracks the target's state."""
+        # recv_msg() parses what is buffered; only when nothing is, wait on the port with
+        # select(). (recv_match() does the same with more bookkeeping per call: polling
+        # hooks, type filters, two clock reads; a transfer calls this once per message.)
+        mav = self._mav
         try:
-            msg = self._mav.recv_match(blocking=True, timeout=max(timeout_s, 0.0))
+            msg = mav.recv_msg()
+            if msg is None and timeout_s > 0:
+                mav.select(timeout_s)
+                msg = mav.recv_msg()
         except OSError as exc:
             raise LinkError(f"{self.url}: link failed while receiving: {exc}") from exc
         if msg is None or msg.get_type() == "BAD_DATA":

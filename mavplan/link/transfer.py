@@ -654,21 +654,42 @@ class UploadTransfer(_Transfer):
 
     operation = "upload"
 
+    #: Time-outs in a row without any answer, after every item went out, before the upload
+    #: ends as "no final ACK" (the client then reads the mission back to find out).
+    FINAL_ACK_PROBES = 8
+    #: Time-outs in a row without a request after a PX4 MAV_MISSION_ERROR mid-upload before
+    #: the error is taken as an abort (PX4 also answers a late duplicate MISSION_COUNT so).
+    ERROR_PROBES = 3
+
     def __init__(
         self, items: Sequence[MissionItem], *, progress: Progress | None = None, **kwargs
     ) -> None:
         super().__init__(**kwargs)
         validate_items(items, self.mission_type)
         self.items = tuple(items)
+        self._messages: list[mavlink.MAVLink_mission_item_int_message | None] = [None] * len(
+            self.items
+        )
         self._progress = progress
         self._highest_sent = -1  # highest seq answered so far
         self._last_seq = -1  # seq of the last item sent (for the re-send on time-out)
+        self._last_request = -1  # seq of the vehicle's latest request we answered
         self._requests_seen = False
         self._busy_retries = 0  # COUNTs re-sent after a "busy" MAV_MISSION_ERROR
+        self._silent_timeouts = 0  # time-outs in a row with no message from the vehicle
+        self._ahead_requests = 0  # requests beyond the items sent so far (ignored)
+        self._ahead_seq = -1  # the latest such request's seq
+        self._pending_error: int | None = None  # a PX4 MAV_MISSION_ERROR not yet fatal
+        self._last_item_sent_s = math.nan  # when the last item (seq count - 1) first went out
 
     @property
     def count(self) -> int:
         return len(self.items)
+
+    @property
+    def all_sent(self) -> bool:
+        """Every item went out at least once."""
+        return self.count > 0 and self._highest_sent + 1 == self.count
 
     def _begin(self) -> None:
         self.step = Step.SEND_COUNT
@@ -686,8 +707,9 @@ class UploadTransfer(_Transfer):
         )
 
     def _send_item(self, seq: int) -> None:
-        self._send_msg(
-            item_to_message(
+        msg = self._messages[seq]
+        if msg is None:  # built once: a re-send repeats the same message object
+            msg = self._messages[seq] = item_to_message(
                 self.items[seq],
                 seq,
                 target_system=self.addr.target_system,
@@ -695,7 +717,7 @@ class UploadTransfer(_Transfer):
                 mission_type=self.mission_type,
                 current=(seq == 0),
             )
-        )
+        self._send_msg(msg)
         self._last_seq = seq
 
     def _on_message(self, msg) -> None:
@@ -710,21 +732,42 @@ class UploadTransfer(_Transfer):
         if seq >= self.count:
             log.debug("upload: ignoring request for seq %d of %d", seq, self.count)
             return
+        if seq > self._highest_sent + 1:
+            # Ahead of what we sent: the vehicle skipped an item (a faulty or confused
+            # vehicle). MAVSDK ignores it ("sequence incorrect"); answering would let a vehicle
+            # that keeps asking for the wrong item hold the upload open for ever. Our time-out
+            # re-sends the item it should have asked for; the patience is not renewed.
+            self._ahead_requests += 1
+            self._ahead_seq = seq
+            self._requests_seen = True  # it got our COUNT (ArduPilot truncated its mission)
+            self._retries_done += 1
+            log.debug("upload: ignoring request for seq %d ahead of %d", seq, self._highest_sent)
+            return
         self.step = Step.SEND_ITEMS
         self._requests_seen = True
+        self._silent_timeouts = 0
+        self._pending_error = None  # the vehicle is still in the upload
         new_item = seq > self._highest_sent
+        # The vehicle asks for the next item once it stored the one before: progress, and
+        # the patience starts again. A repeated or backward request (our item was lost, a
+        # late duplicate, ArduPilot restarting after a late MISSION_COUNT) is answered but
+        # counts as a retry and does not renew the patience: a vehicle stuck on one item
+        # ends the upload after (retries + 1) fixed time-outs, as one that went silent.
+        advanced = seq > self._last_request
+        self._last_request = seq
         if new_item:
             self._replied()  # the answer to our COUNT or to the previous item
         else:
-            # A duplicate or backwards request: the vehicle lost our item. Answer again.
             self._resends += 1
+            self._retries_done += 1
             self._sent_again()
         self._send_item(seq)
         if new_item:
             self._sent_first()
+            if seq == self.count - 1:
+                self._last_item_sent_s = self._now()
         self._highest_sent = max(self._highest_sent, seq)
-        # Any request is a sign of life: the retry count restarts (the vehicle drives it).
-        self._arm(self.timeouts.handshake_s, reset_retries=True)
+        self._arm(self.timeouts.handshake_s, reset_retries=advanced)
         if new_item and self._progress:
             self._progress(self._highest_sent + 1, self.count)
 
@@ -742,9 +785,13 @@ class UploadTransfer(_Transfer):
                     total=self.count,
                 )
             else:
+                # The vehicle says it stored a mission although items are missing: it flies
+                # something other than what was sent (the client reads it back to say what).
                 self._finish(
                     Outcome.PROTOCOL_ERROR,
-                    f"the vehicle accepted the upload after only {done} of {self.count} items",
+                    f"the vehicle accepted the upload after only {done} of {self.count} items "
+                    f"(MISSION_ACK accepted before items {done}..{self.count - 1} were "
+                    f"requested); it holds a mission other than the one sent",
                     VehicleHolds.UNKNOWN,
                     ack=result,
                     done=done,
@@ -780,16 +827,57 @@ class UploadTransfer(_Transfer):
             self._sent_again()
             self._arm(self.timeouts.handshake_s, reset_retries=False)
             return
-        holds = self._holds_after_failure()
+        if (
+            result == mavlink.MAV_MISSION_ERROR
+            and self.step is Step.SEND_ITEMS
+            and self.autopilot != _ARDUPILOT
+            and self._pending_error is None
+        ):
+            # PX4 answers a late duplicate MISSION_COUNT mid-upload with MAV_MISSION_ERROR
+            # ("WPM: REJ. CMD: Busy") and keeps the upload open; an abort sends the same
+            # result. Wait: a request proves the upload goes on, a second error or silence
+            # (ERROR_PROBES time-outs) makes it an abort.
+            self._pending_error = result
+            self._silent_timeouts = 0
+            return
+        holds = self._holds_after_failure(refused=True)
         self._finish(
             Outcome.REJECTED,
             f"the vehicle refused the upload with {result_name(result)} after {done} of "
-            f"{self.count} items; it now holds {holds.value}",
+            f"{self.count} items were sent; it now holds {holds.value}",
             holds,
             ack=result,
             done=done,
             total=self.count,
         )
+
+    def tick(self) -> None:
+        if self.done or self.step is Step.NOT_STARTED or self._now() < self._deadline:
+            return
+        self._silent_timeouts += 1
+        if self._pending_error is not None and self._silent_timeouts > self.ERROR_PROBES:
+            holds = self._holds_after_failure(refused=True)
+            self._finish(
+                Outcome.REJECTED,
+                f"the vehicle aborted the upload with {result_name(self._pending_error)} after "
+                f"{self._highest_sent + 1} of {self.count} items were sent; it now holds "
+                f"{holds.value}",
+                holds,
+                ack=self._pending_error,
+            )
+            return
+        if (
+            self.all_sent
+            and self._silent_timeouts > self.FINAL_ACK_PROBES
+            and self._now() - self._last_item_sent_s >= self.timeouts.item_s
+        ):
+            # Every item went out and the last one was re-sent FINAL_ACK_PROBES times, each
+            # after a (backed-off) RTO, without a word: the vehicle stored the mission and its
+            # ACK was lost (ArduPilot does not answer a repeated last item), or it is gone.
+            # Waiting out the full patience would not tell which; a read-back does.
+            self._finish(Outcome.TIMEOUT, self._timeout_message(), self._holds_after_failure())
+            return
+        super().tick()
 
     def _on_timeout(self) -> None:
         if self.step is Step.SEND_COUNT:
@@ -798,38 +886,62 @@ class UploadTransfer(_Transfer):
             self._send_item(self._last_seq)
         self._arm(self.timeouts.handshake_s, reset_retries=False)
 
-    def _holds_after_failure(self) -> VehicleHolds:
-        all_sent = self._highest_sent + 1 == self.count and self.count > 0
-        if all_sent:
-            # Every item went out; only the final ACK is missing. It may have stored them.
-            return VehicleHolds.UNKNOWN
-        if self.autopilot == _ARDUPILOT:
-            if self._requests_seen:
-                return VehicleHolds.PARTIAL
-            return VehicleHolds.UNKNOWN if self.step is Step.SEND_COUNT else VehicleHolds.OLD
-        return VehicleHolds.OLD
+    def _holds_after_failure(self, *, refused: bool = False) -> VehicleHolds:
+        """What the vehicle stores after a failed upload.
+
+        Args:
+            refused: the vehicle ended it with an error MISSION_ACK (else: silence/cancel).
+        """
+        if self.autopilot != _ARDUPILOT:
+            # PX4 stores the new mission only when the last item arrived and then accepts;
+            # a refusal or an abort leaves the old one (atomic swap). With every item sent
+            # and no ACK at all it may have committed: unknown.
+            if self.all_sent and not refused:
+                return VehicleHolds.UNKNOWN
+            return VehicleHolds.OLD
+        if self.all_sent:
+            return VehicleHolds.UNKNOWN  # overwritten item by item, then refused or silent
+        if self._requests_seen:
+            return VehicleHolds.PARTIAL  # truncated at MISSION_COUNT, partly overwritten
+        return VehicleHolds.UNKNOWN if self.step is Step.SEND_COUNT else VehicleHolds.OLD
 
     def _timeout_message(self) -> str:
         holds = self._holds_after_failure()
-        if self.step is Step.SEND_COUNT:
+        if self._ahead_requests and self._highest_sent + 1 < self.count:
+            due = self._highest_sent + 1
+            what = (
+                f"the vehicle kept requesting item {self._ahead_seq} where item {due} was due "
+                f"({self._ahead_requests} requests ahead of sequence ignored; "
+                f"{self._highest_sent + 1} of {self.count} items sent)"
+            )
+        elif self.step is Step.SEND_COUNT:
             what = f"no MISSION_REQUEST after MISSION_COUNT({self.count})"
-        elif self._highest_sent + 1 == self.count:
+        elif self.all_sent:
             what = f"sent all {self.count} items but no MISSION_ACK came"
         else:
             what = (
                 f"no request after item {self._last_seq} "
                 f"({self._highest_sent + 1} of {self.count} items sent)"
             )
-        waited_s = self.timeouts.handshake_s * (self.timeouts.retries + 1)
+        waited_s = self._now() - self._started_at
         return (
             f"upload timed out: {what}, from system {self.addr.target_system}, after "
-            f"{self._retries_done} re-sends (~{waited_s:.1f} s); the vehicle holds {holds.value}"
+            f"{self._retries_done} retries ({waited_s:.1f} s); the vehicle holds {holds.value}"
         )
 
     def _finish(self, outcome, message, holds, **kw) -> None:
         kw.setdefault("done", self._highest_sent + 1)
         kw.setdefault("total", self.count)
         super()._finish(outcome, message, holds, **kw)
+
+
+#: MISSION_ACK results that cannot answer a download: ACCEPTED (a late re-ACK of an upload)
+#: and OPERATION_CANCELLED (the vehicle abandoning an upload; ArduPilot sends it after its
+#: transfer time-out, possibly while our next transfer runs). A vehicle ends a download by
+#: refusing, never by cancelling.
+_NOT_A_DOWNLOAD_ANSWER = frozenset(
+    {mavlink.MAV_MISSION_ACCEPTED, mavlink.MAV_MISSION_OPERATION_CANCELLED}
+)
 
 
 class DownloadTransfer(_Transfer):
@@ -845,6 +957,8 @@ class DownloadTransfer(_Transfer):
         self._progress = progress
         self._count: int | None = None
         self._items: list[MissionItem] = []
+        self._silent_timeouts = 0  # time-outs in a row since the last item (PX4 stall check)
+        self._progress_s = 0.0  # when the last item (or the count) came
 
     def _begin(self) -> None:
         self.step = Step.REQUEST_LIST
@@ -885,6 +999,7 @@ class DownloadTransfer(_Transfer):
                 self._finish(Outcome.SUCCESS, "the vehicle holds no items", VehicleHolds.OLD)
                 return
             self.step = Step.REQUEST_ITEMS
+            self._progress_s = self._now()
             if self._progress:
                 self._progress(0, self._count)
             self._request(0)
@@ -894,6 +1009,8 @@ class DownloadTransfer(_Transfer):
             if msg.seq != len(self._items):
                 return  # a late duplicate or out of sequence: dropped, re-requested on time-out
             self._replied()
+            self._silent_timeouts = 0
+            self._progress_s = self._now()
             self._items.append(item_from_message(msg))
             if self._progress:
                 self._progress(len(self._items), self._count)
@@ -904,14 +1021,48 @@ class DownloadTransfer(_Transfer):
             self._request(len(self._items))
             self._sent_first()
             self._arm(self.timeouts.item_s, reset_retries=True)
-        elif mtype == "MISSION_ACK" and msg.type != mavlink.MAV_MISSION_ACCEPTED:
+        elif (
+            mtype == "MISSION_ACK"
+            and msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE
+            and (self.step is Step.REQUEST_LIST or self.autopilot == _ARDUPILOT)
+        ):
+            # It answers an item, not a REQUEST_LIST; ArduPilot sends it for a late duplicate
+            # of an upload item (we only request seq < count, which it never NACKs so).
+            log.debug("download: ignoring a stale MAV_MISSION_INVALID_SEQUENCE")
+        elif mtype == "MISSION_ACK" and msg.type not in _NOT_A_DOWNLOAD_ANSWER:
+            if self._count is None:
+                when = "instead of the item count (MISSION_COUNT)"
+            else:
+                when = f"after {len(self._items)} of {self._count} items"
             self._finish(
                 Outcome.REJECTED,
-                f"the vehicle refused the download with {result_name(msg.type)} after "
-                f"{len(self._items)} of {self._count if self._count is not None else '?'} items",
+                f"the vehicle refused the download with {result_name(msg.type)} {when}",
                 VehicleHolds.OLD,
                 ack=msg.type,
             )
+        elif mtype == "MISSION_ACK":
+            log.debug("download: ignoring MISSION_ACK %s (not ours)", result_name(msg.type))
+
+    #: PX4 only: re-requests in a row without any answer before a started download ends as
+    #: stalled. PX4 aborts a download with MAV_MISSION_ERROR and then ignores requests; when
+    #: that ACK is lost only silence remains, and the cure is to start again (the client does).
+    STALL_PROBES = 8
+
+    def tick(self) -> None:
+        if (
+            not self.done
+            and self.step is Step.REQUEST_ITEMS
+            and self.autopilot == mavlink.MAV_AUTOPILOT_PX4
+            and self._now() >= self._deadline
+        ):
+            self._silent_timeouts += 1
+            if (
+                self._silent_timeouts > self.STALL_PROBES
+                and self._now() - self._progress_s >= self.timeouts.item_s
+            ):
+                self._finish(Outcome.TIMEOUT, self._timeout_message(), self._holds_after_failure())
+                return
+        super().tick()
 
     def _on_timeout(self) -> None:
         if self.step is Step.REQUEST_LIST:
