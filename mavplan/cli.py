@@ -325,6 +325,11 @@ def cmd_upload(args: argparse.Namespace) -> dict:
     }
     if held is not None:
         summary["vehicle_holds"] = _describe_items(held)
+    link_warnings = list(report.warnings)
+    if link_warnings:
+        summary["warnings"] = [*summary.get("warnings", []), *link_warnings]
+    for warning in link_warnings:
+        log.warning("%s", warning)
     if not args.json:
         print(
             f"uploaded {summary['mission_items']} items to {summary['connect']}"
