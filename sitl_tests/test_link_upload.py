@@ -176,3 +176,31 @@ def test_unsigned_upload_to_a_signed_vehicle_times_out_with_a_signing_hint():
         with pytest.raises(LinkError, match="signing") as exc:
             link.upload(mission_for("quad", "px4"), timeouts=Timeouts(handshake_s=0.3, retries=1))
         assert "MISSION_COUNT" in str(exc.value)
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_upload_warns_when_the_vehicle_stands_away_from_the_planned_home(autopilot):
+    mission = mission_for("quad", autopilot)
+    port = free_port()
+    elsewhere = HomePosition(
+        mission.home.lat_e7 + 5000, mission.home.lon_e7, 95.0
+    )  # ~55 m north, 15 m up
+    with (
+        SimVehicle(f"udpout:127.0.0.1:{port}", frame="quad", autopilot=autopilot, home=elsewhere),
+        connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=5.0) as link,
+    ):
+        report = link.upload(mission, timeouts=FAST)
+    assert report.verified
+    assert any("55 m from the planned home" in w and "unplanned leg" in w for w in report.warnings)
+    assert any("+15.0 m AMSL" in w for w in report.warnings)
+
+
+def test_upload_has_no_home_warning_when_the_vehicle_is_at_the_planned_home():
+    mission = mission_for("quad", "px4")
+    port = free_port()
+    with (
+        SimVehicle(f"udpout:127.0.0.1:{port}", frame="quad", autopilot="px4", home=mission.home),
+        connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=5.0) as link,
+    ):
+        report = link.upload(mission, timeouts=FAST)
+    assert report.verified and report.warnings == ()

@@ -42,6 +42,11 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
+#: Beyond these a vehicle's home is "not the planned home" (GPS home is good to a few metres
+#: horizontally, and GPS altitude wanders by several metres).
+HOME_HORIZONTAL_TOLERANCE_M = 10.0
+HOME_VERTICAL_TOLERANCE_M = 10.0
+
 _POLL_S = 0.05  # longest receive wait between ticks
 #: Times a PX4 transfer aborted by MAV_MISSION_ERROR mid-way is started again (see _restartable).
 _RESTARTS = 20
@@ -300,6 +305,9 @@ class VehicleLink:
             LinkError: no answer after the retries (the message says what the vehicle holds).
         """
         self.check_mission_fits(mission, force=force)
+        warnings: list[str] = []
+        if int(mission_type) == MissionType.MISSION:
+            warnings.extend(self._home_warnings(mission.home, timeouts or self.timeouts))
         # The items go in the vehicle's dialect whatever the file was made for (a forced or
         # GENERIC upload): ArduPilot needs home at seq 0, PX4 has none. Sending a PX4 list to
         # ArduPilot would make the takeoff item its home.
@@ -311,7 +319,6 @@ class VehicleLink:
                 items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
             )
         )
-        warnings: list[str] = []
         received: TransferResult | None = None
         verify_s = 0.0
         if result.outcome is Outcome.TIMEOUT and result.total > 0 and result.done == result.total:
@@ -458,6 +465,39 @@ class VehicleLink:
             mission_type=int(mission_type),
             extras={"home_source": source},
         )
+
+    def _home_warnings(self, planned: HomePosition, timeouts: Timeouts) -> list[str]:
+        """Warn when the vehicle's home is not the home the mission was planned from.
+
+        Waypoints are absolute latitudes/longitudes, but the vehicle takes off where it
+        stands and home-relative altitudes count from its own home: a vehicle 30 m from the
+        planned launch point flies an unplanned first leg, one on higher ground flies every
+        relative altitude higher.
+        """
+        if not planned.known:
+            return []
+        hp = self._home_position(replace(timeouts, handshake_s=min(timeouts.handshake_s, 0.5)))
+        if hp is None:
+            return [
+                "the vehicle did not report its home position: check that it stands at the "
+                f"planned home {planned.lat_deg:.7f}, {planned.lon_deg:.7f}"
+            ]
+        actual = HomePosition(hp.latitude, hp.longitude, hp.altitude / 1000.0)
+        horizontal_m, vertical_m = planned.offset_m(actual)
+        warnings = []
+        if horizontal_m > HOME_HORIZONTAL_TOLERANCE_M:
+            warnings.append(
+                f"the vehicle's home {actual.lat_deg:.7f}, {actual.lon_deg:.7f} is "
+                f"{horizontal_m:.0f} m from the planned home {planned.lat_deg:.7f}, "
+                f"{planned.lon_deg:.7f}: it will take off there and fly an unplanned leg to "
+                "the first waypoint"
+            )
+        if abs(vertical_m) > HOME_VERTICAL_TOLERANCE_M:
+            warnings.append(
+                f"the vehicle's home is {vertical_m:+.1f} m AMSL from the planned home: "
+                "home-relative altitudes will be flown that much higher or lower"
+            )
+        return warnings
 
     def _home_position(self, timeouts: Timeouts):
         if self.connection.home_position is not None:

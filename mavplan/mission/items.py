@@ -150,6 +150,20 @@ class HomePosition:
     def lon_deg(self) -> float:
         return e7_to_deg(self.lon_e7)
 
+    @property
+    def known(self) -> bool:
+        """False for the placeholder of a vehicle that did not say (lat/lon 0, NaN altitude)."""
+        return math.isfinite(self.alt_amsl_m) and (self.lat_e7, self.lon_e7) != (0, 0)
+
+    def offset_m(self, other: HomePosition) -> tuple[float, float]:
+        """(horizontal, vertical) distance to another home, metres, on the WGS84 ellipsoid."""
+        from pyproj import Geod  # only for this check; the rest of the module needs no pyproj
+
+        _, _, horizontal_m = Geod(ellps="WGS84").inv(
+            self.lon_deg, self.lat_deg, other.lon_deg, other.lat_deg
+        )
+        return float(horizontal_m), float(other.alt_amsl_m - self.alt_amsl_m)
+
     def as_item(self) -> MissionItem:
         """Home as the seq-0 item ArduPilot and .waypoints files use (frame GLOBAL, AMSL)."""
         return MissionItem(
