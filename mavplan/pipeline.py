@@ -29,6 +29,7 @@ from mavplan.geometry import World
 from mavplan.mission.builder import build_mission
 from mavplan.mission.items import POSITION_COMMANDS, Mission
 from mavplan.planning import (
+    SmoothPath,
     basic_rrt,
     improved_astar,
     multi_rrt,
@@ -92,7 +93,7 @@ class PlanResult:
     landing_column_m: np.ndarray | None
     rrt_path_m: np.ndarray
     astar_path_m: np.ndarray
-    smooth: object
+    smooth: SmoothPath
     legs_m: np.ndarray
     stages: dict[str, StageReport]
 
@@ -281,7 +282,7 @@ def plan_path(
     )
     t4 = clock()
 
-    pieces = getattr(smooth, "pieces", ())
+    pieces = smooth.pieces
     stages = {
         "rrt": StageReport(
             "rrt",
@@ -305,7 +306,7 @@ def plan_path(
                 "pieces": len(pieces),
                 "alphas": [round(float(p.alpha), 3) for p in pieces],
                 "fallbacks": sum(bool(p.fell_back) for p in pieces),
-                "alpha_tries": int(getattr(smooth, "alpha_tries", 0)),
+                "alpha_tries": int(smooth.alpha_tries),
             },
         ),
         "legs": StageReport("legs", len(legs), polyline_length_m(legs), t4 - t3),
