@@ -118,12 +118,23 @@ def cmd_plan(args: argparse.Namespace) -> dict:
 # ---------------------------------------------------------------- link commands
 
 
-def _read_signing_key(args) -> bytes | None:
-    if not getattr(args, "signing_key", None):
-        return None
-    from mavplan.link.signing import load_signing_key
+def _read_signing_key(args):
+    """``--signing-key``: a file holding the key, or else a passphrase (hashed as MAVProxy does).
 
-    return load_signing_key(args.signing_key)
+    An argument that looks like a path but names no file is an error, not a passphrase, so a
+    mistyped key file cannot silently become a different key.
+    """
+    value = getattr(args, "signing_key", None)
+    if not value:
+        return None
+    from mavplan.link.signing import load_signing_key, passphrase_to_key
+
+    if Path(value).is_file():
+        return load_signing_key(value)
+    if "/" in value or "\\" in value or Path(value).suffix:
+        raise InputError(value, "--signing-key", "no such key file")
+    log.info("--signing-key is not a file: using it as a passphrase")
+    return passphrase_to_key(value)
 
 
 def _mission_from_file(args):
@@ -469,7 +480,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--signing-key",
             metavar="FILE_OR_PASSPHRASE",
-            help="MAVLink 2 signing: a file holding the 32-byte key, or a passphrase (as MAVProxy)",
+            help="MAVLink 2 signing: a file holding the 32-byte key (raw, hex or a passphrase line), "
+            "or a passphrase hashed as MAVProxy does (visible in the process list: prefer a file)",
         )
         p.add_argument(
             "--heartbeat-timeout", type=float, default=10.0, help="seconds to wait for the vehicle"

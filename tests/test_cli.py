@@ -124,3 +124,22 @@ def test_upload_to_the_embedded_sim_with_slow_radio_timeouts(capsys):
     assert status == 0
     summary = json.loads(out)
     assert summary["verified"] and summary["mission_items"] == len(summary["vehicle_holds"])
+
+
+def test_signing_key_is_a_file_or_else_a_passphrase_but_never_a_mistyped_path(tmp_path):
+    import argparse
+    import hashlib
+
+    from mavplan.cli import _read_signing_key
+    from mavplan.errors import InputError
+
+    key_file = tmp_path / "vehicle.key"
+    key_file.write_bytes(bytes(range(32)))
+    assert _read_signing_key(argparse.Namespace(signing_key=str(key_file))).secret == bytes(
+        range(32)
+    )
+    passphrase = _read_signing_key(argparse.Namespace(signing_key="correct horse"))
+    assert passphrase.secret == hashlib.sha256(b"correct horse").digest()
+    assert "correct horse" not in repr(passphrase)
+    with pytest.raises(InputError, match="no such key file"):
+        _read_signing_key(argparse.Namespace(signing_key=str(tmp_path / "missing.key")))
