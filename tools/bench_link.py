@@ -99,7 +99,8 @@ def mavplan_upload(url: str, m: Mission) -> float | None:
     with connect(url, heartbeat_timeout_s=10) as link:
         start = time.monotonic()
         try:
-            link.upload(m, verify=False)
+            # The transfer alone, as the floor and MAVSDK's upload_mission: no home query first.
+            link.upload(m, verify=False, check_home=False)
         except Exception as exc:  # a benchmark reports, it does not stop
             print(json.dumps({"error": str(exc)}))
             return None
@@ -267,7 +268,7 @@ def profile_upload(n: int, out_path: str) -> None:
     ):
         prof = cProfile.Profile()
         prof.enable()
-        link.upload(mission(n), verify=False)
+        link.upload(mission(n), verify=False, check_home=False)
         prof.disable()
     prof.dump_stats(out_path)
     pstats.Stats(out_path).sort_stats("tottime").print_stats(15)

@@ -48,6 +48,7 @@ HOME_HORIZONTAL_TOLERANCE_M = 10.0
 HOME_VERTICAL_TOLERANCE_M = 10.0
 
 _POLL_S = 0.05  # longest receive wait between ticks
+_HOME_REQUEST_INTERVAL_S = 0.1
 #: Times a PX4 transfer aborted by MAV_MISSION_ERROR mid-way is started again (see _restartable).
 _RESTARTS = 20
 #: ... unless it is aborted this many times at the same item (then the vehicle means it).
@@ -284,6 +285,7 @@ class VehicleLink:
         force: bool = False,
         progress: Progress | None = None,
         timeouts: Timeouts | None = None,
+        check_home: bool = True,
     ) -> UploadReport:
         """Upload ``mission`` (ArduPilot: home as seq 0), then read it back and compare.
 
@@ -294,6 +296,8 @@ class VehicleLink:
             force: skip the frame/autopilot and armed-in-mission checks.
             progress: called with (items sent, total).
             timeouts: override the link's time-outs.
+            check_home: first ask for the vehicle's home and warn (``warnings``) when it is
+                not the mission's planned home (up to 0.5 s when the vehicle does not answer).
 
         Returns:
             An :class:`UploadReport`.
@@ -306,7 +310,7 @@ class VehicleLink:
         """
         self.check_mission_fits(mission, force=force)
         warnings: list[str] = []
-        if int(mission_type) == MissionType.MISSION:
+        if check_home and int(mission_type) == MissionType.MISSION:
             warnings.extend(self._home_warnings(mission.home, timeouts or self.timeouts))
         # The items go in the vehicle's dialect whatever the file was made for (a forced or
         # GENERIC upload): ArduPilot needs home at seq 0, PX4 has none. Sending a PX4 list to
@@ -500,8 +504,32 @@ class VehicleLink:
         return warnings
 
     def _home_position(self, timeouts: Timeouts):
+        """The vehicle's HOME_POSITION, asked for (again every 0.1 s: a request or its answer
+        may be lost) until ``timeouts.handshake_s``; None when it never comes."""
         if self.connection.home_position is not None:
             return self.connection.home_position
+        request = mavlink.MAVLink_command_long_message(
+            self.info.system_id,
+            self.info.component_id,
+            mavlink.MAV_CMD_REQUEST_MESSAGE,
+            0,
+            mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
+        )
+        deadline = self._clock() + timeouts.handshake_s
+        next_request = self._clock()
+        while self._clock() < deadline and self.connection.home_position is None:
+            if self._clock() >= next_request:
+                self.connection.send(request)
+                next_request = self._clock() + _HOME_REQUEST_INTERVAL_S
+            wait = min(_POLL_S, next_request - self._clock(), deadline - self._clock())
+            self.connection.recv(max(0.0, wait))
+        return self.connection.home_position
         self.connection.send(
             mavlink.MAVLink_command_long_message(
                 self.info.system_id,
