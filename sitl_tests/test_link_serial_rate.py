@@ -8,9 +8,6 @@ telemetry radio's serial port.
 
 from __future__ import annotations
 
-import os
-import select
-import threading
 import time
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -19,44 +16,12 @@ from mavplan.link import connect
 from mavplan.link.transfer import item_to_message
 from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.sim import SimVehicle
+from mavplan.sim.cable import NullModemCable
 from mavplan.sim.faults import BITS_PER_BYTE, LinePacer
 
 M = mavlink
 HOME = HomePosition(241203000, 1206736000, 80.0)
 BAUD = 57600
-
-
-class PtyCable:
-    """Two pseudo-terminals joined by relay threads: open one path at each end."""
-
-    def __init__(self) -> None:
-        self._masters = [os.openpty() for _ in range(2)]
-        self.vehicle_path, self.gcs_path = (os.ttyname(s) for _, s in self._masters)
-        self._stop = threading.Event()
-        (a, _), (b, _) = self._masters
-        self._threads = [
-            threading.Thread(target=self._pump, args=(src, dst), daemon=True)
-            for src, dst in ((a, b), (b, a))
-        ]
-        for t in self._threads:
-            t.start()
-
-    def _pump(self, src: int, dst: int) -> None:
-        while not self._stop.is_set():
-            ready, _, _ = select.select([src], [], [], 0.05)
-            if ready:
-                try:
-                    os.write(dst, os.read(src, 4096))
-                except OSError:
-                    return
-
-    def close(self) -> None:
-        self._stop.set()
-        for t in self._threads:
-            t.join(1.0)
-        for master, slave in self._masters:
-            os.close(master)
-            os.close(slave)
 
 
 def mission(n: int) -> Mission:
@@ -89,7 +54,7 @@ def test_line_pacer_carries_5760_bytes_a_second_at_57600_baud():
 
 
 def test_upload_over_a_57600_baud_line_takes_within_1_3x_the_time_its_bytes_need():
-    cable = PtyCable()
+    cable = NullModemCable()
     m = mission(30)
     try:
         with (

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import socket
-import threading
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
@@ -12,6 +10,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from mavplan.errors import LinkError, MissionRejectedError
 from mavplan.link import Timeouts, connect, passphrase_to_key
 from mavplan.mission.items import HomePosition, Mission, MissionItem
+from mavplan.sim.cable import NullModemCable
 from mavplan.vehicles import AUTOPILOTS, FRAMES
 
 sim_vehicle = pytest.importorskip(
@@ -50,33 +49,6 @@ def mission_for(frame: str, autopilot: str, n: int = 20) -> Mission:
     )
 
 
-class PtyCable:
-    """Two pseudo-terminals joined like a null-modem cable: open one path at each end."""
-
-    def __init__(self) -> None:
-        self._a_master, a_slave = os.openpty()
-        self._b_master, b_slave = os.openpty()
-        self.vehicle_path, self.gcs_path = os.ttyname(a_slave), os.ttyname(b_slave)
-        self._slaves = (a_slave, b_slave)
-        self._stop = threading.Event()
-        for src, dst in ((self._a_master, self._b_master), (self._b_master, self._a_master)):
-            threading.Thread(target=self._pump, args=(src, dst), daemon=True).start()
-
-    def _pump(self, src: int, dst: int) -> None:
-        import select
-
-        while not self._stop.is_set():
-            ready, _, _ = select.select([src], [], [], 0.1)
-            if ready:
-                try:
-                    os.write(dst, os.read(src, 4096))
-                except OSError:
-                    return
-
-    def close(self) -> None:
-        self._stop.set()
-
-
 def roundtrip(
     vehicle_url: str, gcs_url: str, frame: str, autopilot: str, key=None, **sim_kw
 ) -> None:
@@ -112,7 +84,7 @@ def test_mission_uploads_and_reads_back_over_tcp(frame, autopilot):
 
 @pytest.mark.parametrize(("frame", "autopilot"), [("octo", "px4"), ("quad", "ardupilot")])
 def test_mission_uploads_and_reads_back_over_a_serial_pty_pair(frame, autopilot):
-    cable = PtyCable()
+    cable = NullModemCable()
     try:
         roundtrip(cable.vehicle_path, cable.gcs_path, frame, autopilot)
     finally:

@@ -9,9 +9,6 @@ subset does, so that each transport sees each autopilot and each frame.
 from __future__ import annotations
 
 import dataclasses
-import os
-import select
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,6 +20,7 @@ from mavplan.mission.items import Mission
 from mavplan.pipeline import check_mission, mission_for_plan, plan_path
 from mavplan.scenario import load_scenario
 from mavplan.sim import SimVehicle
+from mavplan.sim.cable import NullModemCable
 from mavplan.vehicles import AUTOPILOTS, FRAMES
 
 MISSIONS = Path(__file__).resolve().parent.parent / "missions"
@@ -61,42 +59,6 @@ def mission_for(plans, scene: str, frame: str, autopilot: str) -> Mission:
     return mission
 
 
-class PtyCable:
-    """Two pseudo-terminals joined like a null-modem cable: open one path at each end."""
-
-    def __init__(self) -> None:
-        self._masters = []
-        self._slaves = []
-        for _ in range(2):
-            master, slave = os.openpty()
-            self._masters.append(master)
-            self._slaves.append(slave)
-        self.vehicle_path, self.gcs_path = (os.ttyname(s) for s in self._slaves)
-        self._stop = threading.Event()
-        a, b = self._masters
-        self._pumps = [
-            threading.Thread(target=self._pump, args=pair, daemon=True) for pair in ((a, b), (b, a))
-        ]
-        for pump in self._pumps:
-            pump.start()
-
-    def _pump(self, src: int, dst: int) -> None:
-        while not self._stop.is_set():
-            ready, _, _ = select.select([src], [], [], 0.05)
-            if ready:
-                try:
-                    os.write(dst, os.read(src, 4096))
-                except OSError:
-                    return
-
-    def close(self) -> None:
-        self._stop.set()
-        for pump in self._pumps:
-            pump.join(1.0)
-        for fd in self._masters + self._slaves:
-            os.close(fd)
-
-
 @pytest.fixture
 def transport(request, free_udp_port, free_tcp_port) -> Iterator[tuple[str, str]]:
     """``(vehicle_url, gcs_url)`` for the transport named by the test's ``transport`` param."""
@@ -106,7 +68,7 @@ def transport(request, free_udp_port, free_tcp_port) -> Iterator[tuple[str, str]
     elif kind == "tcp":
         yield f"tcpin:127.0.0.1:{free_tcp_port}", f"tcp:127.0.0.1:{free_tcp_port}"
     else:
-        cable = PtyCable()
+        cable = NullModemCable()
         try:
             yield cable.vehicle_path, cable.gcs_path
         finally:

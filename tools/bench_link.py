@@ -20,10 +20,8 @@ import argparse
 import json
 import multiprocessing
 import os
-import select
 import socket
 import statistics
-import threading
 import time
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -31,6 +29,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from mavplan.link import connect
 from mavplan.link.transfer import item_to_message
 from mavplan.mission.items import HomePosition, Mission, MissionItem
+from mavplan.sim.cable import NullModemCable
 from mavplan.sim.faults import BITS_PER_BYTE, FaultConfig
 from mavplan.sim.vehicle import SimVehicle
 
@@ -144,38 +143,6 @@ def mavsdk_upload(port: int, m: Mission) -> float | None:
         sdk.destroy()
 
 
-class PtyCable:
-    """Two pseudo-terminals joined by relay threads (a null-modem cable)."""
-
-    def __init__(self) -> None:
-        self._masters = [os.openpty() for _ in range(2)]
-        self.vehicle_path, self.gcs_path = (os.ttyname(s) for _, s in self._masters)
-        self._stop = threading.Event()
-        (a, _), (b, _) = self._masters
-        self._threads = [
-            threading.Thread(target=self._pump, args=(x, y), daemon=True)
-            for x, y in ((a, b), (b, a))
-        ]
-        for t in self._threads:
-            t.start()
-
-    def _pump(self, src: int, dst: int) -> None:
-        while not self._stop.is_set():
-            if select.select([src], [], [], 0.05)[0]:
-                try:
-                    os.write(dst, os.read(src, 4096))
-                except OSError:
-                    return
-
-    def close(self) -> None:
-        self._stop.set()
-        for t in self._threads:
-            t.join(1.0)
-        for master, slave in self._masters:
-            os.close(master)
-            os.close(slave)
-
-
 def upload_bytes(m: Mission) -> int:
     """Bytes of a clean upload on the wire: COUNT, n x (REQUEST_INT + ITEM_INT), ACK."""
     mav = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
@@ -242,7 +209,7 @@ def run_udp(tool: str, m: Mission, faults: FaultConfig, seed: int) -> float | No
 
 
 def run_serial(m: Mission) -> float | None:
-    cable = PtyCable()
+    cable = NullModemCable()
     try:
         with VehicleProcess(
             cable.vehicle_path,

@@ -4,6 +4,7 @@
 and ``ScriptedFailure`` choose the faults it injects.
 """
 
+from mavplan.sim.cable import NullModemCable
 from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, ScriptedFailure, parse_fault_spec
 from mavplan.sim.protocol import DEFAULT_CAPACITY, MissionServer, ProtocolTimings
 from mavplan.sim.vehicle import DEFAULT_HOME, SimVehicle
@@ -15,6 +16,7 @@ __all__ = [
     "FaultConfig",
     "FaultEvent",
     "MissionServer",
+    "NullModemCable",
     "ProtocolTimings",
     "ScriptedFailure",
     "SimVehicle",
