@@ -357,3 +357,15 @@ def test_a_curve_leaving_the_flight_volume_is_not_accepted():
     outside = inside + [0.0, 0.0, 10.0]
     with pytest.raises(PlanningError):
         smooth_path(world, outside, required_clearance_m=35.0)
+
+
+def test_curve_keeps_clearance_answers_by_the_exact_distance_within_the_chord_bound():
+    from mavplan.geometry import Bounds, Sphere, World
+    from mavplan.planning.bezier import bezier_points, curve_keeps_clearance
+
+    nodes = np.array([[0.0, 0.0, 50.0], [500.0, 400.0, 50.0], [1000.0, 0.0, 50.0]])
+    world = World(Bounds((-100, -100, 0), (1100, 600, 100)), [Sphere((500, 0, 50), 50)], 0.0)
+    dense = bezier_points(nodes, np.linspace(0, 1, 20001))
+    true_clearance = float(np.min(np.linalg.norm(dense - [500, 0, 50], axis=1))) - 50
+    assert curve_keeps_clearance(world, nodes, true_clearance - 1.0, max_chord_error_m=0.5)
+    assert not curve_keeps_clearance(world, nodes, true_clearance + 0.01, max_chord_error_m=0.5)

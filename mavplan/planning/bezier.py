@@ -52,7 +52,7 @@ __all__ = [
     "bezier_pieces",
     "bezier_points",
     "chord_parameters",
-    "curve_clearance_lower_bound_m",
+    "curve_keeps_clearance",
     "derivative_nodes",
     "max_second_derivative_m",
     "piece_corners",
@@ -505,34 +505,14 @@ class SmoothPath:
         return out
 
 
-def curve_clearance_lower_bound_m(world, nodes_m: np.ndarray, max_chord_error_m: float) -> float:
-    """Guaranteed lower bound on the distance of a Bezier curve to the world's obstacles.
-
-    The curve is cut into chords that stay within ``e <= max_chord_error_m`` of it (see
-    :func:`chord_parameters`); the chords' exact clearance minus ``e`` bounds the curve's.
-
-    Args:
-        world: a ``mavplan.geometry.World`` (uses ``segments_clearance``).
-        nodes_m: control nodes, ``(n + 1, 3)`` metres.
-        max_chord_error_m: chord deviation bound, metres, ``> 0``.
-
-    Returns:
-        The bound in metres (may be negative when the curve enters an obstacle; ``inf`` when
-        there are no obstacles).
-    """
-    t, err_m = chord_parameters(nodes_m, max_chord_error_m)
-    p = bezier_points(nodes_m, t)
-    d = np.asarray(world.segments_clearance(p[:-1], p[1:]), dtype=float)
-    return float(np.min(d)) - err_m
-
-
 def curve_keeps_clearance(
     world, nodes_m: np.ndarray, required_clearance_m: float, max_chord_error_m: float
 ) -> bool:
     """Whether a Bezier curve is guaranteed to keep ``required_clearance_m`` from obstacles.
 
-    The same bound as :func:`curve_clearance_lower_bound_m` (chords within ``e`` of the curve),
-    asked as a yes/no question: every chord must keep ``required_clearance_m + e``. A free/not-free
+    The curve is cut into chords that stay within ``e <= max_chord_error_m`` of it (see
+    :func:`chord_parameters`), so a curve point is at most ``e`` closer to an obstacle than
+    its chord: the curve keeps the clearance when every chord keeps ``required_clearance_m + e``. A free/not-free
     test stops at the first obstacle that decides it, so it is much cheaper than measuring
     the clearance when there are thousands of obstacles.
     """
@@ -574,9 +554,8 @@ def smooth_path(
 ) -> SmoothPath:
     """Smooth an A* path with Bezier pieces, tuning each piece's alpha (section 4.1.3).
 
-    Each piece starts at ``alpha`` and, while its guaranteed clearance
-    (:func:`curve_clearance_lower_bound_m`) is below ``required_clearance_m`` or it leaves the
-    bounds, its alpha is raised by ``alpha_step`` (0.5, 0.6, ..., 1.0; the paper reached
+    Each piece starts at ``alpha`` and, while it is not guaranteed to keep
+    ``required_clearance_m`` (:func:`curve_keeps_clearance`) or it leaves the bounds, its alpha is raised by ``alpha_step`` (0.5, 0.6, ..., 1.0; the paper reached
     ``alpha_2 = 0.9``), which pulls it towards its corner and the A* polyline. Pieces are tuned
     independently (the interconnected nodes do not depend on alpha). If no alpha clears a piece
     it falls back locally to the A* legs ``J_in -> A -> J_out`` (checked with
