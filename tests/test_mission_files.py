@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -374,15 +375,41 @@ def test_empty_files_are_refused():
         parse_waypoints("", "e.waypoints")
 
 
-def test_plan_with_a_geofence_keeps_it_aside_and_warns(caplog):
+def test_a_plan_carries_its_geofence_and_rally_points_through_a_round_trip():
+    from mavplan.mission.airspace import Airspace, FenceCircle, FencePolygon, RallyPoint
+
+    airspace = Airspace(
+        polygons=(
+            FencePolygon(
+                ((24.13, 120.66), (24.13, 120.68), (24.11, 120.68), (24.11, 120.66)), True
+            ),
+        ),
+        circles=(FenceCircle((24.12, 120.67), 100.0, False),),
+        rally_points=(RallyPoint(24.125, 120.675, 30.0),),
+    )
+    mission = replace(golden_mission("px4"), airspace=airspace)
+    text = format_plan(mission)
+    document = json.loads(text)
+    assert document["geoFence"]["circles"] == [
+        {"circle": {"center": [24.12, 120.67], "radius": 100.0}, "inclusion": False, "version": 1}
+    ]
+    assert document["geoFence"]["polygons"][0]["inclusion"] is True
+    assert document["rallyPoints"] == {"points": [[24.125, 120.675, 30.0]], "version": 2}
+    back = parse_plan(text, "f.plan")
+    assert back.airspace == airspace
+    assert back == mission
+    # A plan without fences reads back an empty airspace, and writes the empty sections.
+    plain = parse_plan(format_plan(golden_mission("px4")), "p.plan")
+    assert plain.airspace.is_empty
+
+
+def test_a_broken_geofence_in_a_plan_names_the_key_path():
     document = json.loads(format_plan(golden_mission("px4")))
     document["geoFence"]["circles"] = [
-        {"circle": {"center": [24.12, 120.67], "radius": 100}, "inclusion": True, "version": 1}
+        {"circle": {"center": [24.12, 120.67], "radius": -5}, "inclusion": True, "version": 1}
     ]
-    with caplog.at_level("WARNING"):
-        mission = parse_plan(json.dumps(document), "f.plan")
-    assert mission.extras["geoFence"]["circles"][0]["circle"]["radius"] == 100
-    assert "geoFence is not part of the mission items" in caplog.text
+    with pytest.raises(MissionFileError, match=r"f\.plan.*geoFence\.circles\[0\]\.circle\.radius"):
+        parse_plan(json.dumps(document), "f.plan")
 
 
 def test_item_with_an_infinite_param_cannot_be_written():

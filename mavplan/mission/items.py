@@ -10,16 +10,23 @@ written (no float drift between the .plan, the .waypoints and the link).
 A :class:`Mission` is the flight items (sequence numbers are their index) plus the home
 position and the vehicle it was made for. The home position is *not* one of ``items``; the
 ArduPilot dialect sends it as seq 0 over the link and every .waypoints file has it as line 0.
+Its ``airspace`` is the geofence and rally points that go with the flight items: the
+``.plan``'s ``geoFence`` and ``rallyPoints``, uploaded as the FENCE and RALLY mission types
+(``docs/airspace.md``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.dialects import dialect_for
+
+if TYPE_CHECKING:  # airspace imports this module; the default value is made on first use
+    from mavplan.mission.airspace import Airspace
 
 #: File frames (as in .plan / .waypoints) -> link frames (as in MISSION_ITEM_INT).
 INT_FRAME_OF = {
@@ -190,6 +197,8 @@ class Mission:
         cruise_speed_m_s: QGC's ``cruiseSpeed``.
         hover_speed_m_s: QGC's ``hoverSpeed`` (multirotor mission speed).
         mission_type: ``MAV_MISSION_TYPE`` (0 mission, 1 fence, 2 rally).
+        airspace: the fences and rally points that go with a flight mission
+            (:class:`~mavplan.mission.airspace.Airspace`; empty by default).
     """
 
     items: tuple[MissionItem, ...]
@@ -200,6 +209,7 @@ class Mission:
     hover_speed_m_s: float = 5.0
     mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION
     extras: dict = field(default_factory=dict, compare=False, hash=False)
+    airspace: Airspace = field(default_factory=lambda: _no_airspace())
 
     @property
     def home_in_sequence(self) -> bool:
@@ -216,6 +226,12 @@ class Mission:
         return len(self.items) == len(other.items) and all(
             a.same_as(b, alt_tol_m=alt_tol_m) for a, b in zip(self.items, other.items, strict=True)
         )
+
+
+def _no_airspace() -> Airspace:
+    from mavplan.mission.airspace import Airspace
+
+    return Airspace()
 
 
 def mission_speed_m_s(items, autopilot) -> float:

@@ -6,7 +6,9 @@ What QGroundControl's loader (``PlanMasterController::loadFromFile``,
 
 * top level: ``fileType`` "Plan", ``version`` 1, ``groundStation``, and all of ``mission``,
   ``geoFence`` and ``rallyPoints`` (QGC refuses a plan without them; MAVSDK fails the whole
-  import when ``geoFence`` or ``rallyPoints`` is missing), even when empty;
+  import when ``geoFence`` or ``rallyPoints`` is missing), even when empty; they carry the
+  mission's :class:`~mavplan.mission.airspace.Airspace` (fences and rally points, as
+  QGroundControl's ``GeoFenceController`` and ``RallyPointController`` write them);
 * ``mission``: ``version`` 2, ``firmwareType`` (``MAV_AUTOPILOT``), ``vehicleType``
   (``MAV_TYPE``), ``cruiseSpeed``, ``hoverSpeed``, ``plannedHomePosition`` [lat, lon, alt
   AMSL] and ``items``;
@@ -23,13 +25,13 @@ the same bytes.
 from __future__ import annotations
 
 import json
-import logging
 import math
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.errors import MissionFileError
+from mavplan.mission.airspace import format_geofence_json, parse_geofence_json
 from mavplan.mission.commands import mission_command_problem
 from mavplan.mission.items import (
     GLOBAL_FILE_FRAMES,
@@ -67,11 +69,8 @@ SUPPORTED_FILE_FRAMES = frozenset(
     }
 )
 GROUND_STATION = "mavplan"
-_log = logging.getLogger(__name__)
 _PLAN_VERSION = 1
 _MISSION_VERSION = 2
-_FENCE_VERSION = 2
-_RALLY_VERSION = 2
 #: Largest .plan text, in characters (65,535 items take about 25 MB as QGC indents them).
 MAX_PLAN_CHARS = 64 * 1024 * 1024
 #: Deepest JSON nesting accepted (a plan needs 6; geofence polygons 7).
@@ -219,9 +218,10 @@ def format_plan(mission: Mission) -> str:
         )
     home = mission.home
     check_home_writable(home.alt_amsl_m, home.lat_e7, home.lon_e7)
+    geo_fence, rally_points = format_geofence_json(mission.airspace)
     document = {
         "fileType": "Plan",
-        "geoFence": {"circles": [], "polygons": [], "version": _FENCE_VERSION},
+        "geoFence": geo_fence,
         "groundStation": GROUND_STATION,
         "mission": {
             "cruiseSpeed": float(mission.cruise_speed_m_s),
@@ -232,7 +232,7 @@ def format_plan(mission: Mission) -> str:
             "vehicleType": int(mission.vehicle_type),
             "version": _MISSION_VERSION,
         },
-        "rallyPoints": {"points": [], "version": _RALLY_VERSION},
+        "rallyPoints": rally_points,
         "version": _PLAN_VERSION,
     }
     return json.dumps(document, indent=4, sort_keys=True, allow_nan=False) + "\n"
@@ -449,11 +449,13 @@ def parse_plan(text: str, source: str) -> Mission:
     if not isinstance(ground_station, str):
         raise r.fail("groundStation", f"must be a string, not {json_type_name(ground_station)}")
     mission_json = r.object(document, "mission", "mission")
-    fence = r.object(document, "geoFence", "geoFence")
-    rally = r.object(document, "rallyPoints", "rallyPoints")
     r.version(mission_json, "mission.version", _MISSION_VERSION)
-    r.version(fence, "geoFence.version", _FENCE_VERSION)
-    r.version(rally, "rallyPoints.version", _RALLY_VERSION)
+    # Both are required (QGroundControl refuses a plan without them), even when empty.
+    airspace = parse_geofence_json(
+        r.get(document, "geoFence", "geoFence"),
+        r.get(document, "rallyPoints", "rallyPoints"),
+        str(source),
+    )
 
     autopilot = r.integer(
         r.get(mission_json, "firmwareType", "mission.firmwareType"),
@@ -497,20 +499,11 @@ def parse_plan(text: str, source: str) -> Mission:
     items = tuple(
         _parse_item(r, value, f"mission.items[{i}]") for i, value in enumerate(items_json)
     )
-    extras = {}
-    for key, section, listed in (
-        ("geoFence", fence, ("polygons", "circles")),
-        ("rallyPoints", rally, ("points",)),
-    ):
-        if any(section.get(name) for name in listed):
-            # Kept for the caller, but not part of the flight items: say so.
-            _log.warning("%s: %s is not part of the mission items and is ignored", source, key)
-            extras[key] = section
     return Mission(
         items=items,
         home=home,
         autopilot=autopilot,
         vehicle_type=vehicle_type,
-        extras=extras,
+        airspace=airspace,
         **speeds,
     )
