@@ -66,6 +66,8 @@ _log = logging.getLogger(__name__)
 DEGREE_SINGLE = 4  # m = 3
 DEGREE_END = 6  # first and last piece for m > 3
 DEGREE_MIDDLE = 8  # middle pieces for m > 4
+#: Chords of the first batch :func:`curve_keeps_clearance` tests (then 4x as many each time).
+_FIRST_CHORDS = 4
 
 
 # ---------------------------------------------------------------------------------------------
@@ -529,7 +531,22 @@ def curve_keeps_clearance(
     t, err_m = chord_parameters(nodes_m, max_chord_error_m)
     p = bezier_points(nodes_m, t)
     inflated = world.with_clearance(required_clearance_m + err_m)
-    return bool(np.all(inflated.segments_free(p[:-1], p[1:])))
+    n = len(p) - 1
+    if n <= _FIRST_CHORDS:
+        return bool(np.all(inflated.segments_free(p[:-1], p[1:])))
+    # The same chords and clearance, in an order that rejects early: a piece fails mostly
+    # near its corner (the middle of the curve, where it cuts inside the corner), so the
+    # chords nearest the middle go first, in growing batches, and the first chord that is
+    # not free ends the test. The answer is that of testing every chord at once.
+    order = np.argsort(np.abs(np.arange(n) - 0.5 * (n - 1)), kind="stable")
+    done, size = 0, _FIRST_CHORDS
+    while done < n:
+        rows = order[done : done + size]
+        if not np.all(inflated.segments_free(p[rows], p[rows + 1])):
+            return False
+        done += size
+        size *= 4
+    return True
 
 
 def _nodes_in_bounds(world, nodes_m: np.ndarray) -> bool:
