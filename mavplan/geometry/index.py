@@ -116,6 +116,73 @@ class UniformGrid:
                         found.update(hit)
         return sorted(found)
 
+    def cells_along_segment(self, a: tuple, b: tuple, margin_m: float, max_cells: int):
+        """Pieces registered in the cells a segment inflated by margin_m may touch, or None if
+        that is more than max_cells cells.
+
+        Pure Python, as :meth:`cells_of_box`, but a long segment only collects, per slice of
+        the axis along which it moves most, the cells of its part in that slice (widened by
+        the margin), as :meth:`segment_candidates` does: O(length / cell) cells, not its
+        whole bounding box.
+        """
+        # A hair wider than asked, so that rounding in the slice bounds never drops a cell.
+        margin_m = margin_m * (1.0 + 1e-12) + 1e-9
+        d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+        k = max(range(3), key=lambda i: abs(d[i]))
+        if d[k] == 0.0:
+            lo = (a[0] - margin_m, a[1] - margin_m, a[2] - margin_m)
+            return self.cells_of_box(
+                lo, (a[0] + margin_m, a[1] + margin_m, a[2] + margin_m), max_cells
+            )
+        if self._python_cells is None:
+            self.cells_of_box(a, a, 0)  # builds the cell table
+        cells = self._python_cells
+        assert cells is not None
+        origin = self.origin.tolist()
+        size = self.cell_m.tolist()
+        shape = self.shape.tolist()
+        lo_k = min(a[k], b[k]) - margin_m
+        hi_k = max(a[k], b[k]) + margin_m
+        j0 = max(int((lo_k - origin[k]) // size[k]), 0)
+        j1 = min(int((hi_k - origin[k]) // size[k]), shape[k] - 1)
+        found: set[int] = set()
+        visited = 0
+        for j in range(j0, j1 + 1):
+            # The part of the segment within slice j widened by the margin.
+            s_lo = origin[k] + j * size[k] - margin_m
+            s_hi = s_lo + size[k] + 2.0 * margin_m
+            t_a = (s_lo - a[k]) / d[k]
+            t_b = (s_hi - a[k]) / d[k]
+            t0 = max(min(t_a, t_b), 0.0)
+            t1 = min(max(t_a, t_b), 1.0)
+            if t0 > t1:
+                continue
+            ranges = []
+            for i in range(3):
+                if i == k:
+                    ranges.append((j, j))
+                    continue
+                p0 = a[i] + t0 * d[i]
+                p1 = a[i] + t1 * d[i]
+                lo_i = int(((p0 if p0 <= p1 else p1) - margin_m - origin[i]) // size[i])
+                hi_i = int(((p1 if p0 <= p1 else p0) + margin_m - origin[i]) // size[i])
+                if hi_i < 0 or lo_i >= shape[i]:
+                    break
+                ranges.append((max(lo_i, 0), min(hi_i, shape[i] - 1)))
+            else:
+                (x0, x1), (y0, y1), (z0, z1) = ranges
+                visited += (x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1)
+                if visited > max_cells:
+                    return None
+                for x in range(x0, x1 + 1):
+                    for y in range(y0, y1 + 1):
+                        base = (x * shape[1] + y) * shape[2]
+                        for z in range(z0, z1 + 1):
+                            hit = cells.get(base + z)
+                            if hit:
+                                found.update(hit)
+        return sorted(found)
+
     # ------------------------------------------------------------------ batched
 
     def segment_candidates(

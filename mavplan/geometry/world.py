@@ -34,14 +34,17 @@ __all__ = ["World"]
 #: Up to this many pieces, single queries loop over all of them in pure Python and batched
 #: queries test every pair; above it they go through the grid.
 _PYTHON_LOOP_PIECES = 48
-#: A single query spanning more grid cells than this goes through the batched path.
+#: A single query whose bounding box spans more grid cells than this collects the cells
+#: along the segment instead; beyond _PYTHON_MAX_SEGMENT_CELLS of those it goes through the
+#: batched path.
 _PYTHON_MAX_CELLS = 64
+_PYTHON_MAX_SEGMENT_CELLS = 1024
 #: Pairs per all-pairs step (small worlds, batched queries).
 _PAIR_CHUNK = 1_000_000
 #: A single segment with at most this many candidate pieces is decided by the scalar
 #: kernels (:meth:`mavplan.geometry.pieces.ConvexPiece.segment_verdict`); numpy's per-call
 #: overhead dominates below that.
-_SCALAR_MAX_PIECES = 8
+_SCALAR_MAX_PIECES = 96
 #: Batches of at most this many segments loop over the scalar path one segment at a time.
 _SCALAR_MAX_SEGMENTS = 16
 
@@ -409,7 +412,11 @@ class World:
                 (x0 - c, y0 - c, z0 - c), (x1 + c, y1 + c, z1 + c), _PYTHON_MAX_CELLS
             )
             if found is None:
-                return None
+                # A long segment: only the cells along it (a diagonal's bounding box holds
+                # most of the grid).
+                found = grid.cells_along_segment(pa, pb, c, _PYTHON_MAX_SEGMENT_CELLS)
+                if found is None:
+                    return None
             ids = found
         hits = []
         for i in ids:
