@@ -221,3 +221,65 @@ def test_closed_form_prism_distance_matches_bisection_on_random_prisms():
                 bisected = segment_bisect(a, d, project_poly, params, None)
                 worst = max(worst, float(np.abs(exact - bisected).max()))
     assert worst <= 1e-8
+
+
+def test_long_segments_through_a_gridded_world_get_the_same_answer_on_both_paths():
+    """Worlds of more than 48 pieces go through the grid; a long single segment then collects
+    only the cells along it (the pure-Python path) and must still see every near piece."""
+    rng = np.random.default_rng(23)
+    scene = []
+    for k in range(600):
+        x, y = rng.uniform(-450, 450, 2)
+        size = rng.uniform(5, 25)
+        kind = k % 4
+        if kind == 0:
+            scene.append(Box((x, y, 0), (x + size, y + size, rng.uniform(20, 200))))
+        elif kind == 1:
+            scene.append(Sphere((x, y, rng.uniform(0, 200)), size))
+        elif kind == 2:
+            scene.append(Cylinder((x, y), size, 0, rng.uniform(20, 200)))
+        else:
+            tri = [(x, y), (x + size, y), (x + 0.5 * size, y + size)]
+            scene.append(Prism(tri, 0, rng.uniform(20, 200)))
+    for clearance in (0.0, 6.0, 40.0):
+        world = World(BIG, scene, clearance_m=clearance)
+        assert world._shared.grid is not None
+        a = rng.uniform(-499, 499, (400, 3))
+        b = rng.uniform(-499, 499, (400, 3))
+        b[:100] = a[:100] + rng.normal(size=(100, 3)) * 30.0  # and some short ones
+        b = np.clip(b, -499, 499)
+        single = [world.segment_free(p, q) for p, q in zip(a, b, strict=True)]
+        assert single == world.segments_free(a, b).tolist()  # 400 > 16: the vectorised path
+        assert any(single) and not all(single)
+
+
+def test_the_cells_along_a_segment_hold_every_piece_its_inflated_box_crosses():
+    from mavplan.geometry.index import UniformGrid
+    from mavplan.geometry.slab import slab_hits
+
+    rng = np.random.default_rng(29)
+    lo = rng.uniform(-450, 450, (800, 3))
+    hi = lo + rng.uniform(1, 30, (800, 3))
+    grid = UniformGrid(lo, hi)
+    a = rng.uniform(-520, 520, (300, 3))
+    b = rng.uniform(-520, 520, (300, 3))
+    b[:100] = a[:100] + rng.normal(size=(100, 3)) * 60.0
+    b[100:120, 2] = a[100:120, 2]  # level
+    b[120:130] = a[120:130]  # zero length
+    walked = 0
+    for margin_m in (0.0, 8.0, 45.0):
+        for p, q in zip(a, b, strict=True):
+            found = grid.cells_along_segment(tuple(p), tuple(q), margin_m, 100_000)
+            assert found is not None
+            walked += 1
+            n = len(lo)
+            near = np.flatnonzero(
+                slab_hits(
+                    np.repeat(p[None], n, 0),
+                    np.repeat((q - p)[None], n, 0),
+                    lo - margin_m,
+                    hi + margin_m,
+                )
+            )
+            assert set(near.tolist()) <= set(found), (p, q, margin_m)
+    assert walked == 900
