@@ -76,6 +76,7 @@ class _Shared:
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
         self.lo_list = self.pieces.lo.tolist()
         self.hi_list = self.pieces.hi.tolist()
+        self.boxes = [(*lo, *hi) for lo, hi in zip(self.lo_list, self.hi_list, strict=True)]
         self.scalar = self.pieces.pieces
         self.is_sphere = [isinstance(p, SpherePiece) for p in self.scalar]
         #: Worlds of other clearances made by with_clearance, by clearance (a few at most:
@@ -172,6 +173,18 @@ class World:
         )
 
     # ------------------------------------------------------------------ helpers
+
+    def _scalar_boxes(self) -> tuple[list[tuple[float, ...]], float]:
+        """(boxes, pad): the pieces' boxes, to be inflated by ``pad`` by whoever reads them.
+
+        A small world inflates its few boxes once per clearance (pad 0); a gridded one shares
+        the uninflated boxes between clearances and inflates the few candidates a query reads
+        (the Bezier stage asks for a new clearance per piece, and rebuilding thousands of
+        boxes each time cost more than the queries).
+        """
+        if self._shared.grid is None:
+            return self._inflated_boxes(), 0.0
+        return self._shared.boxes, self._clearance_m
 
     def _inflated_boxes(self) -> list[tuple[float, ...]]:
         if self._inflated is None:
@@ -270,7 +283,7 @@ class World:
             return False
         if self._shared.pieces.count == 0:
             return True
-        boxes = self._inflated_boxes()
+        boxes, pad = self._scalar_boxes()
         grid = self._shared.grid
         if grid is None:
             ids: Iterable[int] = range(len(boxes))
@@ -285,9 +298,9 @@ class World:
         near = [
             i
             for i in ids
-            if boxes[i][0] <= x <= boxes[i][3]
-            and boxes[i][1] <= y <= boxes[i][4]
-            and boxes[i][2] <= z <= boxes[i][5]
+            if boxes[i][0] - pad <= x <= boxes[i][3] + pad
+            and boxes[i][1] - pad <= y <= boxes[i][4] + pad
+            and boxes[i][2] - pad <= z <= boxes[i][5] + pad
         ]
         if not near:
             return True
@@ -402,9 +415,13 @@ class World:
         fast = self._fast
         if fast is None:
             shared = self._shared
-            boxes = self._inflated_boxes()
-            fast = self._fast = (boxes, shared.grid, shared.is_sphere, shared.scalar)
-        boxes, grid, spheres, scalar = fast
+            fast = self._fast = (
+                *self._scalar_boxes(),
+                shared.grid,
+                shared.is_sphere,
+                shared.scalar,
+            )
+        boxes, pad, grid, spheres, scalar = fast
         if grid is None:
             ids: Iterable[int] = range(len(boxes))
         else:
@@ -421,6 +438,8 @@ class World:
         hits = []
         for i in ids:
             lx, ly, lz, hx, hy, hz = boxes[i]
+            if pad:
+                lx, ly, lz, hx, hy, hz = lx - pad, ly - pad, lz - pad, hx + pad, hy + pad, hz + pad
             if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
                 continue
             if spheres[i]:
