@@ -46,6 +46,7 @@ TOOLS = Path(__file__).resolve().parent
 sys.path.insert(0, str(TOOLS))
 sys.path.insert(0, str(TOOLS.parent))
 
+from mavplan.geometry.world import _SHARED  # noqa: E402
 from mavplan.mission.files import write_mission_files  # noqa: E402
 from mavplan.pipeline import (  # noqa: E402
     PLANNING_MARGIN_M,
@@ -92,6 +93,9 @@ def bench_mavplan(scenario, runs: int, algorithm: str | None = None, between=Non
         for seed in range(1, runs + 1):
             if between is not None:
                 between(seed)
+            # Each plan builds its world as a fresh `mavplan plan` does (the plan and the
+            # mission check share it); without this, later seeds would reuse seed 1's.
+            _SHARED.clear()
             t0 = time.perf_counter()
             plan = plan_path(scenario, seed=seed, algorithm=algorithm)
             t1 = time.perf_counter()

@@ -76,13 +76,29 @@ class _Shared:
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
         self.lo_list = self.pieces.lo.tolist()
         self.hi_list = self.pieces.hi.tolist()
-        self.boxes = [(*lo, *hi) for lo, hi in zip(self.lo_list, self.hi_list, strict=True)]
+        self.boxes = np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
         self.scalar = self.pieces.pieces
         self.is_sphere = [isinstance(p, SpherePiece) for p in self.scalar]
-        #: Worlds of other clearances made by with_clearance, by clearance (a few at most:
-        #: the Bezier stage asks for the same inflated clearances piece after piece, and each
-        #: new one would rebuild its inflated boxes).
-        self.variants: dict[float, World] = {}
+
+
+#: The shared part of the last few worlds, by the identity of their obstacle tuple: the
+#: planner's world (with its margin) and the mission check's (without) are built from the
+#: same scenario, and packing thousands of obstacles into pieces and a grid costs more than
+#: planning among them. Obstacles are frozen and the tuple is kept here, so its id cannot be
+#: reused while the entry lives.
+_SHARED: dict[int, tuple[tuple[Obstacle, ...], _Shared]] = {}
+_SHARED_ENTRIES = 4
+
+
+def _shared_for(obstacles: tuple[Obstacle, ...]) -> _Shared:
+    hit = _SHARED.get(id(obstacles))
+    if hit is not None and hit[0] is obstacles:
+        return hit[1]
+    shared = _Shared(obstacles)
+    while len(_SHARED) >= _SHARED_ENTRIES:
+        _SHARED.pop(next(iter(_SHARED)))
+    _SHARED[id(obstacles)] = (obstacles, shared)
+    return shared
 
 
 class World:
@@ -108,9 +124,9 @@ class World:
                     f"obstacles[{i}] must be a Box, Cylinder, Sphere or Prism, "
                     f"got {type(obstacle).__name__}"
                 )
-        self._init(bounds, obstacles, clearance_m, _Shared(obstacles))
+        self._init(bounds, obstacles, clearance_m, _shared_for(obstacles), {})
 
-    def _init(self, bounds, obstacles, clearance_m, shared: _Shared) -> None:
+    def _init(self, bounds, obstacles, clearance_m, shared: _Shared, variants: dict) -> None:
         try:
             c = float(clearance_m)
         except (TypeError, ValueError):
@@ -121,6 +137,9 @@ class World:
         self._obstacles = obstacles
         self._clearance_m = c
         self._shared = shared
+        #: Worlds of other clearances made by with_clearance, by clearance (a few at most:
+        #: the Bezier stage asks for the same inflated clearances piece after piece).
+        self._variants = variants
         self._inflated: list[tuple[float, ...]] | None = None
         self._fast: tuple | None = None  # what the scalar path reads, gathered on first use
         lo, hi = bounds.min_m, bounds.max_m
@@ -154,12 +173,12 @@ class World:
         Raises:
             ValueError: the clearance is negative or not finite.
         """
-        variants = self._shared.variants
+        variants = self._variants
         key = clearance_m if isinstance(clearance_m, float) else None
         if key is not None and key in variants:
             return variants[key]
         other = World.__new__(World)
-        other._init(self._bounds, self._obstacles, clearance_m, self._shared)
+        other._init(self._bounds, self._obstacles, clearance_m, self._shared, variants)
         if key is not None:
             if len(variants) >= 32:
                 variants.clear()
