@@ -17,7 +17,10 @@ mission's own check: takeoff column, waypoints as written, landing column).
 The length reference is OMPL's BIT* (asymptotically optimal, path length objective) with
 mavplan's exact ``World`` as validity checker and motion validator, run for a fixed time
 (``--reference-time``, 10 s) with two seeds, the better path simplified with
-``simplifyMax``; plus the same takeoff and landing columns. It is computed once per scene
+``simplifyMax``; plus the same takeoff and landing columns. A route with stops gets one
+reference per leg (start -> stops -> goal, as mavplan plans it) plus what its mission flies
+besides the legs (the columns of landing stops too, taken from mavplan's seed-1 mission);
+OMPL's RRTConnect times are summed over the legs the same way. It is computed once per scene
 and cached in ``tools/bench_reference.json`` under a hash of the scene's geometry and the
 method, so the bench stays fast; ``--refresh-reference`` recomputes it.
 
@@ -56,6 +59,7 @@ from mavplan.pipeline import (  # noqa: E402
     mission_for_plan,
     plan_path,
     polyline_length_m,
+    route_legs,
     takeoff_column_m,
 )
 from mavplan.scenario import load_scenario, parse_scenario  # noqa: E402
@@ -135,6 +139,23 @@ def _planning_world(scenario):
     return world, start, goal
 
 
+def _route(scenario) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(start, end) of each leg ``plan_path`` plans (start -> stops -> goal)."""
+    return [
+        (np.asarray(leg.start_m, float), np.asarray(leg.end_m, float))
+        for leg in route_legs(scenario)
+    ]
+
+
+def _fixed_m(scenario) -> float:
+    """For a route with stops: what every mission flies besides its planned legs (the takeoff
+    column, each landing stop's columns, the landing column), from mavplan's seed-1 mission:
+    its flown length minus its legs' polylines."""
+    plan = plan_path(scenario, seed=1)
+    check = check_mission(scenario, mission_for_plan(scenario, plan), plan)
+    return check.length_m - sum(polyline_length_m(p.legs_m) for p in plan.leg_plans)
+
+
 def _columns_m(scenario) -> float:
     landing = landing_column_m(scenario)
     return polyline_length_m(takeoff_column_m(scenario)) + (
@@ -143,8 +164,15 @@ def _columns_m(scenario) -> float:
 
 
 def scene_key(scenario, time_s: float) -> str:
-    """Hash of what the reference depends on: geometry, clearance, start, goal, method."""
+    """Hash of what the reference depends on: geometry, clearance, start, goal (for a route
+    with stops: every leg's ends and the fixed part), method."""
     world, start, goal = _planning_world(scenario)
+    route = _route(scenario)
+    fixed = (
+        _columns_m(scenario)
+        if len(route) == 1
+        else ([(a.tolist(), b.tolist()) for a, b in route], round(_fixed_m(scenario), 1))
+    )
     text = repr(
         (
             world.bounds,
@@ -152,7 +180,7 @@ def scene_key(scenario, time_s: float) -> str:
             world.clearance_m,
             start.tolist(),
             goal.tolist(),
-            _columns_m(scenario),
+            fixed,
             REFERENCE_METHOD,
             time_s,
         )
@@ -170,22 +198,31 @@ def reference_length(scenario, name: str, time_s: float, refresh: bool) -> float
         from ompl_baseline import ompl_reference
     except ImportError:
         return None
-    world, start, goal = _planning_world(scenario)
-    best = None
-    for seed in (1, 2):
-        path = ompl_reference(world, start, goal, time_s=time_s, seed=seed)
-        if path is not None and (best is None or polyline_length_m(path) < polyline_length_m(best)):
-            best = path
-    if best is None:
-        return None
-    flown = polyline_length_m(best) + _columns_m(scenario)
+    world, _, _ = _planning_world(scenario)
+    route = _route(scenario)
+    paths = []
+    for start, goal in route:  # each leg on its own, as mavplan plans it
+        best = None
+        for seed in (1, 2):
+            path = ompl_reference(world, start, goal, time_s=time_s, seed=seed)
+            if path is not None and (
+                best is None or polyline_length_m(path) < polyline_length_m(best)
+            ):
+                best = path
+        if best is None:
+            return None
+        paths.append(best)
+    planned = sum(polyline_length_m(p) for p in paths)
+    flown = planned + (_columns_m(scenario) if len(route) == 1 else _fixed_m(scenario))
     cache = json.loads(REFERENCE_FILE.read_text()) if REFERENCE_FILE.exists() else {}
     cache[key] = {
         "scene": name,
         "method": REFERENCE_METHOD,
         "time_s": time_s,
         "flown_m": round(flown, 3),
-        "path_m": np.round(best, 3).tolist(),
+        "path_m": np.round(paths[0], 3).tolist()
+        if len(paths) == 1
+        else [np.round(p, 3).tolist() for p in paths],
     }
     REFERENCE_FILE.write_text(json.dumps(cache, indent=1, sort_keys=True) + "\n")
     return flown
@@ -198,14 +235,20 @@ def ompl_timer(scenario):
         from ompl_baseline import ompl_rrtconnect
     except ImportError:
         return None
-    world, start, goal = _planning_world(scenario)
+    world, _, _ = _planning_world(scenario)
+    route = _route(scenario)
     times: dict[str, list[float]] = {"default": [], "step": []}
 
     def run(seed: int) -> None:
         for label, range_m in (("default", None), ("step", default_step_m(scenario))):
-            r = ompl_rrtconnect(world, start, goal, timeout_s=10.0, seed=seed, range_m=range_m)
-            if r.solved:
-                times[label].append(r.solve_s + r.simplify_s)
+            total = 0.0
+            for start, goal in route:  # the whole route, leg by leg, as mavplan plans it
+                r = ompl_rrtconnect(world, start, goal, timeout_s=10.0, seed=seed, range_m=range_m)
+                if not r.solved:
+                    break
+                total += r.solve_s + r.simplify_s
+            else:
+                times[label].append(total)
 
     return run, times
 
