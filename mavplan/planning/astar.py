@@ -37,6 +37,18 @@ def _angle_term(angle_deg):
     return np.where(angle_deg <= 90.0, np.sin(a), 1.0 + np.sin(a - np.pi / 2))
 
 
+def _scalar_angle_term(angle_deg: float) -> float:
+    """:func:`_angle_term` for one float, with the math module (the same values, bit for bit,
+    at a tenth of numpy's per-call cost: the tightening evaluates it for every trial move)."""
+    a = math.radians(angle_deg)
+    return math.sin(a) if angle_deg <= 90.0 else 1.0 + math.sin(a - math.pi / 2)
+
+
+def _scalar_factor(climb_change_deg: float, yaw_change_deg: float) -> float:
+    """:func:`heading_cost_factor` without the argument checks."""
+    return 1.0 + _scalar_angle_term(climb_change_deg) + _scalar_angle_term(yaw_change_deg)
+
+
 def heading_cost_factor(climb_change_deg: float, yaw_change_deg: float) -> float:
     """The bracket of eqs 2-9: 1 + f(climb change) + f(yaw change).
 
@@ -65,7 +77,7 @@ def heading_cost_factor(climb_change_deg: float, yaw_change_deg: float) -> float
             raise ValueError(
                 f"{name} should be an absolute angle in [0, 180] degrees, not {value!r}"
             )
-    return float(1.0 + _angle_term(float(climb_change_deg)) + _angle_term(float(yaw_change_deg)))
+    return _scalar_factor(float(climb_change_deg), float(yaw_change_deg))
 
 
 def _wrapped_difference_deg(a_deg, b_deg):

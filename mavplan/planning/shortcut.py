@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from mavplan.planning.astar import heading_cost_factor
+from mavplan.planning.astar import _scalar_factor
 from mavplan.planning.budget import NO_DEADLINE, Deadline
 
 __all__ = ["path_cost", "tighten_path"]
@@ -47,7 +47,7 @@ def path_cost(points: list, start_heading_deg: float | None) -> float:
             yaw change).
 
     Returns:
-        Metres weighted by :func:`heading_cost_factor`.
+        Metres weighted by :func:`~mavplan.planning.astar.heading_cost_factor`.
     """
     climb_in = 0.0
     heading = None if start_heading_deg is None else float(start_heading_deg) % 360.0
@@ -60,7 +60,7 @@ def path_cost(points: list, start_heading_deg: float | None) -> float:
         yaw = 0.0
         if heading is not None and bearing is not None:
             yaw = abs((bearing - heading + 180.0) % 360.0 - 180.0)
-        total += length * heading_cost_factor(min(abs(climb - climb_in), 180.0), yaw)
+        total += length * _scalar_factor(min(abs(climb - climb_in), 180.0), yaw)
         climb_in = climb
         if bearing is not None:
             heading = bearing
