@@ -65,6 +65,10 @@ class UniformGrid:
         n_cells = int(np.prod(self.shape))
         self.starts = np.concatenate(([0], np.cumsum(np.bincount(flat, minlength=n_cells))))
         self._python_cells: dict[int, tuple[int, ...]] | None = None
+        # The same as Python numbers, for the pure-Python queries.
+        self._origin_py = tuple(self.origin.tolist())
+        self._cell_py = tuple(self.cell_m.tolist())
+        self._shape_py = tuple(self.shape.tolist())
 
     def _cell_index(self, p: np.ndarray) -> np.ndarray:
         idx = np.floor((p - self.origin) / self.cell_m).astype(np.int64)
@@ -88,24 +92,28 @@ class UniformGrid:
             self._python_cells = {
                 int(c): tuple(items[starts[c] : starts[c + 1]]) for c in nonempty.tolist()
             }
-        ox, oy, oz = self.origin.tolist()
-        hx, hy, hz = self.cell_m.tolist()
-        sx, sy, sz = self.shape.tolist()
-        rng = []
-        for v_lo, v_hi, o, h, s in (
-            (lo[0], hi[0], ox, hx, sx),
-            (lo[1], hi[1], oy, hy, sy),
-            (lo[2], hi[2], oz, hz, sz),
-        ):
-            a = int((v_lo - o) // h)
-            b = int((v_hi - o) // h)
-            if b < 0 or a >= s:
-                return []
-            rng.append((max(a, 0), min(b, s - 1)))
-        (x0, x1), (y0, y1), (z0, z1) = rng
+        ox, oy, oz = self._origin_py
+        hx, hy, hz = self._cell_py
+        sx, sy, sz = self._shape_py
+        x0 = int((lo[0] - ox) // hx)
+        x1 = int((hi[0] - ox) // hx)
+        if x1 < 0 or x0 >= sx:
+            return []
+        y0 = int((lo[1] - oy) // hy)
+        y1 = int((hi[1] - oy) // hy)
+        if y1 < 0 or y0 >= sy:
+            return []
+        z0 = int((lo[2] - oz) // hz)
+        z1 = int((hi[2] - oz) // hz)
+        if z1 < 0 or z0 >= sz:
+            return []
+        x0, y0, z0 = max(x0, 0), max(y0, 0), max(z0, 0)
+        x1, y1, z1 = min(x1, sx - 1), min(y1, sy - 1), min(z1, sz - 1)
         if (x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1) > max_cells:
             return None
         cells = self._python_cells
+        if x0 == x1 and y0 == y1 and z0 == z1:
+            return list(cells.get((x0 * sy + y0) * sz + z0, ()))  # one cell: sorted already
         found: set[int] = set()
         for x in range(x0, x1 + 1):
             for y in range(y0, y1 + 1):
@@ -138,9 +146,7 @@ class UniformGrid:
             self.cells_of_box(a, a, 0)  # builds the cell table
         cells = self._python_cells
         assert cells is not None
-        origin = self.origin.tolist()
-        size = self.cell_m.tolist()
-        shape = self.shape.tolist()
+        origin, size, shape = self._origin_py, self._cell_py, self._shape_py
         lo_k = min(a[k], b[k]) - margin_m
         hi_k = max(a[k], b[k]) + margin_m
         j0 = max(int((lo_k - origin[k]) // size[k]), 0)
