@@ -45,8 +45,12 @@ _PAIR_CHUNK = 1_000_000
 #: kernels (:meth:`mavplan.geometry.pieces.ConvexPiece.segment_verdict`); numpy's per-call
 #: overhead dominates below that.
 _SCALAR_MAX_PIECES = 96
-#: Batches of at most this many segments loop over the scalar path one segment at a time.
+#: Batches of at most this many segments loop over the scalar path one segment at a time;
+#: in a world of at most _SCALAR_ALL_PIECES pieces every batch does (measured on the bench's
+#: scenes: the A*'s visibility table 1.7-2x faster there, the vectorised path ahead only
+#: with a grid and long segments).
 _SCALAR_MAX_SEGMENTS = 16
+_SCALAR_ALL_PIECES = 16
 
 
 def _as_points(name: str, values: Any) -> np.ndarray:
@@ -530,7 +534,12 @@ class World:
         b = _as_points("ends", ends)
         if a.shape != b.shape:
             raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
-        if 0 < len(a) <= _SCALAR_MAX_SEGMENTS and self._shared.pieces.count:
+        n_pieces = self._shared.pieces.count
+        if (
+            n_pieces
+            and len(a) > 0
+            and (len(a) <= _SCALAR_MAX_SEGMENTS or n_pieces <= _SCALAR_ALL_PIECES)
+        ):
             # A short batch (an RRT CONNECT step): one segment at a time in pure Python.
             out = []
             undecided = []
