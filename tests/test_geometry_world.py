@@ -87,7 +87,10 @@ def reference_segment_distance(obstacle, a, b, samples=801):
 
 # --------------------------------------------------------------------------- strategies
 
-coord = st.floats(-40, 40, allow_nan=False, width=64)
+# Coordinates to the nanometre, as scenario files give them: a squared distance below
+# ~1e-308 underflows to 0, so a solid 1e-264 m from a point (which hypothesis likes to try)
+# would measure 0 while the exact box test sees it is not touched.
+coord = st.floats(-40, 40, allow_nan=False, width=64).map(lambda v: round(v, 9))
 size = st.floats(0.3, 15, allow_nan=False)
 point = st.tuples(coord, coord, coord)
 
