@@ -96,8 +96,14 @@ class _Boxes(_Group):
     def segment_distances(self, a, d, loc, stop_below):
         lo, hi = self.lo[loc], self.hi[loc]
         # A segment through the box has distance 0, even where rounding puts every face
-        # crossing a hair outside (which matters at clearance 0).
-        return np.where(slab_hits(a, d, lo, hi), 0.0, segment_box(a, d, lo, hi))
+        # crossing a hair outside (which matters at clearance 0); only the others need the
+        # kernel.
+        out = np.zeros(len(loc))
+        rest = np.flatnonzero(~slab_hits(a, d, lo, hi))
+        if len(rest) == len(loc):
+            return segment_box(a, d, lo, hi)
+        out[rest] = segment_box(a[rest], d[rest], lo[rest], hi[rest])
+        return out
 
 
 class _Cylinders(_Group):

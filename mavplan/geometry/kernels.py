@@ -240,6 +240,21 @@ def _segment_prism_chunk(a, d, verts, edges, normals, edge_len2, z):
     end_dist = np.minimum(point_dist[:m], point_dist[m : 2 * m])
     scale = 1.0 + np.abs(ends[2 * m :]).max(axis=1)
     meets &= point_dist[2 * m :] <= 1e-12 * scale
+    out = np.zeros(m)
+    # Only a segment that stays out of the prism needs its distance to the 3 k edges (the
+    # costly part; a segment through a building, as most blocked ones are, is 0).
+    rest = np.flatnonzero(~meets)
+    if len(rest) < m:
+        out[rest] = _edge_distances(
+            a[rest], d[rest], verts[rest], edges[rest], z[rest], end_dist[rest]
+        )
+        return out
+    return _edge_distances(a, d, verts, edges, z, end_dist)
+
+
+def _edge_distances(a, d, verts, edges, z, end_dist):
+    """min(end_dist, distance from each segment to the 3 k edges of its prism)."""
+    m, k = verts.shape[:2]
     bottom = np.concatenate((verts, np.broadcast_to(z[:, None, :1], (m, k, 1))), axis=2)
     top = bottom.copy()
     top[..., 2] = z[:, 1:2]
@@ -249,7 +264,7 @@ def _segment_prism_chunk(a, d, verts, edges, normals, edge_len2, z):
     e0 = np.concatenate((bottom, bottom, top), axis=1)  # (m, 3k, 3)
     ed = np.concatenate((vertical, flat_edges, flat_edges), axis=1)
     edge_dist = _segment_segment(a[:, None, :], d[:, None, :], e0, ed).min(axis=1)
-    return np.where(meets, 0.0, np.minimum(end_dist, edge_dist))
+    return np.minimum(end_dist, edge_dist)
 
 
 def segment_prism(a, d, verts, edges, normals, edge_len2, z):
