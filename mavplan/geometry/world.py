@@ -85,23 +85,25 @@ class _Shared:
         self.is_sphere = [isinstance(p, SpherePiece) for p in self.scalar]
 
 
-#: The shared part of the last few worlds, by the identity of their obstacle tuple: the
-#: planner's world (with its margin) and the mission check's (without) are built from the
-#: same scenario, and packing thousands of obstacles into pieces and a grid costs more than
-#: planning among them. Obstacles are frozen and the tuple is kept here, so its id cannot be
-#: reused while the entry lives.
-_SHARED: dict[int, tuple[tuple[Obstacle, ...], _Shared]] = {}
+#: The shared part of the last few worlds, by the identities of their obstacles: the
+#: scenario's validation, the planner's world (with its margin) and the mission check's
+#: (without) are built from the same obstacle objects, and packing thousands of obstacles
+#: into pieces and a grid costs more than planning among them. Obstacles are frozen and each
+#: entry keeps its obstacles alive, so their ids cannot be reused while it lives.
+_SHARED: dict[tuple[int, ...], tuple[tuple[Obstacle, ...], _Shared]] = {}
 _SHARED_ENTRIES = 4
 
 
 def _shared_for(obstacles: tuple[Obstacle, ...]) -> _Shared:
-    hit = _SHARED.get(id(obstacles))
-    if hit is not None and hit[0] is obstacles:
+    key = tuple(map(id, obstacles))
+    hit = _SHARED.pop(key, None)
+    if hit is not None:
+        _SHARED[key] = hit  # most recently used last: the scenario's own world stays
         return hit[1]
     shared = _Shared(obstacles)
     while len(_SHARED) >= _SHARED_ENTRIES:
         _SHARED.pop(next(iter(_SHARED)))
-    _SHARED[id(obstacles)] = (obstacles, shared)
+    _SHARED[key] = (obstacles, shared)
     return shared
 
 
