@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -10,17 +11,22 @@ import numpy as np
 from mavplan.geodesy import LocalFrame
 from mavplan.views.scene import (
     CORRIDOR_CLEARANCES,
+    AirspacePoint,
     Boundary,
+    FenceZone,
     Marker,
     Polyline,
     SegmentSet,
     Solid,
     View,
     Waypoint,
+    ccw,
+    fence_circle_ring_lat_lon,
     solid_label,
 )
 
 if TYPE_CHECKING:
+    from mavplan.mission.airspace import Airspace
     from mavplan.mission.items import Mission
     from mavplan.pipeline import PlannedMission
 
@@ -77,6 +83,123 @@ def mission_waypoints(
         Waypoint(seq, name, la, lo, alt, alt - home_alt, np.asarray(p, dtype=float))
         for (seq, name, la, lo, alt), p in zip(rows, np.asarray(enu).reshape(-1, 3), strict=True)
     )
+
+
+def _zone_label(kind: str, shape: str, index: int, name: str | None, radius_m=None) -> str:
+    text = f"{kind} {shape} [{index}]"
+    if name:
+        text += f" {name}"
+    if radius_m is not None:
+        text += f", r {radius_m:.0f} m"
+    return text
+
+
+def airspace_layers(
+    airspace: Airspace,
+    frame: LocalFrame,
+    home_alt_amsl_m: float,
+    names: Mapping[tuple[str, int], str] | None = None,
+) -> tuple[tuple[FenceZone, ...], tuple[AirspacePoint, ...], tuple[str, ...]]:
+    """The mission's airspace as view layers: fence zones, rally and return points, notes.
+
+    Args:
+        airspace: ``Mission.airspace`` (geodetic, as the .plan holds it).
+        frame: the view's local frame; zones and points get ENU positions in it.
+        home_alt_amsl_m: home's altitude, for altitudes relative to home.
+        names: the scene's names of zones, keyed ``("polygon", i)`` / ``("circle", i)`` by
+            their index in ``airspace.polygons`` / ``.circles``; zones without one are
+            labelled by index.
+
+    Returns:
+        ``(fences, points, notes)``; all empty for an empty airspace.
+    """
+    names = names or {}
+
+    def local_xy(lat_lon: np.ndarray) -> np.ndarray:
+        enu = frame.to_enu(lat_lon[:, 0], lat_lon[:, 1], np.full(len(lat_lon), frame.alt_amsl_m))
+        return np.asarray(enu, dtype=float)[:, :2]
+
+    fences: list[FenceZone] = []
+    for i, polygon in enumerate(airspace.polygons):
+        # Counter-clockwise in latitude/longitude is counter-clockwise in the local frame.
+        ring = ccw(np.array(polygon.vertices_lat_lon_deg, dtype=float)[:, ::-1])[:, ::-1]
+        kind = "inclusion" if polygon.inclusion else "exclusion"
+        name = names.get(("polygon", i))
+        fences.append(
+            FenceZone(
+                f"fence_{kind}",
+                "polygon",
+                i,
+                _zone_label(kind, "polygon", i, name),
+                ring,
+                local_xy(ring),
+                name=name,
+            )
+        )
+    for i, circle in enumerate(airspace.circles):
+        kind = "inclusion" if circle.inclusion else "exclusion"
+        name = names.get(("circle", i))
+        ring = fence_circle_ring_lat_lon(
+            circle.center_lat_lon_deg, circle.radius_m, inclusion=circle.inclusion
+        )
+        fences.append(
+            FenceZone(
+                f"fence_{kind}",
+                "circle",
+                i,
+                _zone_label(kind, "circle", i, name, circle.radius_m),
+                ring,
+                local_xy(ring),
+                center_lat_lon_deg=circle.center_lat_lon_deg,
+                radius_m=circle.radius_m,
+                name=name,
+            )
+        )
+
+    from mavplan.mission.airspace import FRAME_AMSL, FRAME_TERRAIN
+
+    notes: list[str] = []
+    rows = []  # (kind, index, lat, lon, alt AMSL, alt note)
+    for i, point in enumerate(airspace.rally_points):
+        if point.frame == FRAME_AMSL:
+            rows.append(("rally", i, point.lat_deg, point.lon_deg, point.alt_m, "AMSL"))
+            continue
+        if point.frame == FRAME_TERRAIN and not notes:
+            notes.append("rally altitudes above terrain are drawn as heights above home")
+        note = "above terrain" if point.frame == FRAME_TERRAIN else "above home"
+        rows.append(("rally", i, point.lat_deg, point.lon_deg, home_alt_amsl_m + point.alt_m, note))
+    if airspace.breach_return is not None:
+        back = airspace.breach_return
+        rows.append(
+            (
+                "fence_return",
+                0,
+                back.lat_deg,
+                back.lon_deg,
+                home_alt_amsl_m + back.alt_m,
+                "above home",
+            )
+        )
+    points: list[AirspacePoint] = []
+    if rows:
+        enu = np.asarray(
+            frame.to_enu(
+                np.array([r[2] for r in rows]),
+                np.array([r[3] for r in rows]),
+                np.array([r[4] for r in rows]),
+            ),
+            dtype=float,
+        )
+        for (kind, i, lat, lon, alt, note), position in zip(rows, enu, strict=True):
+            rel = alt - home_alt_amsl_m
+            given = (
+                f"{round(alt, 1):g} m AMSL ({round(rel, 1):g} m above home)"
+                if note == "AMSL"
+                else f"{round(rel, 1):g} m {note}"
+            )
+            label = f"rally [{i}] {given}" if kind == "rally" else f"fence return point {given}"
+            points.append(AirspacePoint(kind, i, label, lat, lon, alt, rel, position, note))
+    return tuple(fences), tuple(points), tuple(notes)
 
 
 def view_of_planned(planned: PlannedMission) -> View:
@@ -169,6 +292,13 @@ def view_of_planned(planned: PlannedMission) -> View:
     notes = []
     if scenario.mission.end == "rtl":
         notes.append("end: rtl: the autopilot's return-to-launch path is not drawn")
+    home_alt = planned.mission.home.alt_amsl_m
+    fences, airspace_points, airspace_notes = airspace_layers(
+        planned.mission.airspace,
+        frame,
+        home_alt if math.isfinite(home_alt) else frame.alt_amsl_m,
+    )
+    notes += airspace_notes
     return View(
         title=scenario.name,
         frame=frame,
@@ -183,6 +313,8 @@ def view_of_planned(planned: PlannedMission) -> View:
         ceiling_m=float(hi[2]),
         home_z_m=float(scenario.start.position_m[2]),
         corridor_m=CORRIDOR_CLEARANCES * float(scenario.clearance_m),
+        fences=fences,
+        airspace_points=airspace_points,
         notes=tuple(notes),
     )
 
@@ -223,6 +355,9 @@ def view_of_mission(mission: Mission, title: str, first_seq: int | None = None) 
     if waypoints:
         markers.append(Marker("end", "last item", points[-1]))
     length_m = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    home_alt = home.alt_amsl_m if home.known else frame.alt_amsl_m
+    fences, airspace_points, airspace_notes = airspace_layers(mission.airspace, frame, home_alt)
+    notes += airspace_notes
     flown = Polyline(
         "flown", f"track ({len(waypoints)} positioned items, {length_m:.0f} m)", points
     )
@@ -234,5 +369,7 @@ def view_of_mission(mission: Mission, title: str, first_seq: int | None = None) 
         markers=tuple(markers),
         subtitle=f"{len(waypoints)} positioned items, {length_m:.0f} m, highest "
         f"{float(points[:, 2].max()):.0f} m above home",
+        fences=fences,
+        airspace_points=airspace_points,
         notes=tuple(notes),
     )

@@ -4,7 +4,10 @@ Modelled on the paper's Figures 12 to 14 (multi-RRT path red, improved A* blue, 
 green, obstacles in 3D), with what a pilot also needs: north up at equal scale with a scale
 bar, the obstacles' indices as the scenario numbers them (``obstacles[i]``), the flown legs
 with each item's sequence number, and a profile of the height flown against the obstacles
-under and beside the track and the ceiling (the bounds' max z).
+under and beside the track and the ceiling (the bounds' max z). The mission's airspace is
+drawn over it: inclusion fences as dashed outlines, exclusion zones hatched in a warning
+magenta with their labels (in the profile as bands where the track passes over or beside
+them: they have no top), rally points as diamonds with their altitude.
 
 matplotlib is imported inside :func:`figure_png` with the Agg backend (no display needed), so
 importing this module costs nothing.
@@ -21,6 +24,7 @@ from mavplan.views.scene import (
     STYLES,
     View,
     footprint_xy_m,
+    polygon_distance_m,
     resample_track,
     solid_mesh,
     vertical_extent_m,
@@ -91,6 +95,9 @@ def _draw_top(ax, view: View) -> None:
         ring = np.vstack([boundary.polygon_xy_m, boundary.polygon_xy_m[:1]])
         ax.plot(ring[:, 0], ring[:, 1], label=boundary.label, **_line_kw(boundary.key))
         all_xy.append(boundary.polygon_xy_m)
+    _draw_fences_top(ax, view)
+    all_xy += [fence.outline_xy_m for fence in view.fences]
+    all_xy += [p.position_m[None, :2] for p in view.airspace_points]
     for i, solid in enumerate(view.solids):
         style = STYLES[solid.group]
         ax.add_patch(
@@ -134,6 +141,7 @@ def _draw_top(ax, view: View) -> None:
                 fontsize=6,
             )
     _draw_markers(ax, view, extent)
+    _draw_airspace_points(ax, view)
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
     ax.set_xlabel("east of home (m)")
@@ -162,6 +170,92 @@ def _draw_top(ax, view: View) -> None:
         fontweight="bold",
         arrowprops={"arrowstyle": "-|>", "color": "black"},
     )
+
+
+#: The hatch of exclusion zones, in the PNG's top view and profile.
+EXCLUSION_HATCH = "//"
+
+
+def _exclusion_patch_kw() -> dict:
+    color = STYLES["fence_exclusion"].color
+    return {
+        "facecolor": (*_rgb(color), 0.12),
+        "edgecolor": color,
+        "hatch": EXCLUSION_HATCH,
+        "linewidth": STYLES["fence_exclusion"].width,
+    }
+
+
+def _rgb(hex_rgb: str) -> tuple[float, float, float]:
+    return tuple(int(hex_rgb[i : i + 2], 16) / 255 for i in (1, 3, 5))  # type: ignore[return-value]
+
+
+def _draw_fences_top(ax, view: View) -> None:
+    """Inclusion fences dashed, exclusion zones hatched and labelled (top view)."""
+    from matplotlib.patches import Polygon
+
+    labelled: set[str] = set()
+    for fence in view.fences:
+        ring = np.vstack([fence.outline_xy_m, fence.outline_xy_m[:1]])
+        first = fence.key not in labelled
+        labelled.add(fence.key)
+        if fence.inclusion:
+            ax.plot(
+                ring[:, 0],
+                ring[:, 1],
+                label="inclusion fence (stay inside)" if first else None,
+                zorder=2,
+                **_line_kw(fence.key),
+            )
+            continue
+        ax.add_patch(
+            Polygon(
+                fence.outline_xy_m,
+                closed=True,
+                label="exclusion zones (no-fly, any height)" if first else None,
+                zorder=2,
+                **_exclusion_patch_kw(),
+            )
+        )
+        ax.annotate(
+            fence.label,
+            fence.outline_xy_m.mean(axis=0),
+            ha="center",
+            va="center",
+            fontsize=7,
+            color=STYLES[fence.key].color,
+            fontweight="bold",
+            zorder=6,
+        )
+
+
+def _draw_airspace_points(ax, view: View) -> None:
+    """Rally points (diamonds) and the fence return point (a cross), with their altitudes."""
+    shapes = {"rally": "D", "fence_return": "X"}
+    legend = {"rally": "rally points (altitude)", "fence_return": "fence return point"}
+    labelled: set[str] = set()
+    for point in view.airspace_points:
+        p = point.position_m
+        ax.plot(
+            p[0],
+            p[1],
+            shapes[point.kind],
+            color=STYLES[point.kind].color,
+            markersize=8,
+            markeredgecolor="black",
+            label=None if point.kind in labelled else legend[point.kind],
+            zorder=5,
+        )
+        labelled.add(point.kind)
+        ax.annotate(
+            point.label,
+            p[:2],
+            xytext=(6, -8),
+            textcoords="offset points",
+            fontsize=7,
+            color=STYLES[point.kind].color,
+            zorder=6,
+        )
 
 
 def _draw_markers(ax, view: View, extent_m: float) -> None:
@@ -215,6 +309,35 @@ def _draw_3d(ax, view: View) -> None:
         points.append(
             np.column_stack([boundary.polygon_xy_m, np.full(len(ring) - 1, boundary.z_max_m)])
         )
+    if view.fences or view.airspace_points:
+        top = view.airspace_top_m()
+        for fence in view.fences:
+            outline = fence.outline_xy_m
+            ring = np.vstack([outline, outline[:1]])
+            kw = _line_kw(fence.key)
+            for z in (0.0, top):
+                ax.plot(ring[:, 0], ring[:, 1], np.full(len(ring), z), **kw)
+            if not fence.inclusion:  # translucent walls: the zone has no top
+                walls = [
+                    [[*ring[i], 0.0], [*ring[i + 1], 0.0], [*ring[i + 1], top], [*ring[i], top]]
+                    for i in range(len(outline))
+                ]
+                ax.add_collection3d(
+                    Poly3DCollection(
+                        walls, facecolor=STYLES[fence.key].color, alpha=0.08, linewidth=0
+                    )
+                )
+            points.append(np.column_stack([outline, np.full(len(outline), top)]))
+        for point in view.airspace_points:
+            ax.scatter(
+                *point.position_m,
+                color=STYLES[point.kind].color,
+                marker="D" if point.kind == "rally" else "X",
+                s=40,
+                edgecolor="black",
+                depthshade=False,
+            )
+            points.append(point.position_m[None])
     for tree in view.trees:
         ax.add_collection3d(Line3DCollection(tree.segments_m, **_line_kw(tree.key)))
     for path in view.paths:
@@ -297,6 +420,7 @@ def _draw_profile(ax, view: View) -> None:
                 ha="center",
                 fontsize=7,
             )
+    _draw_fences_profile(ax, view, s, xyz)
     ax.plot(
         s,
         xyz[:, 2],
@@ -340,8 +464,68 @@ def _draw_profile(ax, view: View) -> None:
     # Its entries join the figure's legend below: one inside would hide an obstacle's band.
 
 
+def _draw_fences_profile(ax, view: View, s: np.ndarray, xyz: np.ndarray) -> None:
+    """Exclusion zones along the track: hatched from the ground to the top of the plot where
+    the track passes within the corridor of one, darker where it is over one."""
+    transform = ax.get_xaxis_transform()  # x in data, y in axes fraction: the whole height
+    color = STYLES["fence_exclusion"].color
+    first_near = first_over = True
+    for fence in view.exclusion_zones:
+        distance = polygon_distance_m(xyz[:, :2], fence.outline_xy_m)
+        near = distance <= view.corridor_m + 1e-9
+        if not near.any():
+            continue
+        if view.corridor_m > 0:
+            ax.fill_between(
+                s,
+                0,
+                1,
+                where=near,
+                transform=transform,
+                facecolor="none",
+                edgecolor=color,
+                hatch=EXCLUSION_HATCH,
+                linewidth=0,
+                label=f"exclusion zones within {view.corridor_m:g} m" if first_near else None,
+            )
+            first_near = False
+        over = distance <= 1e-9
+        if over.any():
+            ax.fill_between(
+                s,
+                0,
+                1,
+                where=over,
+                transform=transform,
+                color=color,
+                alpha=0.35,
+                linewidth=0,
+                label="over an exclusion zone" if first_over else None,
+            )
+            first_over = False
+        k = int(np.flatnonzero(near)[near.sum() // 2])
+        ax.annotate(
+            fence.label,
+            (s[k], 0.97),
+            xycoords=transform,
+            ha="center",
+            va="top",
+            fontsize=7,
+            color=color,
+            fontweight="bold",
+        )
+
+
 def figure_png(view: View) -> bytes:
     """The PNG of a view: top view and 3D view side by side, the altitude profile below."""
+    fig = build_png_figure(view)
+    stream = io.BytesIO()
+    fig.savefig(stream, format="png", dpi=DPI, metadata={"Software": "mavplan"})
+    return stream.getvalue()
+
+
+def build_png_figure(view: View):
+    """The matplotlib Figure of :func:`figure_png` (axes: top view, 3D view, profile)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -370,6 +554,4 @@ def figure_png(view: View) -> bytes:
     if view.notes:
         title += "\n" + "; ".join(view.notes)
     fig.suptitle(title, fontsize=11)
-    stream = io.BytesIO()
-    fig.savefig(stream, format="png", dpi=DPI, metadata={"Software": "mavplan"})
-    return stream.getvalue()
+    return fig

@@ -6,8 +6,15 @@ section 3.1.1 requires, rings closed and counter-clockwise (section 3.1.6):
 - the flown track: a ``LineString`` with a height at every position (``kind: "flown_path"``);
 - every positioned mission item: a ``Point`` with its sequence number (``seq``), command and
   altitudes (``kind: "waypoint"``);
-- every solid (obstacles; later no-fly zones) and boundary (the bounds; later fences): a
-  ``Polygon`` of its footprint with its bottom and top in the properties.
+- every solid (obstacles) and boundary (the bounds): a ``Polygon`` of its footprint with its
+  bottom and top in the properties;
+- the mission's airspace (only when it has one): every fence zone a ``Polygon``
+  (``kind: "inclusion"`` or ``"exclusion"``, ``shape``, ``index`` in the .plan's
+  ``geoFence.polygons`` / ``.circles``, no heights: a fence has none), a circle as a regular
+  polygon of at least 64 vertices (more for a large radius, within 0.25 m of the circle;
+  circumscribed for an exclusion, inscribed for an inclusion) with its ``radius_m`` and
+  ``center`` [lon, lat] in the properties; every rally point (``kind: "rally_point"``) and
+  the fence return point (``kind: "fence_return_point"``) a ``Point`` at its altitude AMSL.
 
 Heights are metres above mean sea level, as the mission's; the file says so in a top-level
 ``"height_reference": "AMSL"`` member (a foreign member, RFC 7946 section 6.1). RFC 7946 asks
@@ -48,6 +55,73 @@ def _amsl(view: View, polygon_xy_m: np.ndarray, z_m: float) -> float:
     """Altitude AMSL of height ``z_m`` over the polygon's centre, as the mission computes one."""
     centre = np.asarray(polygon_xy_m, dtype=float).mean(axis=0)
     return round(float(view.frame.to_geodetic(np.array([*centre, z_m]))[2][0]), HEIGHT_DECIMALS)
+
+
+def _airspace_features(view: View) -> list[dict]:
+    """The fence zones as Polygons and the rally / return points as Points (none when the
+    mission has no airspace)."""
+    features = []
+    for fence in view.fences:
+        ring = [
+            [round(float(lon), COORDINATE_DECIMALS), round(float(lat), COORDINATE_DECIMALS)]
+            for lat, lon in fence.ring_lat_lon_deg
+        ]
+        kind = "inclusion" if fence.inclusion else "exclusion"
+        properties: dict = {
+            "kind": kind,
+            "shape": fence.shape,
+            "index": fence.index,
+            "name": fence.label,
+        }
+        if fence.name:
+            properties["zone_name"] = fence.name
+        if fence.center_lat_lon_deg is not None:
+            lat, lon = fence.center_lat_lon_deg
+            properties["center"] = [
+                round(lon, COORDINATE_DECIMALS),
+                round(lat, COORDINATE_DECIMALS),
+            ]
+            properties["radius_m"] = round(float(fence.radius_m or 0.0), HEIGHT_DECIMALS)
+            properties["vertices"] = len(ring)
+        style = STYLES[fence.key].color
+        properties |= {
+            "stroke": style,
+            "stroke-width": 2,
+            "fill": style,
+            "fill-opacity": 0.0 if fence.inclusion else 0.35,
+        }
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "Polygon", "coordinates": [[*ring, ring[0]]]},
+                "properties": properties,
+            }
+        )
+    for point in view.airspace_points:
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {
+                    "type": "Point",
+                    "coordinates": [
+                        round(point.lon_deg, COORDINATE_DECIMALS),
+                        round(point.lat_deg, COORDINATE_DECIMALS),
+                        round(point.alt_amsl_m, HEIGHT_DECIMALS),
+                    ],
+                },
+                "properties": {
+                    "kind": "rally_point" if point.kind == "rally" else "fence_return_point",
+                    "index": point.index,
+                    "name": point.label,
+                    "alt_amsl_m": round(point.alt_amsl_m, HEIGHT_DECIMALS),
+                    "alt_rel_m": round(point.alt_rel_m, HEIGHT_DECIMALS),
+                    "alt_given": point.alt_note,
+                    "marker-color": STYLES[point.kind].color,
+                    "marker-symbol": "r" if point.kind == "rally" else "cross",
+                },
+            }
+        )
+    return features
 
 
 def feature_collection(view: View) -> dict:
@@ -140,6 +214,7 @@ def feature_collection(view: View) -> dict:
                 },
             }
         )
+    features += _airspace_features(view)
     return {
         "type": "FeatureCollection",
         "name": view.title,

@@ -4,7 +4,10 @@ The page carries plotly's JavaScript inline (``include_plotlyjs=True``, about 4.
 needs no network: it can be mailed, put on a field laptop or opened from a USB stick. It has
 the top view (north up, equal scale), a 3D view to turn with the mouse, and the altitude
 profile; hovering a waypoint shows its sequence number, command, latitude, longitude and
-altitudes; clicking a legend entry hides that layer in all three panels.
+altitudes; clicking a legend entry hides that layer in all three panels. The mission's
+airspace is drawn as in the PNG: inclusion fences dashed, exclusion zones hatched in the
+warning magenta (walls in 3D, bands in the profile where the track passes them), rally points
+as diamonds with their altitudes.
 
 plotly is imported inside :func:`html_page`.
 """
@@ -20,6 +23,7 @@ from mavplan.views.scene import (
     STYLES,
     View,
     footprint_xy_m,
+    polygon_distance_m,
     resample_track,
     solid_mesh,
     vertical_extent_m,
@@ -57,6 +61,200 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(
         zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(), strict=True)
     )
+
+
+def _fence_hover(fence) -> str:
+    text = html_escape.escape(fence.label)
+    if fence.center_lat_lon_deg is not None:
+        lat, lon = fence.center_lat_lon_deg
+        text += f"<br>centre {lat:.7f}, {lon:.7f}"
+    return text + ("<br>stay inside" if fence.inclusion else "<br>no-fly at any height")
+
+
+def _add_fences(fig, view: View, legend) -> None:
+    """Fence zones: outlines (inclusion, dashed) and hatched areas (exclusion), top and 3D."""
+    import plotly.graph_objects as go
+
+    top = view.airspace_top_m()
+    for fence in view.fences:
+        style = STYLES[fence.key]
+        ring = np.vstack([fence.outline_xy_m, fence.outline_xy_m[:1]])
+        name = "inclusion fence (stay inside)" if fence.inclusion else "exclusion zones (no-fly)"
+        kw = legend(fence.key, name)
+        area = (
+            {}
+            if fence.inclusion
+            else {
+                "fill": "toself",
+                "fillcolor": "rgba(0,0,0,0)",
+                "fillpattern": {"shape": "/", "fgcolor": style.color, "solidity": 0.25},
+                "hoveron": "fills+points",
+            }
+        )
+        fig.add_trace(
+            go.Scatter(
+                x=ring[:, 0],
+                y=ring[:, 1],
+                mode="lines",
+                line=_line(fence.key),
+                text=_fence_hover(fence),
+                hoverinfo="text",
+                **area,
+                **kw,
+            ),
+            1,
+            1,
+        )
+        if not fence.inclusion:
+            centre = fence.outline_xy_m.mean(axis=0)
+            fig.add_annotation(
+                x=centre[0],
+                y=centre[1],
+                text=f"<b>{html_escape.escape(fence.label)}</b>",
+                showarrow=False,
+                font={"size": 9, "color": style.color},
+                row=1,
+                col=1,
+            )
+        rings = [np.column_stack([ring, np.full(len(ring), z)]) for z in (0.0, top)]
+        wire = np.vstack([np.vstack([r, np.full((1, 3), np.nan)]) for r in rings])
+        fig.add_trace(
+            go.Scatter3d(
+                x=_none_gaps(wire[:, 0]),
+                y=_none_gaps(wire[:, 1]),
+                z=_none_gaps(wire[:, 2]),
+                mode="lines",
+                line=_line(fence.key),
+                hoverinfo="skip",
+                **{**kw, "showlegend": False},
+            ),
+            1,
+            2,
+        )
+        if not fence.inclusion:  # walls from the ground to the top: the zone has no top
+            k = len(fence.outline_xy_m)
+            walls = np.vstack(
+                [
+                    np.column_stack([fence.outline_xy_m, np.zeros(k)]),
+                    np.column_stack([fence.outline_xy_m, np.full(k, top)]),
+                ]
+            )
+            a = np.arange(k)
+            b = (a + 1) % k
+            fig.add_trace(
+                go.Mesh3d(
+                    x=walls[:, 0],
+                    y=walls[:, 1],
+                    z=walls[:, 2],
+                    i=np.concatenate([a, a]),
+                    j=np.concatenate([b, k + b]),
+                    k=np.concatenate([k + b, k + a]),
+                    color=style.color,
+                    opacity=0.15,
+                    flatshading=True,
+                    hovertext=_fence_hover(fence),
+                    hoverinfo="text",
+                    **{**kw, "showlegend": False},
+                ),
+                1,
+                2,
+            )
+
+
+def _add_airspace_points(fig, view: View, legend) -> None:
+    """Rally points (diamonds) and the fence return point (a cross), with their altitudes."""
+    import plotly.graph_objects as go
+
+    names = {"rally": "rally points (altitude)", "fence_return": "fence return point"}
+    symbols = {"rally": "diamond", "fence_return": "x"}
+    for kind in ("rally", "fence_return"):
+        points = [p for p in view.airspace_points if p.kind == kind]
+        if not points:
+            continue
+        xyz = np.stack([p.position_m for p in points])
+        texts = [
+            f"{html_escape.escape(p.label)}<br>{p.lat_deg:.7f}, {p.lon_deg:.7f}<br>"
+            f"{p.alt_rel_m:.1f} m above home, {p.alt_amsl_m:.1f} m AMSL"
+            for p in points
+        ]
+        kw = legend(kind, names[kind])
+        marker = {
+            "size": 12,
+            "color": STYLES[kind].color,
+            "symbol": symbols[kind],
+            "line": {"color": "black", "width": 1},
+        }
+        fig.add_trace(
+            go.Scatter(
+                x=xyz[:, 0],
+                y=xyz[:, 1],
+                mode="markers+text",
+                text=[html_escape.escape(p.label) for p in points],
+                textposition="bottom right",
+                textfont={"size": 9, "color": STYLES[kind].color},
+                hovertext=texts,
+                hoverinfo="text",
+                marker=marker,
+                **kw,
+            ),
+            1,
+            1,
+        )
+        fig.add_trace(
+            go.Scatter3d(
+                x=xyz[:, 0],
+                y=xyz[:, 1],
+                z=xyz[:, 2],
+                mode="markers",
+                hovertext=texts,
+                hoverinfo="text",
+                marker={**marker, "size": 5, "line": {"color": "black", "width": 1}},
+                **{**kw, "showlegend": False},
+            ),
+            1,
+            2,
+        )
+
+
+def _add_fence_bands(fig, view: View, legend, s: np.ndarray, xyz: np.ndarray) -> None:
+    """Profile bands, ground to the top, where the track passes beside or over an exclusion
+    zone (as the PNG draws them)."""
+    import plotly.graph_objects as go
+
+    color = STYLES["fence_exclusion"].color
+    top = max(view.airspace_top_m(), float(xyz[:, 2].max())) * 1.08 + 1
+    bottom = min(0.0, float(xyz[:, 2].min()))
+    for fence in view.exclusion_zones:
+        distance = polygon_distance_m(xyz[:, :2], fence.outline_xy_m)
+        bands = [(0.0, "fence_over", "over an exclusion zone")]
+        if view.corridor_m > 0:
+            bands.insert(
+                0, (view.corridor_m, "fence_near", f"exclusion zones within {view.corridor_m:g} m")
+            )
+        for within, group, name in bands:
+            for a, b in _runs(distance <= within + 1e-9):
+                kw = legend(group, name)
+                x0, x1 = float(s[a]), float(s[b - 1])
+                fig.add_trace(
+                    go.Scatter(
+                        x=[x0, x1, x1, x0, x0],
+                        y=[bottom, bottom, top, top, bottom],
+                        mode="lines",
+                        fill="toself",
+                        fillcolor="rgba(0,0,0,0)" if group == "fence_near" else color,
+                        fillpattern={"shape": "/", "fgcolor": color, "solidity": 0.3}
+                        if group == "fence_near"
+                        else None,
+                        opacity=0.8 if group == "fence_near" else 0.35,
+                        line={"width": 0},
+                        text=html_escape.escape(fence.label),
+                        hoverinfo="text",
+                        hoveron="fills",
+                        **kw,
+                    ),
+                    2,
+                    1,
+                )
 
 
 def build_figure(view: View):
@@ -117,6 +315,7 @@ def build_figure(view: View):
             2,
         )
 
+    _add_fences(fig, view, legend)
     for solid in view.solids:
         style = STYLES[solid.group]
         ring = footprint_xy_m(solid.shape)
@@ -325,8 +524,11 @@ def build_figure(view: View):
             2,
         )
 
+    _add_airspace_points(fig, view, legend)
+
     # The altitude profile.
     s, xyz = resample_track(flown)
+    _add_fence_bands(fig, view, legend, s, xyz)
     for solid in view.solids:
         style = STYLES[solid.group]
         for within, opacity, group, name in (

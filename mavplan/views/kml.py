@@ -13,6 +13,11 @@ Obstacles standing on the ground are extruded polygons (the footprint at the top
 obstacles that float (a sphere, a box from 1200 to 2600 m) are closed shells of faces, so
 Google Earth does not draw walls under them that are not there.
 
+The mission's airspace, when it has one, is a folder ``airspace`` with one shared style per
+kind: inclusion fences as outlines on the ground; exclusion zones as translucent warning
+magenta columns (extruded polygons from the ground to the top of the drawing: a fence has no
+top); rally points and the fence return point as placemarks at their altitude AMSL.
+
 simplekml is imported inside :func:`kml_text`.
 """
 
@@ -163,4 +168,68 @@ def kml_text(view: View) -> str:
     for marker in view.markers:
         point = kml.newpoint(name=marker.label, coords=_geodetic(view, marker.position_m))
         point.altitudemode = absolute
+    if view.fences or view.airspace_points:
+        _add_airspace(kml, view)
     return kml.kml()
+
+
+def _add_airspace(kml, view: View) -> None:
+    """The ``airspace`` folder: fence zones and rally / return points, one style per kind."""
+    import simplekml
+
+    absolute = simplekml.AltitudeMode.absolute
+    folder = kml.newfolder(name="airspace")
+    inclusion = simplekml.Style()
+    inclusion.linestyle.color = kml_color(STYLES["fence_inclusion"].color, 1.0)
+    inclusion.linestyle.width = 3
+    inclusion.polystyle.fill = 0
+    exclusion = simplekml.Style()
+    exclusion.linestyle.color = kml_color(STYLES["fence_exclusion"].color, 1.0)
+    exclusion.linestyle.width = 2
+    exclusion.polystyle.color = kml_color(STYLES["fence_exclusion"].color, 0.35)
+    top_amsl_m = view.frame.alt_amsl_m + view.airspace_top_m()
+    for fence in view.fences:
+        ring = [
+            (round(float(lon), COORDINATE_DECIMALS), round(float(lat), COORDINATE_DECIMALS))
+            for lat, lon in fence.ring_lat_lon_deg
+        ]
+        extra = f", radius {fence.radius_m:g} m" if fence.radius_m is not None else ""
+        if fence.inclusion:
+            polygon = folder.newpolygon(name=fence.label, outerboundaryis=[*ring, ring[0]])
+            polygon.altitudemode = simplekml.AltitudeMode.clamptoground
+            polygon.tessellate = 1
+            polygon.description = f"inclusion fence: the vehicle stays inside{extra}"
+            polygon.style = inclusion
+            continue
+        coords = [(lon, lat, round(top_amsl_m, 2)) for lon, lat in ring]
+        polygon = folder.newpolygon(name=fence.label, outerboundaryis=[*coords, coords[0]])
+        polygon.altitudemode = absolute
+        polygon.extrude = 1
+        polygon.description = (
+            f"exclusion zone: no flying at any height{extra} (drawn up to {top_amsl_m:.0f} m AMSL)"
+        )
+        polygon.style = exclusion
+    styles = {}
+    for kind, scale in (("rally", 1.0), ("fence_return", 0.8)):
+        style = simplekml.Style()
+        style.iconstyle.color = kml_color(STYLES[kind].color, 1.0)
+        style.iconstyle.scale = scale
+        style.labelstyle.color = kml_color(STYLES[kind].color, 1.0)
+        styles[kind] = style
+    for point in view.airspace_points:
+        placemark = folder.newpoint(
+            name=point.label,
+            coords=[
+                (
+                    round(point.lon_deg, COORDINATE_DECIMALS),
+                    round(point.lat_deg, COORDINATE_DECIMALS),
+                    round(point.alt_amsl_m, 2),
+                )
+            ],
+        )
+        placemark.altitudemode = absolute
+        placemark.description = (
+            f"{point.alt_rel_m:.2f} m above home, {point.alt_amsl_m:.2f} m AMSL"
+            f" (the file gives it {point.alt_note})"
+        )
+        placemark.style = styles[point.kind]

@@ -9,7 +9,11 @@ map exports can give latitude, longitude and altitude AMSL. The layers are gener
 - ``boundaries``: vertical walls around a polygon (the flight volume's bounds; geofences);
 - ``trees``: segment sets (the RRT trees), ``paths``: polylines of the planning stages;
 - ``flown``: the track the autopilot flies; ``waypoints``: the mission's positioned items
-  with their sequence numbers; ``markers``: start, goal, home (and later stops).
+  with their sequence numbers; ``markers``: start, goal, home, stops;
+- ``fences``: the mission's geofence zones (:class:`FenceZone`: inclusion outlines, exclusion
+  zones of unlimited height) and ``airspace_points``: its rally points and fence return point
+  (:class:`AirspacePoint`), both taken from ``Mission.airspace`` (``docs/airspace.md``), so a
+  .plan from any ground station shows them.
 
 The renderers (``figure``, ``html``, ``geojson``, ``kml``) loop over these tuples, so a new
 layer of an existing kind appears everywhere without touching them.
@@ -60,7 +64,19 @@ STYLES: dict[str, LayerStyle] = {
     "home": LayerStyle("#2ca02c", 1.0),
     "end": LayerStyle("#d62728", 1.0),
     "stop": LayerStyle("#ff7f0e", 1.0),
+    # Airspace: the vehicle's own fence, drawn over everything the planner knew. Exclusion
+    # zones get a warning magenta no other layer uses, hatched, so they read as "never".
+    "fence_inclusion": LayerStyle("#ff7f0e", 1.8, "dash"),
+    "fence_exclusion": LayerStyle("#cc0088", 1.4),
+    "rally": LayerStyle("#6a1b9a", 1.0),
+    "fence_return": LayerStyle("#ff7f0e", 1.0),
 }
+
+#: A fence circle is drawn as a regular polygon with at least this many vertices, more for a
+#: large radius, so that the polygon is within :data:`FENCE_CIRCLE_MAX_ERROR_M` of the circle.
+FENCE_CIRCLE_MIN_VERTICES = 64
+FENCE_CIRCLE_MAX_VERTICES = 1024
+FENCE_CIRCLE_MAX_ERROR_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -127,6 +143,62 @@ class Waypoint:
 
 
 @dataclass(frozen=True)
+class FenceZone:
+    """One geofence zone of the mission's airspace (``geoFence`` of a .plan).
+
+    Attributes:
+        key: ``fence_inclusion`` (the vehicle stays inside) or ``fence_exclusion`` (it stays
+            out; unlimited height).
+        shape: ``polygon`` or ``circle``.
+        index: its place in the file's ``geoFence.polygons`` or ``geoFence.circles`` (and in
+            ``Airspace.polygons`` / ``.circles``).
+        label: what the figures print, e.g. ``exclusion circle [0] helipad, r 150 m``.
+        ring_lat_lon_deg: (k, 2) latitude, longitude, not closed: a polygon's vertices as the
+            vehicle holds them; a circle's polygon (:func:`fence_circle_ring_lat_lon`).
+        outline_xy_m: the same ring in the view's local frame, (k, 2), counter-clockwise.
+        center_lat_lon_deg, radius_m: a circle's centre and radius (None for a polygon).
+        name: the scene's name of the zone, when it is known.
+    """
+
+    key: str
+    shape: str
+    index: int
+    label: str
+    ring_lat_lon_deg: np.ndarray
+    outline_xy_m: np.ndarray
+    center_lat_lon_deg: tuple[float, float] | None = None
+    radius_m: float | None = None
+    name: str | None = None
+
+    @property
+    def inclusion(self) -> bool:
+        return self.key == "fence_inclusion"
+
+
+@dataclass(frozen=True)
+class AirspacePoint:
+    """A rally point (``kind="rally"``) or the fence return point (``kind="fence_return"``).
+
+    Attributes:
+        index: its place in ``rallyPoints.points`` (0 for the return point).
+        label: ``rally [1] 50 m above home``.
+        alt_amsl_m, alt_rel_m: its altitude above mean sea level and above home, metres.
+        position_m: ENU metres in the view's frame.
+        alt_note: how the file gives the altitude (``above home``, ``AMSL``, ``above terrain``).
+    """
+
+    kind: str
+    index: int
+    label: str
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    alt_rel_m: float
+    position_m: np.ndarray
+    alt_note: str
+
+
+@dataclass(frozen=True)
 class View:
     """Everything one figure, page or map export shows.
 
@@ -139,6 +211,8 @@ class View:
             from.
         corridor_m: the altitude profile also shows solids within this horizontal distance
             of the track (:data:`CORRIDOR_CLEARANCES` times the scenario's clearance).
+        fences: the mission's geofence zones; ``airspace_points``: its rally points and
+            fence return point.
         notes: sentences printed under the figure (what is not shown, and why).
     """
 
@@ -155,7 +229,22 @@ class View:
     ceiling_m: float | None = None
     home_z_m: float = 0.0
     corridor_m: float = 0.0
+    fences: tuple[FenceZone, ...] = ()
+    airspace_points: tuple[AirspacePoint, ...] = ()
     notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def exclusion_zones(self) -> tuple[FenceZone, ...]:
+        return tuple(f for f in self.fences if not f.inclusion)
+
+    def airspace_top_m(self) -> float:
+        """How high the views draw fences (which have no top): the ceiling, the highest point
+        flown or the highest rally point, whichever is highest."""
+        tops = [float(self.flown.points_m[:, 2].max())]
+        if self.ceiling_m is not None:
+            tops.append(self.ceiling_m)
+        tops += [float(p.position_m[2]) for p in self.airspace_points]
+        return max(max(tops), 1.0)
 
 
 # --------------------------------------------------------------------------- shape geometry
@@ -177,6 +266,57 @@ def _circle(center_xy, radius_m: float, segments: int = CIRCLE_SEGMENTS) -> np.n
     return np.column_stack(
         [center_xy[0] + radius_m * np.cos(a), center_xy[1] + radius_m * np.sin(a)]
     )
+
+
+def fence_circle_vertex_count(radius_m: float) -> int:
+    """Vertices of the regular polygon that stands for a fence circle of ``radius_m``.
+
+    The fewest, at least :data:`FENCE_CIRCLE_MIN_VERTICES`, for which the polygon is within
+    :data:`FENCE_CIRCLE_MAX_ERROR_M` of the circle everywhere (a circumscribed n-gon's corners
+    lie ``r (1 / cos(pi / n) - 1)`` outside it), at most :data:`FENCE_CIRCLE_MAX_VERTICES`.
+
+    >>> fence_circle_vertex_count(150.0), fence_circle_vertex_count(2000.0)
+    (64, 199)
+    """
+    r = float(radius_m)
+    n = FENCE_CIRCLE_MIN_VERTICES
+    while n < FENCE_CIRCLE_MAX_VERTICES and r * (1 / math.cos(math.pi / n) - 1) > (
+        FENCE_CIRCLE_MAX_ERROR_M
+    ):
+        n += 1
+    return n
+
+
+def fence_circle_ring_lat_lon(
+    center_lat_lon_deg: tuple[float, float], radius_m: float, *, inclusion: bool
+) -> np.ndarray:
+    """A fence circle as a ring of (latitude, longitude) degrees, (n, 2), counter-clockwise.
+
+    The vertices are geodesics of the right length from the centre on the WGS84 ellipsoid
+    (an azimuthal equidistant frame centred on the circle), n of them
+    (:func:`fence_circle_vertex_count`). The polygon errs on the safe side: for an exclusion
+    circle it circumscribes the circle (every point outside the drawn zone is outside the
+    circle), for an inclusion circle it is inscribed (every point inside the drawn fence is
+    inside the circle).
+    """
+    from mavplan.geodesy import LocalFrame
+
+    n = fence_circle_vertex_count(radius_m)
+    r = float(radius_m) if inclusion else float(radius_m) / math.cos(math.pi / n)
+    xy = _circle((0.0, 0.0), r, n)
+    lat, lon, _ = LocalFrame(*center_lat_lon_deg, 0.0).to_geodetic(
+        np.column_stack([xy, np.zeros(n)])
+    )
+    return np.column_stack([lat, lon])
+
+
+def polygon_distance_m(xy_m: np.ndarray, polygon_xy_m: np.ndarray) -> np.ndarray:
+    """Horizontal distance of each point, (n, 2), to a polygon's area: 0 inside, shape (n,).
+
+    >>> polygon_distance_m(np.array([[5, 5], [13, 5]]), np.array([[0, 0], [10, 0], [10, 10], [0, 10]])).tolist()
+    [0.0, 3.0]
+    """
+    return _polygon_distance(np.asarray(xy_m, dtype=float).reshape(-1, 2), polygon_xy_m)
 
 
 def footprint_xy_m(shape) -> np.ndarray:
