@@ -19,6 +19,7 @@ from mavplan.scenario import load_scenario
 from mavplan.views.html import PLOT_DIV_ID
 from tests.browser import find_chromium, open_page
 from tests.test_shipped_missions import MISSIONS
+from tests.test_views_airspace import planned_with_airspace
 
 # Skipped only where no browser is installed, and never in CI, which installs one: there a
 # missing chromium fails the tests instead of hiding them.
@@ -110,6 +111,26 @@ def test_html_view_renders_served_over_loopback_http(page_file):
             server.shutdown()
     assert_rendered(report)
     assert report.requested_urls == [url]  # no CDN script, no favicon: nothing but the page
+
+
+def test_html_view_with_airspace_renders_its_fences_and_rally_points(tmp_path):
+    planned = planned_with_airspace(plan_mission(load_scenario(MISSIONS / "paper-case-2.yaml")))
+    ((name, content),) = render_outputs(planned, "paper-case-2", ("html",)).items()
+    page = tmp_path / name
+    page.write_bytes(content)
+    report = open_page(page.as_uri(), ready_js=READY_JS, probe_js=PROBE_JS)
+    assert_rendered(report)
+    legend = report.values["legend_entries"]
+    for entry in (
+        "inclusion fence (stay inside)",
+        "exclusion zones (no-fly)",
+        "rally points (altitude)",
+        "exclusion zones within 90 m",
+    ):
+        assert entry in legend
+    # paper-case-2 alone draws 9 fills (five footprints, four profile bands); the two
+    # hatched zones and the band beside the circle add three.
+    assert report.values["fills_2d"] >= 9 + 3
 
 
 def test_the_browser_check_catches_a_page_whose_script_fails(tmp_path):
