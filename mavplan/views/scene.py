@@ -4,9 +4,9 @@ A :class:`View` holds what one mission looks like in local ENU metres (x east, y
 from home, as in ``docs/scenario-format.md``), together with its :class:`LocalFrame` so the
 map exports can give latitude, longitude and altitude AMSL. The layers are generic:
 
-- ``solids``: keep-out volumes (the scenario's obstacles; no-fly zones use the same layer
-  with another ``group``), each a :mod:`mavplan.geometry` shape;
-- ``boundaries``: vertical walls around a polygon (the flight volume's bounds; geofences);
+- ``solids``: keep-out volumes (the scenario's obstacles), each a :mod:`mavplan.geometry`
+  shape, with a ``group`` naming the kind;
+- ``boundaries``: vertical walls around a polygon (the flight volume's bounds);
 - ``trees``: segment sets (the RRT trees), ``paths``: polylines of the planning stages;
 - ``flown``: the track the autopilot flies; ``waypoints``: the mission's positioned items
   with their sequence numbers; ``markers``: start, goal, home, stops;
