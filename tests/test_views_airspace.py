@@ -486,3 +486,65 @@ def test_a_fence_circle_polygon_errs_on_the_safe_side_within_the_tolerance(
         assert np.all(distance <= radius_m + tolerance)
     if n < 1024:
         assert radius_m * (1 / math.cos(math.pi / n) - 1) <= FENCE_CIRCLE_MAX_ERROR_M + 1e-12
+
+
+def test_the_figures_warn_of_a_track_that_breaks_its_fence(planned, with_airspace):
+    assert not [n for n in view_of_planned(with_airspace).notes if n.startswith("fence:")]
+    frame = local_frame(planned.plan.scenario)
+    flown = planned.check.flown_m
+    # A zone round the middle of the third leg, and an inclusion fence that leaves out the goal.
+    middle = (flown[2, :2] + flown[3, :2]) / 2
+    airspace = Airspace(
+        polygons=(
+            fence_polygon_from_local(
+                [(-100, -100), (3000, -100), (-100, 3000)], frame, inclusion=True
+            ),
+        ),
+        circles=(fence_circle_from_local(middle, 100.0, frame, inclusion=False),),
+    )
+    broken = replace(planned, mission=replace(planned.mission, airspace=airspace))
+    view = view_of_planned(broken)
+    seq = {tuple(np.round(w.position_m[:2], 3)): w.seq for w in view.waypoints}
+    to_third = seq[tuple(np.round(flown[3, :2], 3))]
+    fence_notes = [n for n in view.notes if n.startswith("fence:")]
+    assert fence_notes[0].startswith(
+        "fence: the track leaves inclusion polygon [0] (on the way to item"
+    )
+    assert (
+        fence_notes[1]
+        == f"fence: the track enters exclusion circle [0], r 100 m (on the way to item {to_third})"
+    )
+    assert len(fence_notes) == 2
+    assert "enters exclusion circle [0]" in json.dumps(build_figure_title(view))
+
+
+def build_figure_title(view) -> str:
+    from mavplan.views.html import build_figure
+
+    return build_figure(view).layout.title.text
+
+
+def test_show_draws_a_qgroundcontrol_exclusion_fence_in_warning_colour(tmp_path, capsys):
+    """The same QGroundControl file with its zones turned into exclusions ("inclusion": false,
+    as QGC writes an exclusion): hatched where they are, in the file written by ``show``."""
+    from mavplan.mission.files import read_mission_file
+
+    plan = json.loads((AIRSPACE_FIXTURES / "qgc_written.plan").read_text())
+    for zone in plan["geoFence"]["polygons"] + plan["geoFence"]["circles"]:
+        zone["inclusion"] = False
+    source = tmp_path / "exclusions.plan"
+    source.write_text(json.dumps(plan, indent=4))
+    out = tmp_path / "exclusions.png"
+    status, summary = run_json(capsys, "show", str(source), "-o", str(out))
+    assert status == 0, summary
+    view = view_of_mission(read_mission_file(source), source.name)
+    assert out.read_bytes() == figure_png(view)  # so the figure's axes locate its pixels
+    fig = build_png_figure(view)
+    pixels = pixels_of(fig)
+    circle = next(f for f in view.fences if f.shape == "circle")
+    assert not circle.inclusion and circle.radius_m == 319.85
+    centre = circle.outline_xy_m.mean(axis=0)
+    for dy in (0.6, -0.6):
+        assert warning_share(pixels, fig.axes[0], centre + [0, dy * 319.85]) > 0.8, dy
+    # Home stands inside the circle: the figure says the track enters it.
+    assert any(n.startswith("fence: the track enters exclusion circle [0]") for n in view.notes)

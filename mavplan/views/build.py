@@ -202,6 +202,63 @@ def airspace_layers(
     return tuple(fences), tuple(points), tuple(notes)
 
 
+def _leg_names(track_m: np.ndarray, waypoints: tuple[Waypoint, ...]) -> list[str]:
+    """What a pilot calls each leg of the track: ``to item 3`` (the item it flies to, found
+    by its horizontal position), ``back home``, else ``leg k``."""
+    names = []
+    for k in range(max(len(track_m) - 1, 1)):
+        end = track_m[min(k + 1, len(track_m) - 1), :2]
+        item = next(
+            (w for w in waypoints if math.dist(w.position_m[:2], end) < 0.01),
+            None,
+        )
+        if item is not None:
+            names.append(f"item {item.seq}")
+        elif math.dist(end, track_m[0, :2]) < 0.01:
+            names.append("home")
+        else:
+            names.append(f"leg {k + 1}")
+    return names
+
+
+def fence_notes(
+    airspace: Airspace,
+    fences: tuple[FenceZone, ...],
+    frame: LocalFrame,
+    track_m: np.ndarray,
+    waypoints: tuple[Waypoint, ...],
+) -> tuple[str, ...]:
+    """One warning per fence zone the track breaks, for the figure's notes.
+
+    The legs are checked as the autopilots test them, straight in latitude/longitude
+    (:func:`mavplan.mission.airspace.fence_violations`), and named by the item they fly to:
+    ``fence: the track enters exclusion circle [0], r 150 m (on the way to items 3, 4)``.
+    Empty when the track keeps to the fence.
+    """
+    if not airspace.has_fence:
+        return ()
+    from mavplan.mission.airspace import fence_violations
+
+    track = np.asarray(track_m, dtype=float)
+    lat, lon, _ = frame.to_geodetic(track)
+    by_zone = {f"{f.shape}s[{f.index}]": f for f in fences}
+    names = _leg_names(track, waypoints)
+    legs: dict[str, list[str]] = {}
+    for violation in fence_violations(airspace, list(zip(lat, lon, strict=True))):
+        where = legs.setdefault(violation.zone, [])
+        if names[violation.leg] not in where:
+            where.append(names[violation.leg])
+    notes = []
+    for zone, fence in by_zone.items():  # in the fences' order, not the legs'
+        if zone not in legs:
+            continue
+        where = legs[zone]
+        verb = "leaves" if fence.inclusion else "enters"
+        shown = ", ".join(where[:4]) + (", ..." if len(where) > 4 else "")
+        notes.append(f"fence: the track {verb} {fence.label} (on the way to {shown})")
+    return tuple(notes)
+
+
 def view_of_planned(planned: PlannedMission) -> View:
     """Everything the planner knows: obstacles, bounds, both RRT trees, the stages' paths, the
     flown legs and the mission's waypoints."""
@@ -299,6 +356,7 @@ def view_of_planned(planned: PlannedMission) -> View:
         home_alt if math.isfinite(home_alt) else frame.alt_amsl_m,
     )
     notes += airspace_notes
+    notes += fence_notes(planned.mission.airspace, fences, frame, planned.check.flown_m, waypoints)
     return View(
         title=scenario.name,
         frame=frame,
@@ -358,6 +416,7 @@ def view_of_mission(mission: Mission, title: str, first_seq: int | None = None) 
     home_alt = home.alt_amsl_m if home.known else frame.alt_amsl_m
     fences, airspace_points, airspace_notes = airspace_layers(mission.airspace, frame, home_alt)
     notes += airspace_notes
+    notes += fence_notes(mission.airspace, fences, frame, points, waypoints)
     flown = Polyline(
         "flown", f"track ({len(waypoints)} positioned items, {length_m:.0f} m)", points
     )

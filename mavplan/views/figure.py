@@ -217,16 +217,36 @@ def _draw_fences_top(ax, view: View) -> None:
                 **_exclusion_patch_kw(),
             )
         )
+    for centre, text in _fence_label_groups(view):
         ax.annotate(
-            fence.label,
-            fence.outline_xy_m.mean(axis=0),
+            text,
+            centre,
             ha="center",
             va="center",
             fontsize=7,
-            color=STYLES[fence.key].color,
+            color=STYLES["fence_exclusion"].color,
             fontweight="bold",
             zorder=6,
         )
+
+
+def _fence_label_groups(view: View) -> list[tuple[np.ndarray, str]]:
+    """The exclusion zones' labels at their centres, those of zones sharing a centre (within
+    3 % of the drawing) joined into one, so they do not print over each other."""
+    zones = view.exclusion_zones
+    if not zones:
+        return []
+    extent = float(np.ptp(np.vstack([z.outline_xy_m for z in zones]), axis=0).max()) or 1.0
+    groups: list[tuple[np.ndarray, list[str]]] = []
+    for zone in zones:
+        centre = zone.outline_xy_m.mean(axis=0)
+        for c, texts in groups:
+            if np.linalg.norm(c - centre) < 0.03 * extent:
+                texts.append(zone.label)
+                break
+        else:
+            groups.append((centre, [zone.label]))
+    return [(c, "\n".join(texts)) for c, texts in groups]
 
 
 def _draw_airspace_points(ax, view: View) -> None:
@@ -470,6 +490,7 @@ def _draw_fences_profile(ax, view: View, s: np.ndarray, xyz: np.ndarray) -> None
     transform = ax.get_xaxis_transform()  # x in data, y in axes fraction: the whole height
     color = STYLES["fence_exclusion"].color
     first_near = first_over = True
+    placed: list[float] = []
     for fence in view.exclusion_zones:
         distance = polygon_distance_m(xyz[:, :2], fence.outline_xy_m)
         near = distance <= view.corridor_m + 1e-9
@@ -504,9 +525,12 @@ def _draw_fences_profile(ax, view: View, s: np.ndarray, xyz: np.ndarray) -> None
             )
             first_over = False
         k = int(np.flatnonzero(near)[near.sum() // 2])
+        # Zones passed at the same place: each label a line lower than the last.
+        row = sum(abs(s[k] - x) < 0.15 * max(s[-1], 1e-9) for x in placed)
+        placed.append(s[k])
         ax.annotate(
             fence.label,
-            (s[k], 0.97),
+            (s[k], 0.97 - 0.07 * row),
             xycoords=transform,
             ha="center",
             va="top",
@@ -514,6 +538,22 @@ def _draw_fences_profile(ax, view: View, s: np.ndarray, xyz: np.ndarray) -> None
             color=color,
             fontweight="bold",
         )
+
+
+#: Characters of a line of notes under the title that fit the figure's width.
+NOTES_LINE_CHARS = 180
+
+
+def notes_text(notes: tuple[str, ...], newline: str) -> str:
+    """The notes joined with "; ", broken into lines that fit the figure's width.
+
+    >>> notes_text(("a" * 100, "b" * 100), "|") == "a" * 100 + ";|" + "b" * 100
+    True
+    """
+    import textwrap
+
+    lines = textwrap.wrap("; ".join(notes), NOTES_LINE_CHARS, break_on_hyphens=False)
+    return newline.join(lines)
 
 
 def figure_png(view: View) -> bytes:
@@ -552,6 +592,6 @@ def build_png_figure(view: View):
     )
     title = f"{view.title}: {view.subtitle}"
     if view.notes:
-        title += "\n" + "; ".join(view.notes)
+        title += "\n" + notes_text(view.notes, "\n")
     fig.suptitle(title, fontsize=11)
     return fig

@@ -18,7 +18,7 @@ import html as html_escape
 
 import numpy as np
 
-from mavplan.views.figure import _label_groups
+from mavplan.views.figure import _fence_label_groups, _label_groups, notes_text
 from mavplan.views.scene import (
     STYLES,
     View,
@@ -105,17 +105,6 @@ def _add_fences(fig, view: View, legend) -> None:
             1,
             1,
         )
-        if not fence.inclusion:
-            centre = fence.outline_xy_m.mean(axis=0)
-            fig.add_annotation(
-                x=centre[0],
-                y=centre[1],
-                text=f"<b>{html_escape.escape(fence.label)}</b>",
-                showarrow=False,
-                font={"size": 9, "color": style.color},
-                row=1,
-                col=1,
-            )
         rings = [np.column_stack([ring, np.full(len(ring), z)]) for z in (0.0, top)]
         wire = np.vstack([np.vstack([r, np.full((1, 3), np.nan)]) for r in rings])
         fig.add_trace(
@@ -159,6 +148,19 @@ def _add_fences(fig, view: View, legend) -> None:
                 1,
                 2,
             )
+
+
+def _add_fence_labels(fig, view: View) -> None:
+    for centre, text in _fence_label_groups(view):
+        fig.add_annotation(
+            x=centre[0],
+            y=centre[1],
+            text="<br>".join(f"<b>{html_escape.escape(t)}</b>" for t in text.split("\n")),
+            showarrow=False,
+            font={"size": 9, "color": STYLES["fence_exclusion"].color},
+            row=1,
+            col=1,
+        )
 
 
 def _add_airspace_points(fig, view: View, legend) -> None:
@@ -316,6 +318,7 @@ def build_figure(view: View):
         )
 
     _add_fences(fig, view, legend)
+    _add_fence_labels(fig, view)
     for solid in view.solids:
         style = STYLES[solid.group]
         ring = footprint_xy_m(solid.shape)
@@ -595,7 +598,8 @@ def build_figure(view: View):
 
     title = f"{html_escape.escape(view.title)}: {html_escape.escape(view.subtitle)}"
     if view.notes:
-        title += "<br><sup>" + html_escape.escape("; ".join(view.notes)) + "</sup>"
+        lines = notes_text(view.notes, "\n").split("\n")
+        title += "<br><sup>" + "<br>".join(html_escape.escape(line) for line in lines) + "</sup>"
     fig.update_layout(
         title={"text": title, "x": 0.5},
         height=1000,
