@@ -548,3 +548,67 @@ def test_show_draws_a_qgroundcontrol_exclusion_fence_in_warning_colour(tmp_path,
         assert warning_share(pixels, fig.axes[0], centre + [0, dy * 319.85]) > 0.8, dy
     # Home stands inside the circle: the figure says the track enters it.
     assert any(n.startswith("fence: the track enters exclusion circle [0]") for n in view.notes)
+
+
+def test_the_scene_names_its_zones_by_their_shapes_whatever_the_order(with_airspace):
+    from types import SimpleNamespace
+
+    from mavplan.views.build import scene_zone_names
+
+    circle_xy = np.asarray(
+        local_frame(with_airspace.plan.scenario).to_enu(
+            *with_airspace.mission.airspace.circles[0].center_lat_lon_deg, 80.0
+        )
+    )[0, :2]
+    zones = (
+        SimpleNamespace(
+            kind="circle", name="elsewhere", center_xy_m=tuple(circle_xy), radius_m=90.0
+        ),
+        SimpleNamespace(kind="polygon", name="school", polygon_xy_m=tuple(EXCLUSION_POLYGON_XY)),
+        SimpleNamespace(
+            kind="circle", name="helipad", center_xy_m=tuple(circle_xy), radius_m=250.0
+        ),
+        SimpleNamespace(kind="polygon", name=None, polygon_xy_m=((0, 0), (1, 0), (0, 1))),
+    )
+    frame = local_frame(with_airspace.plan.scenario)
+    names = scene_zone_names(zones, with_airspace.mission.airspace, frame)
+    assert names == {("polygon", 1): "school", ("circle", 0): "helipad"}
+    fences, _, _ = airspace_layers(with_airspace.mission.airspace, frame, 80.0, names)
+    assert [f.label for f in fences if not f.inclusion] == [
+        "exclusion polygon [1] school",
+        "exclusion circle [0] helipad, r 250 m",
+    ]
+    # A zone moved by 10 cm is not the fence any more: no name rather than a wrong one.
+    moved = (replace_ns(zones[2], center_xy_m=tuple(circle_xy + [0.1, 0])),)
+    assert scene_zone_names(moved, with_airspace.mission.airspace, frame) == {}
+
+
+def replace_ns(ns, **changes):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(**{**vars(ns), **changes})
+
+
+@pytest.mark.skipif(
+    not (MISSIONS / "hospital-nofly.yaml").exists(),
+    reason="the no_fly scene lands with the nofly branch",
+)
+def test_a_shipped_no_fly_scene_draws_its_named_zones_everywhere(tmp_path):
+    planned = plan_mission(load_scenario(MISSIONS / "hospital-nofly.yaml"))
+    view = view_of_planned(planned)
+    labels = [f.label for f in view.fences]
+    assert "exclusion circle [0] helipad, r 90 m" in labels
+    assert any(
+        label.startswith("exclusion polygon [") and label.endswith(" school") for label in labels
+    )
+    assert [p.kind for p in view.airspace_points] == ["rally", "rally"]
+    assert not [n for n in view.notes if n.startswith("fence:")]  # the planner kept clear
+    written = write_files_atomic(tmp_path, render_outputs(planned, "h", ("geojson", "kml")))
+    data = json.loads(written[0].read_text())
+    names = {
+        f["properties"].get("zone_name")
+        for f in data["features"]
+        if f["properties"]["kind"] == "exclusion"
+    }
+    assert names == {"helipad", "school"}
+    assert "exclusion circle [0] helipad, r 90 m" in written[1].read_text()

@@ -202,6 +202,57 @@ def airspace_layers(
     return tuple(fences), tuple(points), tuple(notes)
 
 
+def scene_zone_names(
+    zones, airspace: Airspace, frame: LocalFrame, tolerance_m: float = 0.05
+) -> dict[tuple[str, int], str]:
+    """The scene's names of its exclusion fences, found by geometry, for :func:`airspace_layers`.
+
+    Args:
+        zones: the scenario's ``no_fly`` zones (each with ``kind``, ``name``, and
+            ``center_xy_m`` and ``radius_m`` or ``polygon_xy_m``, local metres).
+        airspace: the mission's airspace.
+        frame: the scenario's local frame.
+        tolerance_m: how close a fence vertex or centre must be to the zone's (the written
+            fence is on the 1e-7 degree grid, about 1 cm).
+
+    Returns:
+        ``{("polygon" | "circle", index in airspace.polygons / .circles): name}`` for every
+        exclusion fence that is a named zone: a circle with the zone's centre and radius, a
+        polygon with a vertex at each of the zone's vertices (the written one may have more:
+        long edges are split). Matching the shapes, not the order, keeps the names right
+        whatever order the fence was written in, and a fence edited since keeps none.
+    """
+
+    def local(lat_lon) -> np.ndarray:
+        a = np.asarray(lat_lon, dtype=float).reshape(-1, 2)
+        return np.asarray(frame.to_enu(a[:, 0], a[:, 1], np.zeros(len(a))), dtype=float)[:, :2]
+
+    named = [z for z in zones if getattr(z, "name", None)]
+    names: dict[tuple[str, int], str] = {}
+    for i, polygon in enumerate(airspace.polygons):
+        if polygon.inclusion:
+            continue
+        vertices = local(polygon.vertices_lat_lon_deg)
+        for zone in (z for z in named if z.kind == "polygon" and z.polygon_xy_m is not None):
+            corners = np.asarray(zone.polygon_xy_m, dtype=float)
+            gaps = np.linalg.norm(corners[:, None, :] - vertices[None], axis=2).min(axis=1)
+            if len(vertices) >= len(corners) and bool(np.all(gaps < tolerance_m)):
+                names[("polygon", i)] = zone.name
+                break
+    for i, circle in enumerate(airspace.circles):
+        if circle.inclusion:
+            continue
+        centre = local(circle.center_lat_lon_deg)[0]
+        for zone in (z for z in named if z.kind == "circle" and z.center_xy_m is not None):
+            if (
+                math.dist(centre, zone.center_xy_m) < tolerance_m
+                and abs(circle.radius_m - float(zone.radius_m)) < 1e-3
+            ):
+                names[("circle", i)] = zone.name
+                break
+    return names
+
+
 def _leg_names(track_m: np.ndarray, waypoints: tuple[Waypoint, ...]) -> list[str]:
     """What a pilot calls each leg of the track: ``to item 3`` (the item it flies to, found
     by its horizontal position), ``back home``, else ``leg k``."""
@@ -350,10 +401,14 @@ def view_of_planned(planned: PlannedMission) -> View:
     if scenario.mission.end == "rtl":
         notes.append("end: rtl: the autopilot's return-to-launch path is not drawn")
     home_alt = planned.mission.home.alt_amsl_m
+    airspace = planned.mission.airspace
     fences, airspace_points, airspace_notes = airspace_layers(
-        planned.mission.airspace,
+        airspace,
         frame,
         home_alt if math.isfinite(home_alt) else frame.alt_amsl_m,
+        scene_zone_names(getattr(scenario, "no_fly", ()), airspace, frame)
+        if airspace.has_fence
+        else None,
     )
     notes += airspace_notes
     notes += fence_notes(planned.mission.airspace, fences, frame, planned.check.flown_m, waypoints)
