@@ -207,6 +207,17 @@ def _draw_fences_top(ax, view: View) -> None:
                 zorder=2,
                 **_line_kw(fence.key),
             )
+            ax.annotate(
+                fence.label,
+                inclusion_label_xy_m(fence),
+                xytext=(0, 3),
+                textcoords="offset points",
+                ha="center",
+                va="bottom",
+                fontsize=7,
+                color=STYLES[fence.key].color,
+                zorder=6,
+            )
             continue
         ax.add_patch(
             Polygon(
@@ -228,6 +239,13 @@ def _draw_fences_top(ax, view: View) -> None:
             fontweight="bold",
             zorder=6,
         )
+
+
+def inclusion_label_xy_m(fence) -> np.ndarray:
+    """Where an inclusion fence's label goes: above its northernmost vertex (its outline is
+    all there is to label; the inside is where the vehicle flies)."""
+    outline = fence.outline_xy_m
+    return outline[int(np.argmax(outline[:, 1]))]
 
 
 def _fence_label_groups(view: View) -> list[tuple[np.ndarray, str]]:

@@ -18,7 +18,12 @@ import html as html_escape
 
 import numpy as np
 
-from mavplan.views.figure import _fence_label_groups, _label_groups, notes_text
+from mavplan.views.figure import (
+    _fence_label_groups,
+    _label_groups,
+    inclusion_label_xy_m,
+    notes_text,
+)
 from mavplan.views.scene import (
     STYLES,
     View,
@@ -151,6 +156,19 @@ def _add_fences(fig, view: View, legend) -> None:
 
 
 def _add_fence_labels(fig, view: View) -> None:
+    for fence in view.fences:
+        if fence.inclusion:
+            x, y = inclusion_label_xy_m(fence)
+            fig.add_annotation(
+                x=x,
+                y=y,
+                text=html_escape.escape(fence.label),
+                showarrow=False,
+                yshift=8,
+                font={"size": 9, "color": STYLES[fence.key].color},
+                row=1,
+                col=1,
+            )
     for centre, text in _fence_label_groups(view):
         fig.add_annotation(
             x=centre[0],
