@@ -90,7 +90,7 @@ def _zone_label(kind: str, shape: str, index: int, name: str | None, radius_m=No
     if name:
         text += f" {name}"
     if radius_m is not None:
-        text += f", r {radius_m:.0f} m"
+        text += f", r {round(radius_m, 1):g} m"
     return text
 
 

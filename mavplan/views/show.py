@@ -2,8 +2,9 @@
 
 A QGroundControl ``.plan`` or a Mission Planner ``.waypoints`` holds the items and the home
 but no obstacles, trees or curves, so the drawing is the track between the items, their
-numbers and altitudes (:func:`~mavplan.views.build.view_of_mission`), in the output chosen by
-its suffix.
+numbers and altitudes, and the file's fence and rally points when it has them (a ``.plan``'s
+``geoFence`` and ``rallyPoints``, whichever ground station wrote it;
+:func:`~mavplan.views.build.view_of_mission`), in the output chosen by its suffix.
 """
 
 from __future__ import annotations
