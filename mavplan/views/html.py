@@ -244,8 +244,25 @@ def _add_fence_bands(fig, view: View, legend, s: np.ndarray, xyz: np.ndarray) ->
     color = STYLES["fence_exclusion"].color
     top = max(view.airspace_top_m(), float(xyz[:, 2].max())) * 1.08 + 1
     bottom = min(0.0, float(xyz[:, 2].min()))
+    placed: list[float] = []
     for fence in view.exclusion_zones:
         distance = polygon_distance_m(xyz[:, :2], fence.outline_xy_m)
+        near = distance <= view.corridor_m + 1e-9
+        if near.any():  # its label over the middle of its band, as in the PNG
+            k = int(np.flatnonzero(near)[near.sum() // 2])
+            row = sum(abs(s[k] - x) < 0.15 * max(float(s[-1]), 1e-9) for x in placed)
+            placed.append(float(s[k]))
+            fig.add_annotation(
+                x=float(s[k]),
+                y=top,
+                yanchor="top",
+                yshift=-14 * row,
+                text=f"<b>{html_escape.escape(fence.label)}</b>",
+                showarrow=False,
+                font={"size": 9, "color": color},
+                row=2,
+                col=1,
+            )
         bands = [(0.0, "fence_over", "over an exclusion zone")]
         if view.corridor_m > 0:
             bands.insert(
