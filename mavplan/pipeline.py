@@ -28,8 +28,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mavplan import geometry
 from mavplan.errors import PlanningError, ScenarioError
 from mavplan.geodesy import LocalFrame
+from mavplan.mission.airspace import (
+    Airspace,
+    airspace_items,
+    fence_circle_from_local,
+    fence_polygon_from_local,
+    fence_violations,
+    inclusion_polygon_for_bounds,
+    rally_point_from_local,
+)
 from mavplan.mission.builder import StopItems, build_mission
 from mavplan.mission.items import POSITION_COMMANDS, Mission, deg_to_e7
 from mavplan.planning import (
@@ -285,6 +295,11 @@ def rtl_path_m(scenario: Scenario, from_m, to_m=None) -> np.ndarray:
 
 
 _RTL_PARTS = ("the climb above the goal", "the straight line home", "the descent at home")
+_RALLY_PARTS = (
+    "the climb above the goal",
+    "the straight line to the rally point",
+    "the descent at the rally point",
+)
 
 
 def rtl_problems(scenario: Scenario, from_m, world=None, to_m=None) -> list[str]:
@@ -297,7 +312,8 @@ def rtl_problems(scenario: Scenario, from_m, world=None, to_m=None) -> list[str]
     ceiling = float(scenario.bounds.max_m[2])
     if path[1][2] > ceiling + QUANTISATION_M:
         problems.append(f"climbs to z {path[1][2]:g}, above bounds.max z {ceiling:g}")
-    for part, a, b in zip(_RTL_PARTS, path[:-1], path[1:], strict=True):
+    parts = _RTL_PARTS if to_m is None else _RALLY_PARTS
+    for part, a, b in zip(parts, path[:-1], path[1:], strict=True):
         if np.allclose(a, b) or world.segment_clearance(a, b) >= scenario.clearance_m:
             continue
         # Which obstacle (one world per obstacle: only for a return that is not clear).
@@ -310,13 +326,25 @@ def rtl_problems(scenario: Scenario, from_m, world=None, to_m=None) -> list[str]
     return problems
 
 
+def rtl_and_rally_problems(scenario: Scenario, from_m, world=None) -> list[str]:
+    """:func:`rtl_problems` for the return home from ``from_m`` and for the return to each
+    rally point (the autopilot may take either), each problem naming which."""
+    problems = rtl_problems(scenario, from_m, world)
+    for i, rally in enumerate(scenario.rally_m):
+        problems.extend(
+            f"the return to rally[{i}]: {p}" for p in rtl_problems(scenario, from_m, world, rally)
+        )
+    return problems
+
+
 def check_rtl(scenario: Scenario) -> None:
-    """``end: rtl``: refuse (exit 3) a return to launch from the goal that would hit something.
+    """``end: rtl``: refuse (exit 3) a return to launch from the goal that would hit something
+    (and a return to any rally point).
 
     Raises:
         PlanningError: naming what the return would hit and where.
     """
-    problems = rtl_problems(scenario, scenario.goal.position_m)
+    problems = rtl_and_rally_problems(scenario, scenario.goal.position_m)
     if problems:
         given = scenario.mission.rtl_altitude_m is not None
         source = (
@@ -467,7 +495,7 @@ def plan_path(
     # One deadline for the whole route: planner.timeout covers every leg and stage.
     deadline = Deadline(clock() + scenario.planner.timeout_s, clock)
     legs = route_legs(scenario)
-    world = scenario.world(extra_clearance_m=PLANNING_MARGIN_M)
+    world = planning_world(scenario)
     plans = []
     for k, leg in enumerate(legs):
         start_heading = scenario.start.heading_deg if k == 0 else legs[k - 1].end_heading_deg
@@ -509,6 +537,27 @@ def plan_path(
         stop_indices=tuple(stop_indices),
         goal_index=goal_index,
     )
+
+
+def planning_world(scenario: Scenario) -> geometry.World:
+    """The world the planner searches: the scenario's obstacles and no-fly zones with the
+    clearance plus :data:`PLANNING_MARGIN_M`; with ``geofence.inclusion: bounds`` and a margin
+    under :data:`~mavplan.scenario.geometry_checks.INCLUSION_EDGE_TOLERANCE_M`, ``bounds``
+    drawn in horizontally by the difference, so that no planned leg runs along the edge of the
+    written inclusion fence (whose edges are straight in latitude/longitude, not in metres)."""
+    world = scenario.world(extra_clearance_m=PLANNING_MARGIN_M)
+    fence = scenario.geofence
+    if fence is None or fence.inclusion != "bounds":
+        return world
+    inset = geometry_checks.INCLUSION_EDGE_TOLERANCE_M - fence.margin_m
+    if inset <= 0:
+        return world
+    lo = np.asarray(scenario.bounds.min_m, dtype=float)
+    hi = np.asarray(scenario.bounds.max_m, dtype=float)
+    lo[:2] += inset
+    hi[:2] -= inset
+    bounds = geometry.Bounds(tuple(lo.tolist()), tuple(hi.tolist()))
+    return geometry.World(bounds, world.obstacles, world.clearance_m)
 
 
 def _leg_end_name(scenario: Scenario, leg: RouteLeg) -> str:
@@ -659,7 +708,7 @@ def mission_for_plan(scenario: Scenario, plan: PlanResult) -> Mission:
     """
     m = scenario.mission
     returning = m.end == "return"
-    return build_mission(
+    mission = build_mission(
         plan.legs_m,
         frame=local_frame(scenario),
         profile=frame_profile(scenario.vehicle.frame),
@@ -675,6 +724,69 @@ def mission_for_plan(scenario: Scenario, plan: PlanResult) -> Mission:
         landing_enu_m=_landing_point_pair_m(scenario),
         stops=_stop_items(scenario, plan),
     )
+    airspace = scene_airspace(scenario)
+    try:  # what the autopilot takes (ArduPilot: at most 255 vertices a polygon, ...)
+        airspace_items(airspace, scenario.vehicle.autopilot)
+    except ValueError as error:
+        raise PlanningError(f"{scenario.source}: the fence cannot be sent: {error}") from None
+    return dataclasses.replace(mission, airspace=airspace)
+
+
+def scene_airspace(scenario: Scenario) -> Airspace:
+    """The fence and rally points the vehicle gets with the mission (``docs/airspace.md``).
+
+    Polygons: the inclusion polygon round the footprint of ``bounds`` grown by
+    ``geofence.margin`` (``geofence.inclusion: bounds``, the default once ``geofence`` is
+    given), then the ``no_fly`` polygons in file order; circles: the ``no_fly`` circles in file
+    order. The exclusion zones are as given, not inflated (the planner keeps the clearance).
+    Rally points are relative to home, the start. Without ``geofence`` and ``no_fly`` there is
+    no fence; with ``no_fly`` and no ``geofence``, only the exclusion zones.
+    """
+    if not (scenario.no_fly or scenario.geofence or scenario.rally_m):
+        return Airspace()
+    frame = local_frame(scenario)
+    polygons = []
+    fence = scenario.geofence
+    if fence is not None and fence.inclusion == "bounds":
+        ring = inclusion_polygon_for_bounds(
+            scenario.bounds.min_m[:2], scenario.bounds.max_m[:2], fence.margin_m
+        )
+        polygons.append(fence_polygon_from_local(ring, frame, inclusion=True))
+    circles = []
+    for zone in scenario.no_fly:
+        if zone.kind == "circle":
+            assert zone.center_xy_m is not None and zone.radius_m is not None
+            circles.append(
+                fence_circle_from_local(zone.center_xy_m, zone.radius_m, frame, inclusion=False)
+            )
+        else:
+            assert zone.polygon_xy_m is not None
+            polygons.append(fence_polygon_from_local(zone.polygon_xy_m, frame, inclusion=False))
+    home_z = float(scenario.start.position_m[2])
+    rally = [rally_point_from_local(p, frame, home_z_m=home_z) for p in scenario.rally_m]
+    return Airspace(tuple(polygons), tuple(circles), tuple(rally))
+
+
+def airspace_zone_labels(scenario: Scenario) -> dict[str, str]:
+    """How messages name each zone of :func:`scene_airspace` (``polygons[1]`` ->
+    ``no_fly[3] "school" (polygon)``)."""
+    labels: dict[str, str] = {}
+    fence = scenario.geofence
+    polygons = 0
+    if fence is not None and fence.inclusion == "bounds":
+        labels["polygons[0]"] = (
+            f"the inclusion fence (bounds grown by geofence.margin {fence.margin_m:g} m)"
+        )
+        polygons = 1
+    circles = 0
+    for i, zone in enumerate(scenario.no_fly):
+        if zone.kind == "circle":
+            labels[f"circles[{circles}]"] = f"the exclusion fence of {zone.label(i)}"
+            circles += 1
+        else:
+            labels[f"polygons[{polygons}]"] = f"the exclusion fence of {zone.label(i)}"
+            polygons += 1
+    return labels
 
 
 def _stop_items(scenario: Scenario, plan: PlanResult) -> tuple[StopItems, ...]:
@@ -798,7 +910,10 @@ def check_mission(
         )
     problems.extend(_home_problems(scenario, mission))
     if scenario.mission.end == "rtl":
-        problems.extend(f"end: rtl: {p}" for p in rtl_problems(scenario, flown[-1], world))
+        problems.extend(
+            f"end: rtl: {p}" for p in rtl_and_rally_problems(scenario, flown[-1], world)
+        )
+    problems.extend(fence_problems(scenario, mission))
     problems.extend(_stop_problems(scenario, flown))
     problems.extend(_end_problems(scenario, mission, flown))
     top = takeoff_column_m(scenario)[1]
@@ -818,6 +933,66 @@ def check_mission(
                 f"(path_tolerance {scenario.mission.path_tolerance_m:g} m)"
             )
     return MissionCheck(flown, polyline_length_m(flown), min_clearance, tuple(problems))
+
+
+def written_path_lat_lon_deg(mission: Mission) -> list[tuple[float, float]]:
+    """The flown path's horizontal positions as written: home, then every positioned item
+    (takeoff, waypoints, landings, loiter) up to the final NAV_LAND, in latitude/longitude on
+    the 1e-7 degree grid. The takeoff and landing columns are points of it (fences are 2-D)."""
+    from pymavlink.dialects.v20 import common as mavlink
+
+    path = [(mission.home.lat_deg, mission.home.lon_deg)]
+    positioned = [i for i in mission.items if i.command in POSITION_COMMANDS and i.is_global]
+    for n, item in enumerate(positioned):
+        path.append((item.lat_deg, item.lon_deg))
+        if item.command == mavlink.MAV_CMD_NAV_LAND and n == len(positioned) - 1:
+            break
+    return path
+
+
+def fence_problems(scenario: Scenario, mission: Mission) -> list[str]:
+    """The written mission against its written fence (``docs/airspace.md``): every flown leg
+    (home, the takeoff column, the legs, the landing column) inside the inclusion polygon and
+    clear of every exclusion zone, with legs straight in latitude/longitude as the autopilots
+    test them; for ``end: rtl`` the autopilot's own returns home and to each rally point too;
+    every rally point inside the fence. Also: the mission's fence is the scenario's."""
+    airspace = mission.airspace
+    expected = scene_airspace(scenario)
+    problems = []
+    if airspace != expected:
+        problems.append(
+            "the mission's fence and rally points are not the scenario's "
+            f"({len(airspace.polygons)} polygons, {len(airspace.circles)} circles, "
+            f"{len(airspace.rally_points)} rally points written; {len(expected.polygons)}, "
+            f"{len(expected.circles)}, {len(expected.rally_points)} expected)"
+        )
+    if not airspace.has_fence:
+        return problems
+    labels = airspace_zone_labels(scenario) if airspace == expected else {}
+    path = written_path_lat_lon_deg(mission)
+
+    def report(points: list[tuple[float, float]], describe_leg) -> None:
+        for v in fence_violations(airspace, points):
+            zone = labels.get(v.zone, f"the fence's {v.zone}")
+            problems.append(f"{describe_leg(v.leg, points)} {v.problem} ({zone})")
+
+    def leg_words(k: int, points) -> str:
+        (a_lat, a_lon), (b_lat, b_lon) = points[k], points[min(k + 1, len(points) - 1)]
+        return f"the flown leg {k} ({a_lat:.7f}, {a_lon:.7f}) -> ({b_lat:.7f}, {b_lon:.7f})"
+
+    report(path, leg_words)
+    if scenario.mission.end == "rtl":
+        home = path[0]
+        report([path[-1], home], lambda k, pts: "end: rtl: the straight line home")
+        for i, rally in enumerate(airspace.rally_points):
+            report(
+                "rally",
+                [path[-1], (rally.lat_deg, rally.lon_deg)],
+                lambda k, pts, i=i: f"end: rtl: the straight line to rally[{i}]",
+            )
+    for i, rally in enumerate(airspace.rally_points):
+        report([(rally.lat_deg, rally.lon_deg)], lambda k, pts, i=i: f"rally[{i}]")
+    return problems
 
 
 def _stop_problems(scenario: Scenario, flown: np.ndarray) -> list[str]:

@@ -31,8 +31,9 @@ class NearestObstacle:
     """The obstacle the flown path comes closest to.
 
     Attributes:
-        index: its index in the scenario's ``obstacles``.
-        kind: ``box``, ``cylinder``, ``sphere``, ``prism`` (or the obstacle class's name).
+        index: its index in the scenario's ``obstacles`` (in ``no_fly`` for a no-fly zone).
+        kind: ``box``, ``cylinder``, ``sphere``, ``prism`` (or the obstacle class's name);
+            for a no-fly zone ``no_fly circle`` or ``no_fly polygon``.
         name: the obstacle's name, when it has one.
         distance_m: the smallest distance between a flown leg and its surface.
         at_m: the point of the flown path nearest to it is on the leg from ``at_m[0]`` to
@@ -44,15 +45,13 @@ class NearestObstacle:
     name: str | None
     distance_m: float
     at_m: tuple[tuple[float, float, float], tuple[float, float, float]]
+    no_fly: bool = False
 
     @property
     def label(self) -> str:
-        """``obstacles[3] "crane"`` or ``obstacles[3] (cylinder)``."""
-        return (
-            f'obstacles[{self.index}] "{self.name}"'
-            if self.name
-            else (f"obstacles[{self.index}] ({self.kind})")
-        )
+        """``obstacles[3] "crane"``, ``obstacles[3] (cylinder)``, ``no_fly[0] "helipad"``."""
+        key = f"{'no_fly' if self.no_fly else 'obstacles'}[{self.index}]"
+        return f'{key} "{self.name}"' if self.name else f"{key} ({self.kind})"
 
     def as_json(self) -> dict:
         return {
@@ -61,6 +60,7 @@ class NearestObstacle:
             "name": self.name,
             "distance_m": round(self.distance_m, 3),
             "leg_m": [[round(c, 3) for c in p] for p in self.at_m],
+            "no_fly": self.no_fly,
         }
 
 
@@ -81,6 +81,9 @@ class PlanSummary:
         estimate: flight time and battery.
         waypoints: the flown points (see :func:`flown_points`).
         warnings: in plain words.
+        fence_items: the fence items the vehicle gets (``MAV_MISSION_TYPE_FENCE``: a vertex
+            per polygon vertex, one per circle), 0 without a fence.
+        rally_points: the rally points written.
     """
 
     name: str
@@ -102,6 +105,8 @@ class PlanSummary:
     seed: int
     algorithm: str
     stages: dict = field(default_factory=dict)
+    fence_items: int = 0
+    rally_points: int = 0
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -173,6 +178,8 @@ class PlanSummary:
             "nearest_obstacle": None if self.nearest is None else self.nearest.as_json(),
             "estimate": self.estimate.as_json(),
             "waypoints": list(self.waypoints),
+            "fence_items": self.fence_items,
+            "rally_points": self.rally_points,
         }
 
 
@@ -200,7 +207,7 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
     """
     from mavplan.geometry import World
 
-    obstacles = scenario.obstacles
+    obstacles = scenario.planning_obstacles()  # the no-fly zones count (after the obstacles)
     flown = np.asarray(flown_m, dtype=float)
     if not obstacles or len(flown) < 2:
         return None
@@ -232,12 +239,15 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
     }
     i = min(distances, key=lambda j: distances[j])
     obstacle = obstacles[i]
+    zone = i - len(scenario.obstacles)
+    kind = getattr(obstacle, "kind", None) or type(obstacle).__name__.lower()
     return NearestObstacle(
-        index=i,
-        kind=getattr(obstacle, "kind", None) or type(obstacle).__name__.lower(),
+        index=i if zone < 0 else zone,
+        kind=kind if zone < 0 else f"no_fly {scenario.no_fly[zone].kind}",
         name=getattr(obstacle, "name", None),
         distance_m=float(distances[i]),
         at_m=(_xyz(a), _xyz(b)),
+        no_fly=zone >= 0,
     )
 
 
@@ -325,6 +335,15 @@ def plain_warnings(planned: PlannedMission, estimate: FlightEstimate) -> list[st
             "off without coming too close to an obstacle, so the path turns sharply there "
             "(the vehicle slows down for it)"
         )
+    airspace = planned.mission.airspace
+    if not airspace.is_empty:
+        from mavplan.mission.airspace import capacity_warnings
+
+        warnings.extend(capacity_warnings(airspace, scenario.vehicle.autopilot))
+        warnings.append(
+            "the fence and rally points are in the .plan only (a .waypoints file cannot carry "
+            "them): upload the .plan to send them to the vehicle"
+        )
     warnings.extend(estimate.notes)
     if not estimate.within_battery:
         warnings.append(
@@ -381,4 +400,15 @@ def summarize(
         seed=int(plan.seed),
         algorithm=plan.algorithm,
         stages={name: report.as_json() for name, report in plan.stages.items()},
+        fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
+        rally_points=len(mission.airspace.rally_points),
     )
+
+
+def _fence_item_count(airspace, autopilot: str) -> int:
+    """How many fence items the vehicle gets (polygon vertices, circles, the return point)."""
+    if not airspace.has_fence:
+        return 0
+    from mavplan.mission.airspace import airspace_items
+
+    return len(airspace_items(airspace, autopilot)[0])

@@ -37,7 +37,9 @@ from mavplan.scenario.schema import (
 )
 from mavplan.scenario.text import MAX_SCENARIO_CHARS, load_text
 from mavplan.scenario.types import (
+    GeofenceSettings,
     MissionSettings,
+    NoFlyZone,
     Origin,
     PlannerSettings,
     Pose,
@@ -50,6 +52,8 @@ from mavplan.vehicles import FRAMES
 
 __all__ = [
     "ALGORITHMS",
+    "GeofenceSettings",
+    "NoFlyZone",
     "ALTITUDE_FRAMES",
     "MISSION_ENDS",
     "OBSTACLE_TYPES",
@@ -117,6 +121,30 @@ class _Points:
         """The key path messages give for the point at ``key``."""
         return key if key in self._geo else f"{key}.position"
 
+    def xy(self, c: Collector, lat_lon: Any, key: str) -> list[tuple[float, float]] | Any:
+        """``[(lat, lon), ...]`` degrees -> local ``[(x, y), ...]`` metres (the ground
+        positions, as for every point), or BAD naming the first beyond the frame's reach."""
+        self._geo.add(key)
+        if not ok(self._origin) or not ok(*self._origin.values()):
+            return BAD  # the origin's own problem is reported
+        import numpy as np  # noqa: PLC0415
+
+        frame = self.frame()
+        lats = np.array([p[0] for p in lat_lon], dtype=float)
+        lons = np.array([p[1] for p in lat_lon], dtype=float)
+        enu = np.asarray(frame.to_enu(lats, lons, np.full(len(lats), frame.alt_amsl_m)))
+        out = []
+        for (lat, lon), (x, y) in zip(lat_lon, enu.reshape(-1, 3)[:, :2], strict=True):
+            if max(abs(x), abs(y)) > MAX_HORIZONTAL_M:
+                c.add(
+                    key,
+                    f"lat {fmt(lat)}, lon {fmt(lon)} is {fmt(round(math.hypot(x, y)))} m from "
+                    f"the origin; points must be within {fmt(MAX_HORIZONTAL_M)} m of it",
+                )
+                return BAD
+            out.append((float(x), float(y)))
+        return out
+
     def resolve(self, c: Collector, fields: Any, key: str) -> Any:
         form = schema.point_form(c, fields, key)
         if form is BAD:
@@ -160,6 +188,40 @@ def _checked_stops(source, fields, xyz, points, world, labels, m) -> tuple[Stop,
             )
         out.append(Stop(p, f["heading"], f["hold"], f["action"], f["land"]))
     return tuple(out)
+
+
+def _no_fly_zones(c: Collector, zones: list[Any], points: _Points) -> list[NoFlyZone | Any]:
+    """Checked ``no_fly`` keys -> :class:`NoFlyZone` s in local metres (lat/lon converted)."""
+    out: list[NoFlyZone | Any] = []
+    for i, zone in enumerate(zones):
+        key = f"no_fly[{i}]"
+        if zone is BAD:
+            out.append(BAD)
+            continue
+        kind, f = zone
+        if kind == "circle":
+            center = f["center"]
+            if not ok(center, f["radius"]):
+                out.append(BAD)
+                continue
+            form, values = center
+            if form == "geo":
+                xy = points.xy(c, [values], f"{key}.center")
+                if xy is BAD:
+                    out.append(BAD)
+                    continue
+                values = xy[0]
+            out.append(NoFlyZone("circle", f["name"], values, f["radius"]))
+            continue
+        if f["polygon"] is not None:
+            ring = f["polygon"]
+        else:
+            geo = f["polygon_geo"]
+            ring = BAD if geo is BAD else points.xy(c, list(geo), f"{key}.polygon_geo")
+            if ring is not BAD:  # simple, with area, once in local metres
+                ring = c.check(f"{key}.polygon_geo", schema.polygon, [list(v) for v in ring])
+        out.append(BAD if ring is BAD else NoFlyZone("polygon", f["name"], None, None, ring))
+    return out
 
 
 def _cross_checks(c: Collector, top: dict, v: dict, b: dict, p: dict, m: dict) -> None:
@@ -271,6 +333,14 @@ def parse_scenario_data(
     goal_xyz = points.resolve(c, goal, "goal")
     stop_fields = schema.stops(c, top["stops"])
     stop_xyz = [points.resolve(c, f, f"stops[{i}]") for i, f in enumerate(stop_fields)]
+    zones = _no_fly_zones(c, schema.no_fly(c, top["no_fly"]), points)
+    geofence = (
+        None
+        if top["geofence"] is None and "geofence" not in data
+        else schema.section(c, top["geofence"], "geofence", schema.GEOFENCE_KEYS)
+    )
+    rally_fields = schema.rally(c, top["rally"])
+    rally_xyz = [points.resolve(c, f, f"rally[{i}]") for i, f in enumerate(rally_fields)]
     _raise_collected(c, source)
 
     built: list[Any] = []
@@ -297,9 +367,27 @@ def parse_scenario_data(
         except ValueError as exc:  # the geometry's own assertions; validation should have said
             raise ScenarioError(source, f"obstacles[{i}]", str(exc)) from None
         label_list.append(geometry_checks.obstacle_label(f"obstacles[{i}]", built[-1]))
-    geometry_checks.check_vertex_total(source, built)
-    labels = tuple(label_list)
     bounds = geometry.Bounds(b["min"], b["max"])
+    scene = Scenario(  # the airspace part, for the zones' obstacles and labels
+        name="",
+        source=source,
+        vehicle=VehicleSpec(v["frame"], v["autopilot"]),
+        origin=Origin(o["lat"], o["lon"], o["alt"]),
+        start=Pose(start_xyz),
+        goal=Pose(goal_xyz),
+        bounds=bounds,
+        clearance_m=top["clearance"],
+        obstacles=tuple(built),
+        mission=MissionSettings(rtl_altitude_m=m["rtl_altitude"]),
+        no_fly=tuple(zones),
+        rally_m=tuple(rally_xyz),
+    )
+    zone_obstacles = scene.no_fly_obstacles()
+    geometry_checks.check_vertex_total(source, [*built, *zone_obstacles])
+    built.extend(zone_obstacles)
+    label_list.extend(zone.label(i) for i, zone in enumerate(zones))
+    labels = tuple(label_list)
+    # Every check below keeps the clearance from the no-fly zones too (they are obstacles).
     world = geometry.World(bounds, tuple(built), top["clearance"])
     geometry_checks.check_pose(source, "start", start_xyz, world, labels, points.path("start"))
     if m["end"] == "land":
@@ -326,6 +414,20 @@ def parse_scenario_data(
             what="the start (end: return lands there)",
             at_point=True,
         )
+    for i, point in enumerate(rally_xyz):
+        key = f"rally[{i}]"
+        geometry_checks.check_pose(source, key, point, world, labels, points.path(key))
+    fence = (
+        None if geofence is None else GeofenceSettings(geofence["inclusion"], geofence["margin"])
+    )
+    if fence is not None and fence.inclusion == "bounds":
+        named = [("start", start_xyz), ("goal", goal_xyz)]
+        named += [(f"stops[{i}]", q) for i, q in enumerate(stop_xyz)]
+        named += [(f"rally[{i}]", q) for i, q in enumerate(rally_xyz)]
+        for key, q in named:
+            geometry_checks.check_inside_inclusion(
+                source, points.path(key), q, bounds, fence.margin_m
+            )
 
     return Scenario(
         name=top["name"] if top["name"] is not None else _default_name(source),
@@ -343,7 +445,7 @@ def parse_scenario_data(
         goal=Pose(goal_xyz, goal["heading"]),
         bounds=bounds,
         clearance_m=top["clearance"],
-        obstacles=tuple(built),
+        obstacles=scene.obstacles,
         planner=PlannerSettings(
             p["seed"], p["step"], p["max_iterations"], p["timeout"], p["algorithm"]
         ),
@@ -358,8 +460,11 @@ def parse_scenario_data(
             m["rtl_altitude"],
         ),
         stops=built_stops,
-        obstacle_labels=labels,
+        obstacle_labels=labels[: len(scene.obstacles)],
         warnings=tuple(warnings),
+        no_fly=scene.no_fly,
+        geofence=fence,
+        rally_m=scene.rally_m,
     )
 
 

@@ -99,7 +99,8 @@ def check_start_goal_apart(source: str, start: Sequence[float], goal: Sequence[f
 
 
 def check_vertex_total(source: str, obstacles: Sequence[geometry.Obstacle]) -> None:
-    """All prism footprints together (GeoJSON buildings included) stay within the limit."""
+    """All prism footprints together (GeoJSON buildings and no-fly polygons included) stay
+    within the limit."""
     from mavplan.scenario.schema import MAX_TOTAL_PRISM_VERTICES  # noqa: PLC0415
 
     total = sum(len(o.polygon_xy_m) for o in obstacles if isinstance(o, geometry.Prism))
@@ -107,8 +108,39 @@ def check_vertex_total(source: str, obstacles: Sequence[geometry.Obstacle]) -> N
         raise ScenarioError(
             source,
             "obstacles",
-            f"its prisms have {total:,} vertices together (GeoJSON footprints included); at "
+            f"its prisms have {total:,} vertices together (GeoJSON footprints and no-fly "
+            f"polygons included); at "
             f"most {MAX_TOTAL_PRISM_VERTICES:,} are accepted",
+        )
+
+
+#: How close (metres) to the edge of the inclusion fence a point given in the scenario may
+#: be: the written fence's edges run straight in latitude/longitude and stray up to 0.25 m
+#: from the local edges (``max_edge_error_m`` of
+#: :func:`mavplan.mission.airspace.fence_polygon_from_local`), and the written point moves by
+#: the 1e-7 degree grid (about 1 cm).
+INCLUSION_EDGE_TOLERANCE_M = 0.3
+
+
+def check_inside_inclusion(
+    source: str, path: str, p: Sequence[float], bounds: geometry.Bounds, margin_m: float
+) -> None:
+    """With ``geofence.inclusion: bounds``, a point the mission flies to (start, goal, stop,
+    rally point) is inside the inclusion polygon (the footprint of ``bounds`` grown by
+    ``geofence.margin``) by at least :data:`INCLUSION_EDGE_TOLERANCE_M`, so the written fence
+    holds it too."""
+    x, y = float(p[0]), float(p[1])
+    (x0, y0, _), (x1, y1, _) = bounds.min_m, bounds.max_m
+    inside_m = min(x - x0, x1 - x, y - y0, y1 - y) + float(margin_m)
+    if inside_m < INCLUSION_EDGE_TOLERANCE_M:
+        where = "outside" if inside_m < 0 else f"{fmt(round(inside_m, 3))} m inside"
+        raise ScenarioError(
+            source,
+            path,
+            f"is {where} the inclusion fence (the footprint of bounds grown by geofence.margin "
+            f"{fmt(margin_m)} m); a point must be at least {fmt(INCLUSION_EDGE_TOLERANCE_M)} m "
+            "inside it (the written fence's edges run straight in latitude/longitude): raise "
+            "geofence.margin or move the point",
         )
 
 

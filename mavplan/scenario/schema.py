@@ -459,6 +459,177 @@ MISSION_KEYS = {
     "landing_approach": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
     "rtl_altitude": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
 }
+# ----------------------------------------------------------------------------- airspace
+
+NO_FLY_TYPES = ("circle", "polygon")
+GEOFENCE_INCLUSIONS = ("bounds", "none")
+#: No-fly zones in one scenario. Each becomes planner obstacles and a fence zone; a usual
+#: autopilot build stores 64 (PX4) or 70 (ArduCopter, 16 KB board) fence items, a circle
+#: being one item and a polygon one per vertex: more than that plans, with a warning.
+MAX_NO_FLY_ZONES = 100
+#: Vertices of one no-fly polygon: ArduPilot keeps a polygon's vertex count in a uint8
+#: (at most 255), and the written fence may split very long edges (docs/airspace.md).
+MAX_NO_FLY_VERTICES = 250
+#: Rally points in one scenario (a usual build stores 32 on PX4, 46 on ArduCopter: more
+#: plans, with a warning).
+MAX_RALLY_POINTS = 100
+#: ``geofence.margin``: how far outside ``bounds`` the inclusion polygon lies, metres.
+MAX_GEOFENCE_MARGIN_M = 10_000.0
+
+
+def lat_lon_mapping(value: Any) -> tuple[float, float]:
+    """``{lat, lon}`` degrees (a circle's centre given geodetically)."""
+    if not isinstance(value, dict):
+        raise Problem(
+            f"must be [x, y] (ENU metres) or {{lat, lon}} (degrees), got {describe(value)}"
+        )
+    for key in value:
+        if key not in ("lat", "lon"):
+            shown = key if not isinstance(key, str) or len(key) <= 40 else key[:37] + "..."
+            raise Problem(f"unknown key {shown!r}; expected lat, lon", f".{key}")
+    out = []
+    for key, lo, hi in (("lat", -90.0, 90.0), ("lon", -180.0, 180.0)):
+        if key not in value:
+            raise Problem("is required (a centre needs lat and lon)", f".{key}")
+        try:
+            out.append(in_range(value[key], lo, hi, "degrees"))
+        except Problem as p:
+            raise Problem(p.problem, f".{key}") from None
+    return out[0], out[1]
+
+
+def center_form(value: Any) -> tuple[str, tuple[float, float]]:
+    """A no-fly circle's centre: ``("enu", (x, y))`` from ``[x, y]``, ``("geo", (lat, lon))``
+    from ``{lat, lon}``."""
+    if isinstance(value, dict):
+        return "geo", lat_lon_mapping(value)
+    return "enu", vec2(value)
+
+
+def _vertex_count(value: Any, what: str) -> None:
+    if not isinstance(value, list | tuple):
+        raise Problem(f"must be a list of {what} vertices, got {describe(value)}")
+    if len(value) > MAX_NO_FLY_VERTICES + 1:
+        raise Problem(
+            f"has {len(value)} vertices; a no-fly polygon has at most {MAX_NO_FLY_VERTICES} "
+            "(ArduPilot keeps a fence polygon's vertex count in one byte)"
+        )
+
+
+def no_fly_polygon(value: Any) -> tuple[tuple[float, float], ...]:
+    """A no-fly footprint in local metres: as a prism's (:func:`polygon`), at most
+    MAX_NO_FLY_VERTICES vertices."""
+    _vertex_count(value, "[x, y] (ENU metres)")
+    return polygon(value)
+
+
+def polygon_geo(value: Any) -> tuple[tuple[float, float], ...]:
+    """``[[lat, lon], ...]`` degrees, latitude first as in a ``.plan`` (GeoJSON is lon first);
+    a closing vertex equal to the first is dropped. Simplicity is checked once the ring is in
+    local metres (:func:`polygon`)."""
+    _vertex_count(value, "[lat, lon] (degrees)")
+    out: list[tuple[float, float]] = []
+    for i, v in enumerate(value):
+        if not isinstance(v, list | tuple) or len(v) != 2:
+            raise Problem(
+                f"must be a [lat, lon] pair (degrees, latitude first), got {describe(v)}", f"[{i}]"
+            )
+        try:
+            lat = in_range(v[0], -90.0, 90.0, "degrees (latitude, first)")
+        except Problem as p:
+            raise Problem(p.problem, f"[{i}][0]") from None
+        try:
+            lon = in_range(v[1], -180.0, 180.0, "degrees (longitude, second)")
+        except Problem as p:
+            raise Problem(p.problem, f"[{i}][1]") from None
+        out.append((lat, lon))
+    if len(out) > 3 and out[0] == out[-1]:
+        out.pop()
+    if len(out) < 3:
+        raise Problem(f"must have at least 3 vertices, got {len(out)}")
+    return tuple(out)
+
+
+NO_FLY_KEYS = {
+    "circle": {
+        "type": Key(str),
+        "name": OBSTACLE_NAME,
+        "center": Key(center_form, required=True),
+        "radius": Key(length, required=True),
+    },
+    "polygon": {
+        "type": Key(str),
+        "name": OBSTACLE_NAME,
+        "polygon": Key(_optional(no_fly_polygon)),
+        "polygon_geo": Key(_optional(polygon_geo)),
+    },
+}
+GEOFENCE_KEYS = {
+    "inclusion": Key(lambda v: choice(v, GEOFENCE_INCLUSIONS, "geofence inclusion"), "bounds"),
+    "margin": Key(lambda v: number(v, ge=0.0, le=MAX_GEOFENCE_MARGIN_M), 0.0),
+}
+RALLY_KEYS = POINT_KEYS
+
+
+def no_fly_zone(c: Collector, value: Any, path: str) -> tuple[str, dict[str, Any]] | Any:
+    """One ``no_fly`` mapping -> ``(type, checked keys)``, or BAD."""
+    if not isinstance(value, dict):
+        c.add(path, f"must be a mapping of keys, got {describe(value)}")
+        return BAD
+    if "type" not in value:
+        c.add(join(path, ".type"), f"is required (one of {', '.join(NO_FLY_TYPES)})")
+        return BAD
+    kind = value["type"]
+    if not isinstance(kind, str) or kind not in NO_FLY_TYPES:
+        shown = kind if not isinstance(kind, str) or len(kind) <= 40 else kind[:37] + "..."
+        c.add(
+            join(path, ".type"),
+            f"unknown no-fly zone type {shown!r}; expected one of {', '.join(NO_FLY_TYPES)}",
+        )
+        return BAD
+    fields = section(c, value, path, NO_FLY_KEYS[kind])
+    if fields is BAD:
+        return BAD
+    if kind == "polygon":
+        given = [k for k in ("polygon", "polygon_geo") if k in value and value[k] is not None]
+        if len(given) == 2:
+            c.add(
+                join(path, ".polygon_geo"),
+                "give either polygon [[x, y], ...] or polygon_geo [[lat, lon], ...], not both",
+            )
+            return BAD
+        if not given:
+            c.add(join(path, ".polygon"), "is required (or polygon_geo [[lat, lon], ...])")
+            return BAD
+    return kind, fields
+
+
+def no_fly(c: Collector, value: Any, path: str = "no_fly") -> list[Any]:
+    """The ``no_fly`` list -> ``[(type, keys) or BAD, ...]``."""
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        c.add(path, f"must be a list of zones, got {describe(value)}")
+        return []
+    if len(value) > MAX_NO_FLY_ZONES:
+        c.add(path, f"has {len(value):,} zones; a scenario has at most {MAX_NO_FLY_ZONES}")
+        return []
+    return [no_fly_zone(c, item, f"{path}[{i}]") for i, item in enumerate(value)]
+
+
+def rally(c: Collector, value: Any, path: str = "rally") -> list[Any]:
+    """The ``rally`` list -> ``[checked point keys or BAD, ...]``."""
+    if value is None:
+        return []
+    if not isinstance(value, list):
+        c.add(path, f"must be a list of points, got {describe(value)}")
+        return []
+    if len(value) > MAX_RALLY_POINTS:
+        c.add(path, f"has {len(value):,} points; a scenario has at most {MAX_RALLY_POINTS}")
+        return []
+    return [section(c, item, f"{path}[{i}]", RALLY_KEYS) for i, item in enumerate(value)]
+
+
 TOP_KEYS = {
     "name": Key(_optional(name)),
     "vehicle": Key(lambda v: v, required=True),
@@ -471,6 +642,9 @@ TOP_KEYS = {
     "stops": Key(lambda v: v),
     "planner": Key(lambda v: v),
     "mission": Key(lambda v: v),
+    "no_fly": Key(lambda v: v),
+    "geofence": Key(lambda v: v),
+    "rally": Key(lambda v: v),
 }
 
 

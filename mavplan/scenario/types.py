@@ -14,7 +14,10 @@ from typing import Any
 from mavplan import geometry
 
 __all__ = [
+    "NO_FLY_Z_PAD_M",
+    "GeofenceSettings",
     "MissionSettings",
+    "NoFlyZone",
     "Origin",
     "PlannerSettings",
     "Pose",
@@ -142,6 +145,64 @@ class MissionSettings:
     rtl_altitude_m: float | None = None
 
 
+#: How far below the lowest and above the highest point anything is flown or checked at the
+#: planner's no-fly obstacles reach, metres (more than any clearance, MAX_CLEARANCE_M): the
+#: zones are of unlimited height, and within that range a distance to one is the horizontal
+#: distance to its footprint. See :meth:`Scenario.no_fly_z_range_m`.
+NO_FLY_Z_PAD_M = 1_000.0
+
+
+@dataclass(frozen=True)
+class NoFlyZone:
+    """A ``no_fly`` zone: an area of unlimited height the vehicle keeps out of.
+
+    The planner keeps ``clearance`` from it (as an obstacle from far below to far above
+    everything flown: :meth:`Scenario.no_fly_obstacles`); the written exclusion fence is the
+    zone as given, not inflated (``docs/scenario-format.md``, "Airspace").
+
+    Attributes:
+        kind: ``circle`` or ``polygon``.
+        name: the zone's ``name``, or None; messages quote it (``no_fly[0] "helipad"``).
+        center_xy_m, radius_m: a circle's centre (local metres) and radius; None for a polygon.
+        polygon_xy_m: a polygon's vertices (local metres, as given); None for a circle.
+    """
+
+    kind: str
+    name: str | None = None
+    center_xy_m: tuple[float, float] | None = None
+    radius_m: float | None = None
+    polygon_xy_m: tuple[tuple[float, float], ...] | None = None
+
+    def obstacle(self, z_min_m: float, z_max_m: float) -> Any:
+        """The zone as a :mod:`mavplan.geometry` obstacle from ``z_min_m`` to ``z_max_m``."""
+        if self.kind == "circle":
+            assert self.center_xy_m is not None and self.radius_m is not None
+            return geometry.Cylinder(self.center_xy_m, self.radius_m, z_min_m, z_max_m, self.name)
+        assert self.polygon_xy_m is not None
+        return geometry.Prism(self.polygon_xy_m, z_min_m, z_max_m, self.name)
+
+    def label(self, i: int) -> str:
+        """``no_fly[1] "school" (polygon)``: how messages name ``no_fly[i]``."""
+        import json  # noqa: PLC0415
+
+        named = f" {json.dumps(self.name, ensure_ascii=False)}" if self.name else ""
+        return f"no_fly[{i}]{named} ({self.kind})"
+
+
+@dataclass(frozen=True)
+class GeofenceSettings:
+    """``geofence``: the inclusion fence written round the flight volume.
+
+    Attributes:
+        inclusion: ``bounds`` (an inclusion polygon round the footprint of ``bounds``) or
+            ``none`` (no inclusion fence; the no-fly zones are still written).
+        margin_m: metres the inclusion polygon lies outside ``bounds`` (>= 0).
+    """
+
+    inclusion: str = "bounds"
+    margin_m: float = 0.0
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A validated scenario: everything needed to plan and build one mission.
@@ -162,6 +223,9 @@ class Scenario:
         obstacle_labels: how messages name each of ``obstacles`` (``obstacles[8] "crane"
             (box)``); not part of equality. See :meth:`obstacle_label`.
         warnings: what reading it ignored (a GeoJSON Point without a radius), in words.
+        no_fly: the ``no_fly`` zones, in file order (``no_fly[i]``).
+        geofence: the ``geofence`` settings, or None when the file has no ``geofence`` key.
+        rally_m: the ``rally`` points, local metres, in file order.
     """
 
     name: str
@@ -178,9 +242,52 @@ class Scenario:
     stops: tuple[Stop, ...] = ()
     obstacle_labels: tuple[str, ...] = field(default=(), compare=False)
     warnings: tuple[str, ...] = field(default=(), compare=False)
+    no_fly: tuple[NoFlyZone, ...] = ()
+    geofence: GeofenceSettings | None = None
+    rally_m: tuple[tuple[float, float, float], ...] = ()
+
+    def no_fly_z_range_m(self) -> tuple[float, float]:
+        """The z range of the planner's no-fly obstacles: "unlimited height" made finite.
+
+        From :data:`NO_FLY_Z_PAD_M` below the lowest to as far above the highest z anything is
+        flown or checked at: ``bounds`` (every planned and written point keeps inside it), the
+        ground (z = 0: landings), the start, the rally points and the autopilot's return
+        climb (``mission.rtl_altitude``, else the autopilot's default, above the start).
+        Within it the distance to a zone is the horizontal distance to its footprint; a
+        finite range keeps the obstacles ordinary cylinders and prisms.
+        """
+        from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
+
+        lo_z = [float(self.bounds.min_m[2]), 0.0, float(self.start.position_m[2])]
+        hi_z = [float(self.bounds.max_m[2]), float(self.start.position_m[2])]
+        rtl = self.mission.rtl_altitude_m
+        if rtl is None:
+            rtl = autopilot_dialect(self.vehicle.autopilot).rtl_altitude_m
+        if rtl is not None:
+            hi_z.append(float(self.start.position_m[2]) + float(rtl))
+        for p in self.rally_m:
+            lo_z.append(float(p[2]))
+            hi_z.append(float(p[2]))
+        return min(lo_z) - NO_FLY_Z_PAD_M, max(hi_z) + NO_FLY_Z_PAD_M
+
+    def no_fly_obstacles(self) -> tuple[Any, ...]:
+        """The no-fly zones as planner obstacles (:meth:`no_fly_z_range_m`), ``no_fly`` order."""
+        if not self.no_fly:
+            return ()
+        z_min, z_max = self.no_fly_z_range_m()
+        return tuple(zone.obstacle(z_min, z_max) for zone in self.no_fly)
+
+    def planning_obstacles(self) -> tuple[Any, ...]:
+        """What the planner and the mission check keep the clearance from: ``obstacles``,
+        then the no-fly zones (index ``len(obstacles) + i`` is ``no_fly[i]``)."""
+        return self.obstacles + self.no_fly_obstacles() if self.no_fly else self.obstacles
 
     def obstacle_label(self, i: int) -> str:
-        """How messages name ``obstacles[i]``: key path, ``name`` when given, kind."""
+        """How messages name ``planning_obstacles()[i]``: key path, ``name`` when given, kind
+        (``obstacles[8] "crane" (box)``, ``no_fly[0] "helipad" (circle)``)."""
+        if i >= len(self.obstacles):
+            k = i - len(self.obstacles)
+            return self.no_fly[k].label(k)
         if len(self.obstacle_labels) == len(self.obstacles):
             return self.obstacle_labels[i]
         obstacle = self.obstacles[i]
@@ -194,11 +301,14 @@ class Scenario:
             extra_clearance_m: metres added to ``clearance_m`` (a safety margin, >= 0).
 
         Returns:
-            ``World(bounds, obstacles, clearance_m + extra_clearance_m)``.
+            ``World(bounds, planning_obstacles(), clearance_m + extra_clearance_m)``: the
+            obstacles and the no-fly zones.
 
         Raises:
             ValueError: ``extra_clearance_m`` is negative or not finite.
         """
         if not math.isfinite(extra_clearance_m) or extra_clearance_m < 0:
             raise ValueError(f"extra_clearance_m must be finite and >= 0, got {extra_clearance_m}")
-        return geometry.World(self.bounds, self.obstacles, self.clearance_m + extra_clearance_m)
+        return geometry.World(
+            self.bounds, self.planning_obstacles(), self.clearance_m + extra_clearance_m
+        )
