@@ -213,6 +213,7 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
     # heights above the start. LAND descends to the first surface below: the top face of an
     # obstacle under it, or z = 0 / the volume floor; a TAKEOFF after it climbs from there.
     obstacles = expand_geojson(sc.get("obstacles") or [], Path(scenario_path).parent, frame)
+    zones = no_fly_zones(sc, frame)
     goal = point_of(sc["goal"], frame)
     stops = [(point_of(stop, frame), stop) for stop in sc.get("stops") or []]
     floor_z = max(0.0, sc["bounds"]["min"][2])
@@ -332,7 +333,36 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
                     f"flown segment {seg} comes within {d:.3f} m of obstacles[{j}] "
                     f"(clearance {clearance})"
                 )
+        for j, zone in enumerate(zones):  # unlimited height: the horizontal distance counts
+            d = float(distances_to_obstacle(samples, zone).min()) - SAMPLE_SPACING_M / 2
+            lower_bound = min(lower_bound, d)
+            if d < clearance:
+                problems.append(
+                    f"flown segment {seg} comes within {d:.3f} m of no_fly[{j}] "
+                    f"(clearance {clearance})"
+                )
     return IndependentReport(flown, lower_bound, problems)
+
+
+def no_fly_zones(sc: dict, frame: Aeqd) -> list[dict]:
+    """The scenario's ``no_fly`` zones as cylinders and prisms of unlimited height (local
+    metres): a centre ``{lat, lon}`` and ``polygon_geo`` ``[[lat, lon], ...]`` (lat first)
+    converted with the geodesic frame."""
+    out = []
+    unlimited = [-math.inf, math.inf]
+    for zone in sc.get("no_fly") or []:
+        if zone["type"] == "circle":
+            center = zone["center"]
+            if isinstance(center, dict):
+                center = frame(center["lat"], center["lon"], frame.h0)[:2].tolist()
+            out.append({"type": "cylinder", "center": center, "radius": zone["radius"],
+                        "z": unlimited, "name": zone.get("name")})  # fmt: skip
+        else:
+            ring = zone.get("polygon") or [
+                frame(lat, lon, frame.h0)[:2].tolist() for lat, lon in zone["polygon_geo"]
+            ]
+            out.append({"type": "prism", "polygon": ring, "z": unlimited, "name": zone.get("name")})
+    return out
 
 
 def point_of(spec: dict, frame: Aeqd) -> np.ndarray:

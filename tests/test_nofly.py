@@ -469,3 +469,17 @@ def test_the_cli_prints_the_nearest_zone_by_its_name(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "nearest obstacle  no_fly[" in out or "nearest obstacle  obstacles[" in out
     assert "the fence and rally points are in the .plan only" in out
+
+
+def test_the_independent_check_measures_the_zones_too(tmp_path, capsys):
+    """tests/independent_check.py reads no_fly itself: a path planned without the zones fails it."""
+    from tests.independent_check import check_files
+
+    data = hospital_data(no_fly=None, geofence=None, rally=None)
+    path = tmp_path / "hospital-nofly.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["plan", str(path), "-o", str(tmp_path / "out")]) == 0
+    capsys.readouterr()
+    out = tmp_path / "out"
+    report = check_files(HOSPITAL, out / "hospital-nofly.plan", out / "hospital-nofly.waypoints")
+    assert any("of no_fly[" in p for p in report.problems), report.problems
