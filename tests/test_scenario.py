@@ -76,6 +76,16 @@ BAD_CASES: dict[str, tuple[str, str]] = {
     ),
     "goal-inside-obstacle.yaml": ("goal.position", "inside or touching obstacles[0] (box)"),
     "contract-example.yaml": ("start.position", "inside or touching obstacles[3] (prism)"),
+    # section 7: no-fly zones are obstacles of unlimited height, with the clearance
+    "no-fly-covers-start.yaml": (
+        "start.position",
+        'inside or touching no_fly[0] "helipad" (circle)',
+    ),
+    "no-fly-goal-within-clearance.yaml": (
+        "goal.position",
+        'within clearance (10 m) of no_fly[0] "school" (polygon): 5 m away',
+    ),
+    "no-fly-negative-radius.yaml": ("no_fly[1].radius", "must be > 0, got -90"),
     # contract: unknown frame or autopilot (the choices are named)
     "unknown-frame.yaml": (
         "vehicle.frame",
