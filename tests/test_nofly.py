@@ -130,6 +130,7 @@ BAD_KEYS = [
     ({"no_fly": [{"type": "polygon", "polygon": [[i, 300 + (i % 2)] for i in range(260)]}]}, "no_fly[0].polygon", "has 260 vertices; a no-fly polygon has at most 250"),
     ({"no_fly": [{"type": "circle", "center": [0, 300 + 20 * i], "radius": 1} for i in range(101)]}, "no_fly", "has 101 zones; a scenario has at most 100"),
     ({"no_fly": {"type": "circle"}}, "no_fly", "must be a list of zones"),
+    ({"no_fly": [{"type": "polygon", "polygon": [[-50 + 9 * i + 4 * math.cos(k / 40), 150 + 4 * math.sin(k / 40)] for k in range(250)]} for i in range(100)]}, "no_fly", "its polygons have 25,000 vertices"),
     ({"no_fly": [{"type": "circle", "name": "", "center": [0, 300], "radius": 5}]}, "no_fly[0].name", "must not be empty"),
     ({"geofence": {"inclusion": "polygon"}}, "geofence.inclusion", "unknown geofence inclusion 'polygon'; expected one of bounds, none"),
     ({"geofence": {"margin": -1}}, "geofence.margin", "must be >= 0, got -1"),
@@ -388,6 +389,16 @@ def test_an_rtl_whose_straight_line_home_crosses_a_zone_is_refused():
 
 
 # ------------------------------------------------------------------------ the written files
+
+
+def test_more_zones_than_a_usual_autopilot_stores_plan_with_a_warning_not_a_refusal():
+    circles = [{"type": "circle", "center": [-50 + 14 * i, 170], "radius": 2} for i in range(66)]
+    s = parse_scenario_data(scene(no_fly=circles), "s.yaml")
+    from mavplan.summary import summarize
+
+    summary = summarize(plan_mission(s))
+    assert summary.fence_items == 66
+    assert any("66 fence items; a usual px4 build stores 64" in w for w in summary.warnings)
 
 
 def test_the_shipped_scene_writes_two_exclusion_zones_an_inclusion_polygon_and_two_rally_points(

@@ -382,8 +382,19 @@ def parse_scenario_data(
         no_fly=tuple(zones),
         rally_m=tuple(rally_xyz),
     )
+    geometry_checks.check_vertex_total(source, built)
+    zone_vertices = sum(len(z.polygon_xy_m or ()) for z in scene.no_fly)
+    if zone_vertices:  # counted before the prisms are built (their checks cost n^2)
+        prism_vertices = sum(len(o.polygon_xy_m) for o in built if isinstance(o, geometry.Prism))
+        if prism_vertices + zone_vertices > schema.MAX_TOTAL_PRISM_VERTICES:
+            raise ScenarioError(
+                source,
+                "no_fly",
+                f"its polygons have {zone_vertices:,} vertices, the obstacles' prisms "
+                f"{prism_vertices:,}; at most {schema.MAX_TOTAL_PRISM_VERTICES:,} are accepted "
+                "together",
+            )
     zone_obstacles = scene.no_fly_obstacles()
-    geometry_checks.check_vertex_total(source, [*built, *zone_obstacles])
     built.extend(zone_obstacles)
     label_list.extend(zone.label(i) for i, zone in enumerate(zones))
     labels = tuple(label_list)

@@ -99,8 +99,7 @@ def check_start_goal_apart(source: str, start: Sequence[float], goal: Sequence[f
 
 
 def check_vertex_total(source: str, obstacles: Sequence[geometry.Obstacle]) -> None:
-    """All prism footprints together (GeoJSON buildings and no-fly polygons included) stay
-    within the limit."""
+    """All prism footprints together (GeoJSON buildings included) stay within the limit."""
     from mavplan.scenario.schema import MAX_TOTAL_PRISM_VERTICES  # noqa: PLC0415
 
     total = sum(len(o.polygon_xy_m) for o in obstacles if isinstance(o, geometry.Prism))
@@ -108,8 +107,7 @@ def check_vertex_total(source: str, obstacles: Sequence[geometry.Obstacle]) -> N
         raise ScenarioError(
             source,
             "obstacles",
-            f"its prisms have {total:,} vertices together (GeoJSON footprints and no-fly "
-            f"polygons included); at "
+            f"its prisms have {total:,} vertices together (GeoJSON footprints included); at "
             f"most {MAX_TOTAL_PRISM_VERTICES:,} are accepted",
         )
 
