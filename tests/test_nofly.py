@@ -178,12 +178,12 @@ def test_a_point_in_a_no_fly_zone_or_within_clearance_of_it_is_refused(keys, pat
     assert words in error.problem, str(error)
 
 
-def test_a_takeoff_column_inside_a_zone_high_above_the_start_is_refused():
-    # The start stands next to the zone; the zone is of unlimited height, so is its cylinder.
-    error = refused(
-        scene(no_fly=[{"type": "circle", "center": [0, 15], "radius": 9.8}], start={"position": [0, 0, 0]})
-    )  # fmt: skip
-    assert error.key_path == "start.position" and "no_fly[0] (circle)" in error.problem
+def test_a_start_beside_a_zone_is_refused_at_any_height():
+    # 5.2 m from the zone's edge with clearance 10, 110 m up: the zone has no top.
+    zone = {"type": "circle", "center": [0, 15], "radius": 9.8}
+    error = refused(scene(no_fly=[zone], start={"position": [0, 0, 110]}))
+    assert error.key_path == "start.position"
+    assert "within clearance (10 m) of no_fly[0] (circle): 5.2 m away" in error.problem
 
 
 def test_points_must_keep_inside_the_inclusion_fence_by_the_edge_tolerance():
@@ -494,3 +494,36 @@ def test_the_independent_check_measures_the_zones_too(tmp_path, capsys):
     out = tmp_path / "out"
     report = check_files(HOSPITAL, out / "hospital-nofly.plan", out / "hospital-nofly.waypoints")
     assert any("of no_fly[" in p for p in report.problems), report.problems
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.floats(-60.0, 60.0),
+    st.floats(-170.0, 170.0),
+    st.floats(-5000.0, 5000.0),
+    st.floats(-5000.0, 5000.0),
+    st.floats(1.0, 500.0),
+    st.integers(3, 9),
+)
+def test_lat_lon_zones_are_the_same_zones_as_their_local_metres(lat0, lon0, cx, cy, r, n):
+    """A zone given as {lat, lon} / polygon_geo reads as the local zone it was converted from."""
+    frame = LocalFrame(lat0, lon0, 100.0)
+    ring = [
+        (cx + r * math.cos(2 * math.pi * k / n), cy + r * math.sin(2 * math.pi * k / n))
+        for k in range(n)
+    ]
+    lat, lon, _ = frame.to_geodetic(np.array([[x, y, 0.0] for x, y in [*ring, (cx, cy)]]))
+    data = scene(
+        origin={"lat": lat0, "lon": lon0, "alt": 100.0},
+        bounds={"min": [-6000, -6000, 0], "max": [6000, 6000, 120]},
+        start={"position": [-5900, -5900, 0]},
+        goal={"position": [-5800, -5900, 30]},
+        no_fly=[
+            {"type": "polygon", "polygon_geo": [[float(a), float(b)] for a, b in zip(lat[:-1], lon[:-1], strict=True)]},
+            {"type": "circle", "center": {"lat": float(lat[-1]), "lon": float(lon[-1])}, "radius": r},
+        ],
+    )  # fmt: skip
+    s = parse_scenario_data(data, "s.yaml")
+    polygon, circle = s.no_fly
+    assert np.allclose(polygon.polygon_xy_m, ring, atol=1e-3)
+    assert np.allclose(circle.center_xy_m, (cx, cy), atol=1e-3)
