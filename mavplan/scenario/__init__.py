@@ -440,7 +440,7 @@ def parse_scenario_data(
                 source, points.path(key), q, bounds, fence.margin_m
             )
 
-    return Scenario(
+    scenario = Scenario(
         name=top["name"] if top["name"] is not None else _default_name(source),
         source=source,
         vehicle=VehicleSpec(
@@ -477,6 +477,9 @@ def parse_scenario_data(
         geofence=fence,
         rally_m=scene.rally_m,
     )
+    if zone_obstacles and scenario.no_fly_z_range_m() == scene.no_fly_z_range_m():
+        object.__setattr__(scenario, "_no_fly_obstacles", zone_obstacles)  # built once
+    return scenario
 
 
 def parse_scenario(text: str, source: str = "<string>") -> Scenario:

@@ -271,11 +271,18 @@ class Scenario:
         return min(lo_z) - NO_FLY_Z_PAD_M, max(hi_z) + NO_FLY_Z_PAD_M
 
     def no_fly_obstacles(self) -> tuple[Any, ...]:
-        """The no-fly zones as planner obstacles (:meth:`no_fly_z_range_m`), ``no_fly`` order."""
+        """The no-fly zones as planner obstacles (:meth:`no_fly_z_range_m`), ``no_fly`` order.
+
+        Built once per scenario value (a prism's checks cost the square of its vertex count,
+        and every :meth:`world` needs them); not part of equality."""
         if not self.no_fly:
             return ()
-        z_min, z_max = self.no_fly_z_range_m()
-        return tuple(zone.obstacle(z_min, z_max) for zone in self.no_fly)
+        cached = self.__dict__.get("_no_fly_obstacles")
+        if cached is None:
+            z_min, z_max = self.no_fly_z_range_m()
+            cached = tuple(zone.obstacle(z_min, z_max) for zone in self.no_fly)
+            object.__setattr__(self, "_no_fly_obstacles", cached)  # frozen: a cache only
+        return cached
 
     def planning_obstacles(self) -> tuple[Any, ...]:
         """What the planner and the mission check keep the clearance from: ``obstacles``,
