@@ -137,6 +137,11 @@ class PlanSummary:
             f"  battery           {e.energy_wh:.1f} Wh of {e.battery_wh:g} Wh "
             f"({e.battery_fraction:.0%}), {verdict}"
         )
+        if self.fence_items or self.rally_points:
+            lines.append(
+                f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
+                f"point{'' if self.rally_points == 1 else 's'}"
+            )
         if verbose:
             lines.append(
                 f"  vehicle model     {e.profile.reference}: {e.profile.mass_kg:g} kg, "
@@ -312,8 +317,10 @@ def flown_points(scenario, mission, landing_ground_z_m: float | None = None) -> 
     return out
 
 
-def plain_warnings(planned: PlannedMission, estimate: FlightEstimate) -> list[str]:
-    """The plan's warnings in a pilot's words."""
+def plain_warnings(
+    planned: PlannedMission, estimate: FlightEstimate, files: Sequence[str | Path] = ()
+) -> list[str]:
+    """The plan's warnings in a pilot's words (``files``: those written, when known)."""
     plan = planned.plan
     scenario = plan.scenario
     warnings = list(
@@ -340,10 +347,16 @@ def plain_warnings(planned: PlannedMission, estimate: FlightEstimate) -> list[st
         from mavplan.mission.airspace import capacity_warnings
 
         warnings.extend(capacity_warnings(airspace, scenario.vehicle.autopilot))
-        warnings.append(
-            "the fence and rally points are in the .plan only (a .waypoints file cannot carry "
-            "them): upload the .plan to send them to the vehicle"
-        )
+        if files and not any(str(f).endswith(".plan") for f in files):
+            warnings.append(
+                "the fence and rally points are NOT written: they are in the .plan only (a "
+                ".waypoints file cannot carry them); add plan to --formats"
+            )
+        else:
+            warnings.append(
+                "the fence and rally points are in the .plan only (a .waypoints file cannot "
+                "carry them): upload the .plan to send them to the vehicle"
+            )
     warnings.extend(estimate.notes)
     if not estimate.within_battery:
         warnings.append(
@@ -394,7 +407,7 @@ def summarize(
         clearance_m=float(scenario.clearance_m),
         estimate=estimate,
         waypoints=tuple(points),
-        warnings=tuple(plain_warnings(planned, estimate)),
+        warnings=tuple(plain_warnings(planned, estimate, files)),
         cruise_speed_m_s=estimate.cruise_speed_m_s,
         planning_time_s=float(plan.planning_time_s),
         seed=int(plan.seed),

@@ -480,6 +480,7 @@ def test_the_cli_prints_the_nearest_zone_by_its_name(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "nearest obstacle  no_fly[" in out or "nearest obstacle  obstacles[" in out
     assert "the fence and rally points are in the .plan only" in out
+    assert "  fence             9 fence items, 2 rally points" in out
 
 
 def test_the_independent_check_measures_the_zones_too(tmp_path, capsys):
@@ -527,3 +528,10 @@ def test_lat_lon_zones_are_the_same_zones_as_their_local_metres(lat0, lon0, cx, 
     polygon, circle = s.no_fly
     assert np.allclose(polygon.polygon_xy_m, ring, atol=1e-3)
     assert np.allclose(circle.center_xy_m, (cx, cy), atol=1e-3)
+
+
+def test_writing_only_a_waypoints_file_says_the_fence_is_not_written(tmp_path, capsys):
+    assert main(["plan", str(HOSPITAL), "-o", str(tmp_path), "--formats", "waypoints"]) == 0
+    out = capsys.readouterr().out
+    assert "the fence and rally points are NOT written" in out
+    assert not (tmp_path / "hospital-nofly.plan").exists()

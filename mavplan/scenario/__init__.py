@@ -394,7 +394,16 @@ def parse_scenario_data(
                 f"{prism_vertices:,}; at most {schema.MAX_TOTAL_PRISM_VERTICES:,} are accepted "
                 "together",
             )
-    zone_obstacles = scene.no_fly_obstacles()
+    try:
+        zone_obstacles = scene.no_fly_obstacles()
+    except ValueError:  # the geometry's own assertions; validation should have said
+        z_min, z_max = scene.no_fly_z_range_m()
+        for i, zone in enumerate(zones):
+            try:
+                zone.obstacle(z_min, z_max)
+            except ValueError as exc:
+                raise ScenarioError(source, f"no_fly[{i}]", str(exc)) from None
+        raise
     built.extend(zone_obstacles)
     label_list.extend(zone.label(i) for i, zone in enumerate(zones))
     labels = tuple(label_list)
