@@ -535,3 +535,41 @@ def test_writing_only_a_waypoints_file_says_the_fence_is_not_written(tmp_path, c
     out = capsys.readouterr().out
     assert "the fence and rally points are NOT written" in out
     assert not (tmp_path / "hospital-nofly.plan").exists()
+
+
+airspace_values = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.floats()
+    | st.integers(-(10**20), 10**20)
+    | st.text(max_size=6)
+    | st.sampled_from(["circle", "polygon", "bounds", "none"]),
+    lambda children: (
+        st.lists(children, max_size=5)
+        | st.dictionaries(
+            st.sampled_from(
+                ["type", "name", "center", "radius", "polygon", "polygon_geo", "lat", "lon"]
+                + ["alt", "position", "inclusion", "margin", "x"]
+            ),
+            children,
+            max_size=5,
+        )
+    ),
+    max_leaves=20,
+)
+
+
+@settings(
+    max_examples=150,
+    derandomize=True,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(st.sampled_from(["no_fly", "geofence", "rally"]), airspace_values)
+def test_random_airspace_structures_give_a_scenario_error_or_a_scenario(key, value):
+    try:
+        parse_scenario_data(scene(**{key: value}), "fuzz.yaml")
+    except ScenarioError as error:
+        assert error.exit_status == 2 and error.problem
+        # (a valid random zone may also cover the start or the goal)
+        assert error.key_path.startswith((key, "start.", "goal.")), str(error)
