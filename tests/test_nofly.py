@@ -573,3 +573,16 @@ def test_random_airspace_structures_give_a_scenario_error_or_a_scenario(key, val
         assert error.exit_status == 2 and error.problem
         # (a valid random zone may also cover the start or the goal)
         assert error.key_path.startswith((key, "start.", "goal.")), str(error)
+
+
+def test_with_a_thin_inclusion_margin_the_planner_keeps_off_the_edge_of_bounds():
+    from mavplan.pipeline import planning_world
+
+    thin = parse_scenario_data(scene(geofence={"margin": 0.1}), "s.yaml")
+    world = planning_world(thin)
+    assert world.bounds.min_m[:2] == pytest.approx((-100 + 0.2, -200 + 0.2))
+    assert world.bounds.max_m == pytest.approx((900 - 0.2, 200 - 0.2, 120))
+    for geofence in ({"margin": 0.3}, {"inclusion": "none"}):
+        wide = parse_scenario_data(scene(geofence=geofence), "s.yaml")
+        assert planning_world(wide).bounds == wide.bounds
+    assert plan_mission(thin).check.ok
