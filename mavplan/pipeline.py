@@ -753,15 +753,23 @@ def scene_airspace(scenario: Scenario) -> Airspace:
         )
         polygons.append(fence_polygon_from_local(ring, frame, inclusion=True))
     circles = []
-    for zone in scenario.no_fly:
-        if zone.kind == "circle":
-            assert zone.center_xy_m is not None and zone.radius_m is not None
-            circles.append(
-                fence_circle_from_local(zone.center_xy_m, zone.radius_m, frame, inclusion=False)
-            )
-        else:
-            assert zone.polygon_xy_m is not None
-            polygons.append(fence_polygon_from_local(zone.polygon_xy_m, frame, inclusion=False))
+    for i, zone in enumerate(scenario.no_fly):
+        try:
+            if zone.kind == "circle":
+                assert zone.center_xy_m is not None and zone.radius_m is not None
+                circles.append(
+                    fence_circle_from_local(zone.center_xy_m, zone.radius_m, frame, inclusion=False)
+                )
+            else:
+                assert zone.polygon_xy_m is not None
+                polygons.append(fence_polygon_from_local(zone.polygon_xy_m, frame, inclusion=False))
+        except ValueError as error:  # a zone too small for the 1e-7 degree grid (~1 cm)
+            raise ScenarioError(
+                scenario.source,
+                f"no_fly[{i}]",
+                f"cannot be written as a fence: {error} once on the 1e-7 degree grid of "
+                "latitude/longitude (about 1 cm); make the zone larger",
+            ) from None
     home_z = float(scenario.start.position_m[2])
     rally = [rally_point_from_local(p, frame, home_z_m=home_z) for p in scenario.rally_m]
     return Airspace(tuple(polygons), tuple(circles), tuple(rally))

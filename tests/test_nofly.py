@@ -586,3 +586,11 @@ def test_with_a_thin_inclusion_margin_the_planner_keeps_off_the_edge_of_bounds()
         wide = parse_scenario_data(scene(geofence=geofence), "s.yaml")
         assert planning_world(wide).bounds == wide.bounds
     assert plan_mission(thin).check.ok
+
+
+def test_a_zone_too_small_for_the_written_grid_is_refused_naming_it():
+    tiny = {"type": "polygon", "polygon": [[400, 150], [400.004, 150], [400, 150.004]]}
+    s = parse_scenario_data(scene(no_fly=[tiny]), "s.yaml")
+    with pytest.raises(ScenarioError) as info:
+        plan_mission(s)
+    assert info.value.key_path == "no_fly[0]" and "1e-7 degree grid" in info.value.problem
