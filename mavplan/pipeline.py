@@ -994,7 +994,6 @@ def fence_problems(scenario: Scenario, mission: Mission) -> list[str]:
         report([path[-1], home], lambda k, pts: "end: rtl: the straight line home")
         for i, rally in enumerate(airspace.rally_points):
             report(
-                "rally",
                 [path[-1], (rally.lat_deg, rally.lon_deg)],
                 lambda k, pts, i=i: f"end: rtl: the straight line to rally[{i}]",
             )

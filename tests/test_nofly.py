@@ -594,3 +594,17 @@ def test_a_zone_too_small_for_the_written_grid_is_refused_naming_it():
     with pytest.raises(ScenarioError) as info:
         plan_mission(s)
     assert info.value.key_path == "no_fly[0]" and "1e-7 degree grid" in info.value.problem
+
+
+def test_an_rtl_with_rally_points_clear_of_the_zones_plans_and_checks_every_return():
+    # The check of the straight lines to the rally points ran only on refused plans before:
+    # a planned end: rtl with rally points must come through with the fence and rally checked.
+    data = scene(
+        no_fly=[{"type": "circle", "name": "stadium", "center": [400, 100], "radius": 50}],
+        goal={"position": [800, 20, 30]},
+        rally=[{"position": [700, -50, 30]}, {"position": [50, -50, 30]}],
+        mission={"end": "rtl", "rtl_altitude": 60},
+    )
+    result = plan_mission(parse_scenario_data(data, "s.yaml"))
+    assert len(result.mission.airspace.rally_points) == 2
+    assert not check_mission(parse_scenario_data(data, "s.yaml"), result.mission).problems

@@ -19,14 +19,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.dialects import dialect_for
+from mavplan.mission.fence import Airspace
 
-if TYPE_CHECKING:  # airspace imports this module; the default value is made on first use
-    from mavplan.mission.airspace import Airspace
+# deg_to_e7 / e7_to_deg are part of the mission model's API (re-exported).
+from mavplan.mission.grid import deg_to_e7 as deg_to_e7
+from mavplan.mission.grid import e7_to_deg as e7_to_deg
 
 #: File frames (as in .plan / .waypoints) -> link frames (as in MISSION_ITEM_INT).
 INT_FRAME_OF = {
@@ -59,24 +60,6 @@ POSITION_COMMANDS = frozenset(
         mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT,
     }
 )
-
-
-def deg_to_e7(value_deg: float) -> int:
-    """Degrees to MAVLink's 1e-7 degree integers, rounded to nearest.
-
-    >>> deg_to_e7(24.1203)
-    241203000
-    """
-    return int(round(value_deg * 1e7))
-
-
-def e7_to_deg(value_e7: int) -> float:
-    """MAVLink's 1e-7 degree integers to degrees.
-
-    >>> e7_to_deg(241203000)
-    24.1203
-    """
-    return value_e7 / 1e7
 
 
 @dataclass(frozen=True)
@@ -209,7 +192,7 @@ class Mission:
     hover_speed_m_s: float = 5.0
     mission_type: int = mavlink.MAV_MISSION_TYPE_MISSION
     extras: dict = field(default_factory=dict, compare=False, hash=False)
-    airspace: Airspace = field(default_factory=lambda: _no_airspace())
+    airspace: Airspace = field(default_factory=Airspace)
 
     @property
     def home_in_sequence(self) -> bool:
@@ -226,12 +209,6 @@ class Mission:
         return len(self.items) == len(other.items) and all(
             a.same_as(b, alt_tol_m=alt_tol_m) for a, b in zip(self.items, other.items, strict=True)
         )
-
-
-def _no_airspace() -> Airspace:
-    from mavplan.mission.airspace import Airspace
-
-    return Airspace()
 
 
 def mission_speed_m_s(items, autopilot) -> float:
