@@ -39,6 +39,8 @@ _PYTHON_LOOP_PIECES = 48
 #: batched path.
 _PYTHON_MAX_CELLS = 64
 _PYTHON_MAX_SEGMENT_CELLS = 1024
+#: ... and with more candidate pieces from the grid than this (before their box tests).
+_PYTHON_MAX_CANDIDATES = 2048
 #: Pairs per all-pairs step (small worlds, batched queries).
 _PAIR_CHUNK = 1_000_000
 #: A single segment with at most this many candidate pieces is decided by the scalar
@@ -459,6 +461,8 @@ class World:
                 found = grid.cells_along_segment(pa, pb, c, _PYTHON_MAX_SEGMENT_CELLS)
                 if found is None:
                     return None
+            if len(found) > _PYTHON_MAX_CANDIDATES:
+                return None
             ids = found
         hits = []
         for i in ids:
@@ -499,6 +503,8 @@ class World:
                     t_out = t2
             if t_in <= t_out:
                 hits.append(i)
+                if len(hits) > _SCALAR_MAX_PIECES:
+                    return None  # the vectorised kernels do many at once
         if not hits:
             return True
         if len(hits) > _SCALAR_MAX_PIECES:
