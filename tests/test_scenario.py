@@ -369,6 +369,8 @@ def valid_scenarios(draw):
             tri = [[cx, cy], [cx + size, cy], [cx, cy + size]]
             obstacles.append({"type": "prism", "polygon": tri, "z": [z0, z1]})
     frame = draw(st.sampled_from(sorted(FRAMES)))
+    start = point(0, 99)
+    start[2] = min(start[2], z_top - 1.0)
     data = {
         "vehicle": {
             "frame": frame,
@@ -380,7 +382,7 @@ def valid_scenarios(draw):
             "lon": draw(st.floats(-180, 180)),
             "alt": draw(st.floats(-400, 5000)),
         },
-        "start": {"position": point(0, 99), "heading": draw(st.floats(-1e4, 1e4))},
+        "start": {"position": start, "heading": draw(st.floats(-1e4, 1e4))},
         "goal": {"position": point(901, 1000)},
         "bounds": {"min": [0, y_lo, 0], "max": [1000, y_hi, z_top]},
         "clearance": draw(st.floats(0, 50)),
@@ -390,7 +392,8 @@ def valid_scenarios(draw):
             "max_iterations": draw(st.integers(1, 10**6)),
         },
         "mission": {
-            "takeoff_altitude": draw(st.floats(0.5, z_top)),
+            # The takeoff climbs at least 1 m above the start (ArduCopter: no zero takeoff).
+            "takeoff_altitude": draw(st.floats(start[2] + 1.0, z_top)),
             "max_items": draw(st.integers(2, 5000)),
         },
     }
@@ -510,6 +513,7 @@ def test_start_at_the_clearance_plus_the_planning_margin_is_accepted_and_closer_
     # Free means distance >= clearance (design.md, geometry), and the planner keeps 0.1 m more
     # so that the written, rounded positions keep the clearance: validation asks the same.
     text = (GOOD / "paper-case-1.yaml").read_text()
+    text = text.replace("takeoff_altitude: 10\n", "takeoff_altitude: 2440\n")
     s = parse_scenario(text.replace("position: [0, 0, 0]", "position: [3000, 1000, 2430.2]"))
     assert s.start.position_m == (3000.0, 1000.0, 2430.2)
     with pytest.raises(ScenarioError) as caught:
@@ -629,3 +633,40 @@ def test_yaml_merge_keys_anchors_and_explicit_tags_mean_what_pyyaml_says():
         "s: !!str 12\nf: !!float 1\nd: 2020-01-02\nn: [.inf, 0x1F, 1_000, ~]\n"
     )
     assert load_yaml(text, "t.yaml") == yaml.safe_load(text)
+
+
+@pytest.mark.parametrize(
+    ("mission", "problem"),
+    [
+        (
+            "mission: {takeoff_altitude: 25.5}\n",
+            "is 25.5 m (z above the origin), less than 1 m above the start's z (25 m): the "
+            "takeoff would climb 0.5 m",
+        ),
+        (
+            "",
+            "is not given and its default, 10 m (z above the origin), is less than 1 m above "
+            "the start's z (25 m): the takeoff would climb 0 m",
+        ),
+    ],
+)
+def test_a_takeoff_that_would_not_climb_is_refused(mission, problem):
+    # A start 25 m above the origin (a hill) with the takeoff top below it wrote NAV_TAKEOFF
+    # to 0 m above home: ArduCopter 4.8 will not arm on it, older ones climb 1 m and drag on.
+    text = (
+        "vehicle: {frame: quad, autopilot: ardupilot}\n"
+        "origin: {lat: 47.0, lon: 8.0, alt: 400.0}\n"
+        "start: {position: [0, 0, 25]}\n"
+        "goal: {position: [300, 0, 30]}\n"
+        "bounds: {min: [-50, -100, 0], max: [400, 100, 80]}\n"
+        "clearance: 5\n"
+    )
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(text + mission)
+    assert caught.value.key_path == "mission.takeoff_altitude"
+    assert problem in caught.value.problem
+    assert "set it to at least 26, e.g. 35 for a 10 m climb" in caught.value.problem
+    # One metre of climb is enough to fly.
+    assert (
+        parse_scenario(text + "mission: {takeoff_altitude: 26}\n").mission.takeoff_altitude_m == 26
+    )

@@ -326,6 +326,7 @@ def test_a_home_above_the_origin_keeps_relative_altitudes_relative_to_it():
         "bounds: {min: [-50, -50, 0], max: [400, 200, 120]}\n"
         "clearance: 5\n"
         "obstacles: [{type: box, min: [100, -20, 0], max: [140, 120, 90]}]\n"
+        "mission: {takeoff_altitude: 40}\n"
     )
     planned = plan_mission(scenario)
     view = view_of_planned(planned)

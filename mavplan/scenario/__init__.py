@@ -417,7 +417,15 @@ def parse_scenario_data(
     else:
         geometry_checks.check_pose(source, "goal", goal_xyz, world, labels, points.path("goal"))
     geometry_checks.check_start_goal_apart(source, start_xyz, goal_xyz)
-    geometry_checks.check_takeoff(source, start_xyz, m["takeoff_altitude"], world, labels)
+    mission_keys = top["mission"] if isinstance(top["mission"], dict) else {}
+    geometry_checks.check_takeoff(
+        source,
+        start_xyz,
+        m["takeoff_altitude"],
+        world,
+        labels,
+        given="takeoff_altitude" in mission_keys,
+    )
     built_stops = _checked_stops(source, stop_fields, stop_xyz, points, world, labels, m)
     geometry_checks.check_route_apart(
         source, [start_xyz, *stop_xyz, goal_xyz], [f"stops[{i}]" for i in range(len(stop_xyz))]

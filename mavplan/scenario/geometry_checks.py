@@ -214,14 +214,23 @@ def _check_column(
     raise ScenarioError(source, path, f"{column} is not free (bounds and clearance)")
 
 
+#: The least climb of the takeoff at the start, metres: ArduCopter takes off to at least 1 m
+#: above where it stands whatever the item says (``Mode::auto_takeoff_start``), and below
+#: that ground effect makes the height reading unreliable.
+MIN_TAKEOFF_CLIMB_M = 1.0
+
+
 def check_takeoff(
     source: str,
     start: tuple[float, float, float],
     takeoff_altitude_m: float,
     world: geometry.World,
     labels: Sequence[str],
+    *,
+    given: bool = True,
 ) -> None:
-    """The takeoff altitude is inside ``bounds`` and the column above the start is clear.
+    """The takeoff altitude is inside ``bounds``, at least :data:`MIN_TAKEOFF_CLIMB_M` above
+    the start, and the column above the start is clear.
 
     The column is the vertical segment from the start up to ``takeoff_altitude`` (metres above
     home, i.e. ENU z), flown before the first waypoint (``docs/scenario-format.md``).
@@ -236,6 +245,24 @@ def check_takeoff(
             f"got {fmt(takeoff_altitude_m)}",
         )
     x, y, z = start
+    if takeoff_altitude_m < z + MIN_TAKEOFF_CLIMB_M:
+        # The start is home, so the NAV_TAKEOFF would say "climb to 0 m above home" or less:
+        # ArduCopter 4.8 refuses to arm on a zero takeoff altitude ("Mission: Zero takeoff
+        # altitude"), older ones climb 1 m and drag towards the first waypoint near the
+        # ground (ArduPilot issue 377); nothing flies the column this mission plans.
+        value = (
+            f"is {fmt(takeoff_altitude_m)} m (z above the origin),"
+            if given
+            else f"is not given and its default, {fmt(takeoff_altitude_m)} m (z above the origin), is"
+        )
+        raise ScenarioError(
+            source,
+            path,
+            f"{value} less than {fmt(MIN_TAKEOFF_CLIMB_M)} m above the start's z ({fmt(z)} m): "
+            f"the takeoff would climb {fmt(max(takeoff_altitude_m - z, 0.0))} m (ArduCopter "
+            f"refuses to arm on a zero takeoff altitude); set it to at least "
+            f"{fmt(z + MIN_TAKEOFF_CLIMB_M)}, e.g. {fmt(z + 10.0)} for a 10 m climb",
+        )
     _check_column(
         source,
         path,
