@@ -13,7 +13,16 @@ True
 from __future__ import annotations
 
 from mavplan.dialects.ardupilot import ARDUPILOT
-from mavplan.dialects.base import Dialect, StoredItem, VehicleTimers, WireItem, f32
+from mavplan.dialects.base import (
+    Dialect,
+    ParamSpec,
+    StoredItem,
+    VehicleTimers,
+    WireItem,
+    decode_param_value,
+    encode_param_value,
+    f32,
+)
 from mavplan.dialects.generic import GENERIC
 from mavplan.dialects.px4 import PX4
 
@@ -50,9 +59,12 @@ __all__ = [
     "GENERIC",
     "PX4",
     "Dialect",
+    "ParamSpec",
     "StoredItem",
     "VehicleTimers",
     "WireItem",
+    "decode_param_value",
     "dialect_for",
+    "encode_param_value",
     "f32",
 ]

@@ -28,6 +28,7 @@ from mavplan.dialects.base import (
     TERRAIN_FRAMES,
     Dialect,
     M,
+    ParamSpec,
     StoredItem,
     VehicleTimers,
     WireItem,
@@ -84,6 +85,52 @@ _VERTEX_COMMANDS = (
     M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
     M.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
 )
+_CIRCLE_COMMANDS = (M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
+#: Fence items may come in any global frame (the loader ignores the altitude).
+_FENCE_FRAMES = ABSOLUTE_FRAMES | RELATIVE_FRAMES | TERRAIN_FRAMES
+#: FENCE_TYPE bit of the uploaded inclusion/exclusion polygons and circles (AC_FENCE_TYPE_POLYGON).
+FENCE_TYPE_POLYGON = 4
+#: Fence storage of a Copter on a 16 KB-storage board, bytes (StorageManager's layout).
+FENCE_STORAGE_BYTES = 560
+
+
+def fence_problem(items) -> str | None:
+    """AC_PolyFence_loader::validate_fence and the storage check of write_fence, on the stored
+    fence items (seq order): None, or the reason (the vehicle then answers MAV_MISSION_ERROR)."""
+    pending, pending_command, pending_count = 0, 0, 0
+    returns = 0
+    size = 4 + 1  # header and end marker (fence_storage_space_required)
+    for seq, item in enumerate(items):
+        command = item.command
+        if command in _VERTEX_COMMANDS:
+            count = int(item.params[0])
+            if pending == 0:
+                if count < 3:
+                    return f"Fence validation failed: seq {seq} polygon of {count} vertices"
+                pending_command, pending_count = command, count
+                size += 2 + 8 * count
+            elif command != pending_command or count != pending_count:
+                return f"Fence validation failed: seq {seq} changes type or count mid-polygon"
+            pending += 1
+            if pending == pending_count:
+                pending = 0
+            continue
+        if pending:
+            return f"Fence validation failed: seq {seq} inside an incomplete polygon"
+        if command in _CIRCLE_COMMANDS:
+            if not item.params[0] > 0:
+                return f"Fence validation failed: seq {seq} circle radius {item.params[0]}"
+            size += 13
+        elif command == M.MAV_CMD_NAV_FENCE_RETURN_POINT:
+            returns += 1
+            if returns > 1:
+                return f"Fence validation failed: seq {seq} a second return point"
+            size += 9
+    if pending:
+        return "Fence validation failed: the last polygon is incomplete"
+    if size > FENCE_STORAGE_BYTES:
+        return "Fence exceeds storage size"
+    return None
 
 
 def _signed_u16(value: float) -> float:
@@ -175,6 +222,44 @@ class ArduPilot(Dialect):
     capacity = {MISSION: 700, FENCE: 70, RALLY: 46}
     timers = VehicleTimers(1.0, 8.0)
     requests_with_int = False  # ArduCopter 4.7 asks with the legacy MISSION_REQUEST
+    param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)
+    # AC_Fence::var_info (AP_Int8 each): FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7
+    # (max altitude 1 | home circle 2 | polygons and circles 4).
+    fence_parameters = (
+        ParamSpec("FENCE_ENABLE", 0, M.MAV_PARAM_TYPE_INT8),
+        ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8),
+    )
+
+    def upload_is_atomic(self, mission_type: int) -> bool:
+        # MissionItemProtocol_Fence receives into _new_items and writes the fence only at
+        # the end (complete -> write_fence); the mission and rally stores are overwritten
+        # item by item.
+        return mission_type == FENCE
+
+    def fence_problems(self, values: dict[str, float]) -> list[str]:
+        out = []
+        enable = values.get("FENCE_ENABLE")
+        if enable is not None and int(enable) == 0:
+            out.append("fence uploaded but not enabled (FENCE_ENABLE 0)")
+        fence_type = values.get("FENCE_TYPE")
+        if fence_type is not None and not int(fence_type) & FENCE_TYPE_POLYGON:
+            out.append(
+                f"fence uploaded but FENCE_TYPE {int(fence_type)} has no polygon bit "
+                f"({FENCE_TYPE_POLYGON}): the uploaded zones are not checked"
+            )
+        return out
+
+    def fence_enable_values(self, values: dict[str, float]) -> dict[str, float]:
+        out: dict[str, float] = {}
+        if int(values.get("FENCE_ENABLE", 0)) != 1:
+            out["FENCE_ENABLE"] = 1
+        fence_type = int(values.get("FENCE_TYPE", 0))
+        if not fence_type & FENCE_TYPE_POLYGON:
+            out["FENCE_TYPE"] = fence_type | FENCE_TYPE_POLYGON
+        return out
+
+    def validate_fence(self, items) -> str | None:
+        return fence_problem(items)
 
     def store(self, item: WireItem) -> tuple[int, StoredItem | None]:
         """What ArduPilot (4.7) does with one received item of any mission type:
@@ -192,15 +277,32 @@ class ArduPilot(Dialect):
         if item.mission_type == FENCE:
             if command not in FENCE_COMMANDS:
                 return M.MAV_MISSION_UNSUPPORTED, None
-            # The fence loader keeps the vertex count or radius and the position, not the altitude.
+            if item.frame not in _FENCE_FRAMES:
+                return M.MAV_MISSION_UNSUPPORTED_FRAME, None
+            if not math.isfinite(item.params[0]):
+                return M.MAV_MISSION_INVALID_PARAM1, None
+            if command in _VERTEX_COMMANDS and not 0 <= item.params[0] <= 255:
+                return M.MAV_MISSION_INVALID_PARAM1, None
+            # convert_MISSION_ITEM_INT_to_AC_PolyFenceItem keeps the vertex count (uint8) or
+            # radius and the position, not the altitude; get_item_as_mission_item fills
+            # only command, param1, x and y of a zeroed packet (frame 0, autocontinue 0).
             p1 = float(u8(item.params[0])) if command in _VERTEX_COMMANDS else f32(item.params[0])
             return M.MAV_MISSION_ACCEPTED, StoredItem(
-                command, M.MAV_FRAME_GLOBAL, (p1, 0.0, 0.0, 0.0), lat_e7, lon_e7
+                command, M.MAV_FRAME_GLOBAL, (p1, 0.0, 0.0, 0.0), lat_e7, lon_e7, 0.0, False
             )
         if item.mission_type == RALLY:
             if command not in RALLY_COMMANDS:
                 return M.MAV_MISSION_UNSUPPORTED, None
-            # RallyLocation holds the altitude as an int16 in metres, relative to home.
+            # convert_MISSION_ITEM_INT_to_RallyLocation: relative frames only, an int16
+            # altitude in metres (truncated), relative to home.
+            if item.frame not in RELATIVE_FRAMES:
+                return M.MAV_MISSION_UNSUPPORTED_FRAME, None
+            if abs(lat_e7) > 90 * 10**7:
+                return M.MAV_MISSION_INVALID_PARAM5_X, None
+            if abs(lon_e7) > 180 * 10**7:
+                return M.MAV_MISSION_INVALID_PARAM6_Y, None
+            if not (math.isfinite(item.z) and -32768.0 <= item.z <= 32767.0):
+                return M.MAV_MISSION_INVALID_PARAM7, None
             return M.MAV_MISSION_ACCEPTED, StoredItem(
                 command,
                 M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
@@ -208,6 +310,7 @@ class ArduPilot(Dialect):
                 lat_e7,
                 lon_e7,
                 float(i16(item.z)),
+                False,
             )
         make = _PARAMS.get(command)
         if make is None:

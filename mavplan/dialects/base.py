@@ -161,6 +161,63 @@ class WireItem(NamedTuple):
         )
 
 
+class ParamSpec(NamedTuple):
+    """One autopilot parameter as the parameter protocol carries it.
+
+    Attributes:
+        name: the parameter id (at most 16 characters).
+        default: the firmware's default value.
+        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with.
+    """
+
+    name: str
+    default: float
+    param_type: int
+
+
+#: Integer MAV_PARAM_TYPEs and their struct formats (little endian, as MAVLink packs them).
+_INT_PARAM_FORMATS = {
+    M.MAV_PARAM_TYPE_UINT8: "<B",
+    M.MAV_PARAM_TYPE_INT8: "<b",
+    M.MAV_PARAM_TYPE_UINT16: "<H",
+    M.MAV_PARAM_TYPE_INT16: "<h",
+    M.MAV_PARAM_TYPE_UINT32: "<I",
+    M.MAV_PARAM_TYPE_INT32: "<i",
+}
+
+
+def encode_param_value(value: float, param_type: int, *, bytewise: bool) -> float:
+    """The ``param_value`` float field that carries ``value`` of ``param_type``.
+
+    C cast (ArduPilot, ``MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST``): the value as a float.
+    Bytewise (PX4, ``..._PARAM_ENCODE_BYTEWISE``): an integer's bytes copied into the field's
+    low bytes (the rest zero), read as a float; a float as itself.
+
+    >>> encode_param_value(2, M.MAV_PARAM_TYPE_INT32, bytewise=False)
+    2.0
+    >>> encode_param_value(2, M.MAV_PARAM_TYPE_INT32, bytewise=True)  # 0x00000002 as a float
+    2.802596928649634e-45
+    """
+    fmt = _INT_PARAM_FORMATS.get(param_type)
+    if not bytewise or fmt is None:
+        return f32(float(value))
+    raw = struct.pack(fmt, int(value)).ljust(4, b"\0")
+    return struct.unpack("<f", raw)[0]
+
+
+def decode_param_value(raw: float, param_type: int, *, bytewise: bool) -> float:
+    """The value a ``param_value`` field carries (the inverse of :func:`encode_param_value`).
+
+    >>> decode_param_value(2.802596928649634e-45, M.MAV_PARAM_TYPE_INT32, bytewise=True)
+    2.0
+    """
+    fmt = _INT_PARAM_FORMATS.get(param_type)
+    if not bytewise or fmt is None:
+        return float(raw)
+    data = struct.pack("<f", raw)[: struct.calcsize(fmt)]
+    return float(struct.unpack(fmt, data)[0])
+
+
 class StoredItem(NamedTuple):
     """What an autopilot stores for one item and sends back on a download.
 
@@ -223,6 +280,10 @@ class Dialect:
         timers: its own protocol timers.
         requests_with_int: asks for items with ``MISSION_REQUEST_INT`` (else the legacy
             ``MISSION_REQUEST``).
+        param_bytewise: integer parameters travel bytewise in ``PARAM_VALUE`` /
+            ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
+        fence_parameters: the parameters that decide whether the vehicle acts on an
+            uploaded fence, with their defaults (``docs/airspace.md``).
     """
 
     name: ClassVar[str]
@@ -241,6 +302,35 @@ class Dialect:
     capacity: ClassVar[dict[int, int]] = {MISSION: 2000, FENCE: 64, RALLY: 8}
     timers: ClassVar[VehicleTimers] = VehicleTimers(0.25, 5.0)
     requests_with_int: ClassVar[bool] = True
+    param_bytewise: ClassVar[bool] = False
+    fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
+
+    def upload_is_atomic(self, mission_type: int) -> bool:
+        """A failed upload of ``mission_type`` leaves the previous items in place."""
+        return self.atomic_upload
+
+    # -- parameters ------------------------------------------------------------------------
+    def encode_param(self, value: float, param_type: int) -> float:
+        """``value`` as this autopilot's ``PARAM_SET`` / ``PARAM_VALUE`` carries it."""
+        return encode_param_value(value, param_type, bytewise=self.param_bytewise)
+
+    def decode_param(self, raw: float, param_type: int) -> float:
+        """The value in a ``PARAM_VALUE`` of this autopilot."""
+        return decode_param_value(raw, param_type, bytewise=self.param_bytewise)
+
+    def fence_problems(self, values: dict[str, float]) -> list[str]:
+        """Why the vehicle will not act on an uploaded fence, given ``fence_parameters``'
+        values (one sentence each; empty: it will)."""
+        return []
+
+    def fence_enable_values(self, values: dict[str, float]) -> dict[str, float]:
+        """The parameters to set (name -> value) so that it acts on an uploaded fence."""
+        return {}
+
+    def validate_fence(self, items) -> str | None:
+        """What the vehicle says when a whole fence (stored items, seq order) is refused at
+        the end of its upload, or None when it takes it."""
+        return None
 
     # -- the read-back model -------------------------------------------------------------
     def store(self, item: WireItem) -> tuple[int, StoredItem | None]:

@@ -24,6 +24,7 @@ from mavplan.dialects.base import (
     RELATIVE_FRAMES,
     Dialect,
     M,
+    ParamSpec,
     StoredItem,
     VehicleTimers,
     WireItem,
@@ -164,6 +165,21 @@ class Px4(Dialect):
     capacity = {MISSION: 2000, FENCE: 64, RALLY: 32}
     timers = VehicleTimers(0.25, 5.0)
     requests_with_int = True
+    # mavlink_parameters.cpp: param_get() copies an INT32's bytes into param_value.
+    param_bytewise = True
+    # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
+    # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
+    fence_parameters = (ParamSpec("GF_ACTION", 2, M.MAV_PARAM_TYPE_INT32),)
+
+    def fence_problems(self, values: dict[str, float]) -> list[str]:
+        action = values.get("GF_ACTION")
+        if action is not None and int(action) == 0:
+            return ["fence uploaded, but GF_ACTION is 0 (None): PX4 will not act on a breach"]
+        return []
+
+    def fence_enable_values(self, values: dict[str, float]) -> dict[str, float]:
+        # 2 (Hold mode) is PX4's default action; an action already chosen is left alone.
+        return {"GF_ACTION": 2} if int(values.get("GF_ACTION", 0)) == 0 else {}
 
     def store(self, item: WireItem) -> tuple[int, StoredItem | None]:
         """What PX4 does with one received item: ``UNSUPPORTED``, ``UNSUPPORTED_FRAME``,
@@ -218,6 +234,9 @@ class Px4(Dialect):
                 return M.MAV_MISSION_UNSUPPORTED, None
             if command in _VERTEX_COMMANDS and stored.params[0] < 3:
                 return M.MAV_MISSION_ERROR, None
+            # Kept as a mission_fence_point_s; send_mission_item rebuilds a zeroed
+            # mission_item_s from it: frame GLOBAL(_INT) whatever was sent, autocontinue 0.
+            stored = stored._replace(frame=M.MAV_FRAME_GLOBAL, autocontinue=False)
         if item.mission_type == RALLY and command not in RALLY_COMMANDS:
             return M.MAV_MISSION_UNSUPPORTED, None
         return M.MAV_MISSION_ACCEPTED, stored

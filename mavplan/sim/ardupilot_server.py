@@ -5,7 +5,9 @@ Home at seq 0 (read back as the vehicle's own home), uploads that truncate the m
 ``MISSION_REQUEST``, an out-of-sequence item answered with ``MAV_MISSION_INVALID_SEQUENCE``
 (the upload stays open), a ``MISSION_COUNT`` mid-upload that restarts it, an upload abandoned
 after 8 s without an item with ``MAV_MISSION_OPERATION_CANCELLED``, downloads of any seq
-(out of range: ``INVALID_SEQUENCE``), and silence towards items when no upload runs.
+(out of range: ``INVALID_SEQUENCE``), and silence towards items when no upload runs. The
+fence alone is received into a buffer and written at the end if ``validate_fence`` passes
+(else ``MAV_MISSION_ERROR`` and the old fence stays).
 """
 
 from __future__ import annotations
@@ -38,10 +40,15 @@ class ArduPilotMissionServer(MissionServer):
         self._ack(partner, M.MAV_MISSION_INVALID_SEQUENCE, up.mission_type)
 
     def _upload_started(self, up: _Upload) -> None:
+        if self.dialect.upload_is_atomic(up.mission_type):
+            return  # the fence is received into a buffer (MissionItemProtocol_Fence)
         # MissionItemProtocol::truncate: ArduPilot drops the tail beyond the new count now.
         del self._stores[up.mission_type][up.count :]
 
     def _keep(self, up: _Upload, seq: int, stored: MissionItem) -> None:
+        if self.dialect.upload_is_atomic(up.mission_type):
+            up.buffer.append(stored)  # written at the end, after validate_fence
+            return
         store = self._stores[up.mission_type]
         if seq < len(store):
             store[seq] = stored
@@ -49,5 +56,8 @@ class ArduPilotMissionServer(MissionServer):
             store.append(stored)
 
     def _commit_store(self, up: _Upload, truncate_to: int | None) -> None:
+        if self.dialect.upload_is_atomic(up.mission_type):
+            super()._commit_store(up, truncate_to)
+            return
         if truncate_to is not None:
             del self._stores[up.mission_type][truncate_to:]

@@ -589,6 +589,13 @@ class MissionServer:
             self.on_upload(up.mission_type, self._count(up.mission_type))
 
     def _finish_upload(self, up: _Upload, partner) -> None:
+        problem = self.dialect.validate_fence(up.buffer) if up.mission_type == FENCE else None
+        if problem is not None:
+            # ArduPilot's write_fence: the whole fence is refused, the old one stays.
+            self._upload = None
+            self._statustext(M.MAV_SEVERITY_WARNING, problem)
+            self._ack(partner, M.MAV_MISSION_ERROR, up.mission_type)
+            return
         if self.script is S.WRITE_FINAL_ACK_ERROR:
             # The vehicle failed to commit: PX4 keeps its old mission; ArduPilot has already
             # overwritten its store item by item.

@@ -33,6 +33,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from mavplan.dialects import BY_NAME
 from mavplan.mission.items import HomePosition, MissionItem
 from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe, LinePacer
+from mavplan.sim.params import ParamServer
 from mavplan.sim.protocol import MISSION, ProtocolTimings, default_timings
 from mavplan.sim.servers import mission_server
 from mavplan.vehicles import autopilot_dialect, frame_profile
@@ -134,6 +135,10 @@ class SimVehicle:
         min_rto_s: the adaptive RTO's floor, seconds.
         on_upload: called (on the vehicle's thread) with (mission type, items held) after each
             completed upload, e.g. to log it.
+        parameters: start values of the simulated parameters (name -> value) instead of the
+            autopilot's defaults (ArduCopter ``FENCE_ENABLE`` 0, ``FENCE_TYPE`` 7; PX4
+            ``GF_ACTION`` 2); they answer ``PARAM_REQUEST_READ`` and ``PARAM_SET`` in the
+            autopilot's encoding (:mod:`mavplan.sim.params`).
         line_rate_bps: emulate a serial line of this many bits/s (8N1, 10 bits a byte) in
             both directions, on any transport: received bytes reach the vehicle, and its
             packets leave, no faster than the line carries them. None: no limit. (``baud``
@@ -168,6 +173,7 @@ class SimVehicle:
         min_rto_s: float = 0.0002,
         line_rate_bps: float | None = None,
         on_upload: Callable[[int, int], None] | None = None,
+        parameters: dict[str, float] | None = None,
     ):
         self.url = url
         self.frame = frame_profile(frame)
@@ -219,6 +225,14 @@ class SimVehicle:
             script=self.faults.script,
             error_ack=self.faults.error_ack,
             on_upload=on_upload,
+        )
+        self._params = ParamServer(
+            self.dialect,
+            self._mav,
+            self._send,
+            system_id=system_id,
+            component_id=component_id,
+            values=parameters,
         )
         self._up: FaultPipe = FaultPipe(self.faults, Direction.UP, seed)
         self._down: FaultPipe = FaultPipe(self.faults, Direction.DOWN, seed)
@@ -307,6 +321,17 @@ class SimVehicle:
         Thread-safe.
         """
         return self._server.items(mission_type)
+
+    def parameter(self, name: str) -> float:
+        """The value of a simulated parameter (``KeyError`` for one it does not have)."""
+        with self._server.lock:
+            return self._params.values[name]
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """Every simulated parameter and its value."""
+        with self._server.lock:
+            return dict(self._params.values)
 
     @property
     def home(self) -> HomePosition:
@@ -481,6 +506,9 @@ class SimVehicle:
         kind = msg.get_type()
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._on_command(msg)
+        elif kind.startswith("PARAM_"):
+            with self._server.lock:
+                self._params.handle(msg)
         else:
             self._server.handle(msg, now)
 
@@ -515,9 +543,18 @@ class SimVehicle:
             0.0,
         )
 
+    def _capabilities(self) -> int:
+        # The parameter encoding the autopilot announces (PX4 bytewise, ArduPilot C cast).
+        encoding = (
+            M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
+            if self.dialect.param_bytewise
+            else M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+        )
+        return _CAPABILITIES | encoding
+
     def _autopilot_version_message(self):
         return self._mav.autopilot_version_encode(
-            _CAPABILITIES, 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, self.system_id
+            self._capabilities(), 0, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, self.system_id
         )
 
     def _on_command(self, msg) -> None:
