@@ -1,51 +1,54 @@
-"""A scene's fence and rally points go to the simulated vehicle and come back the same airspace.
+"""A mission with its fence and rally points goes to the simulated vehicle and comes back whole.
 
-Uses today's link API (``VehicleLink.upload(mission, mission_type=...)``, ``download``) with the
-items of ``mavplan.mission.airspace.airspace_items``: what the wiring of issue 9 will do.
+``VehicleLink.upload(mission)`` sends the mission, then the fence, then the rally points (each
+read back and compared); ``download()`` reads all three into one ``Mission``. Real UDP sockets,
+both autopilots, clean and lossy links; what a failure in one part says about the others; the
+fence parameters (ArduPilot ``FENCE_ENABLE``/``FENCE_TYPE``, PX4 ``GF_ACTION``).
 """
 
 from __future__ import annotations
 
 import socket
-import time
+from dataclasses import replace
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from mavplan.errors import MissionRejectedError
+from mavplan.errors import InputError, LinkError, MissionRejectedError
 from mavplan.geodesy import LocalFrame
 from mavplan.link import Timeouts, connect
 from mavplan.mission.airspace import (
     Airspace,
+    FencePolygon,
     RallyPoint,
-    airspace_from_items,
-    airspace_items,
     fence_circle_from_local,
     fence_polygon_from_local,
     inclusion_polygon_for_bounds,
     rally_point_from_local,
 )
-from mavplan.mission.items import HomePosition, Mission
+from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.vehicles import AUTOPILOTS, FRAMES
 
 SimVehicle = pytest.importorskip("mavplan.sim.vehicle").SimVehicle
 FaultConfig = pytest.importorskip("mavplan.sim.faults").FaultConfig
+ScriptedFailure = pytest.importorskip("mavplan.sim.faults").ScriptedFailure
 
 FAST = Timeouts(handshake_s=0.5, item_s=0.1, retries=8)
 #: The simulated PX4's transfer time-out (the real one is 5 s), short to keep the test short.
 TRANSFER_TIMEOUT_S = 1.0
 FRAME = LocalFrame(47.3977419, 8.5455938, 488.0)
 HOME = HomePosition(473977419, 85455938, 488.0)
+FENCE, RALLY = mavlink.MAV_MISSION_TYPE_FENCE, mavlink.MAV_MISSION_TYPE_RALLY
 
 
 def free_port() -> int:
-    with socket.socket() as s:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
 
 def scene_airspace() -> Airspace:
-    """Two no-fly zones, the bounds with a 10 m margin, two rally points."""
+    """Two no-fly zones, the bounds with a 10 m margin, two rally points (whole metres)."""
     return Airspace(
         polygons=(
             fence_polygon_from_local(
@@ -63,74 +66,238 @@ def scene_airspace() -> Airspace:
     )
 
 
-def upload_part(link, part: Mission, retried: list[int]) -> None:
-    """Upload one part; once more after the vehicle's transfer time-out if PX4 says Busy.
-
-    PX4 keeps a download open until the GCS's final MISSION_ACK or its 5 s time-out, and
-    answers a MISSION_COUNT meanwhile with MAV_MISSION_ERROR ("WPM: IGN MISSION_COUNT: Busy").
-    When that ACK of the previous part's read-back is lost, the next part is refused before
-    any item is sent; the vehicle still holds what it held, so waiting and sending again is safe.
-    """
-    try:
-        report = link.upload(part, mission_type=part.mission_type, timeouts=FAST)
-    except MissionRejectedError as exc:
-        if "MAV_MISSION_ERROR after 0 of" not in str(exc):
-            raise
-        retried.append(part.mission_type)
-        time.sleep(TRANSFER_TIMEOUT_S + 0.2)
-        report = link.upload(part, mission_type=part.mission_type, timeouts=FAST)
-    assert report.verified and report.items == len(part.items)
-
-
-def upload_and_read_back(
-    autopilot: str, airspace: Airspace, retried: list[int] | None = None, **sim_kw
-) -> Airspace:
-    fence, rally = airspace_items(airspace, autopilot)
-    port = free_port()
-    retried = [] if retried is None else retried
-    with (
-        SimVehicle(
-            f"udpout:127.0.0.1:{port}",
-            frame="quad",
-            autopilot=autopilot,
-            transfer_timeout_s=TRANSFER_TIMEOUT_S if autopilot == "px4" else None,
-            **sim_kw,
-        ),
-        connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=5.0) as link,
-    ):
-        for items, mission_type in (
-            (fence, mavlink.MAV_MISSION_TYPE_FENCE),
-            (rally, mavlink.MAV_MISSION_TYPE_RALLY),
-        ):
-            part = Mission(
-                items,
-                HOME,
-                AUTOPILOTS[autopilot].mav_autopilot,
-                FRAMES["quad"].mav_type,
-                mission_type=mission_type,
-            )
-            upload_part(link, part, retried)
-        fence_back = link.download(mission_type=mavlink.MAV_MISSION_TYPE_FENCE, timeouts=FAST)
-        rally_back = link.download(mission_type=mavlink.MAV_MISSION_TYPE_RALLY, timeouts=FAST)
-    return airspace_from_items(fence_back.items, rally_back.items, source="sim")
-
-
-@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
-def test_fence_and_rally_points_upload_and_read_back_as_the_same_airspace(autopilot):
-    retried: list[int] = []
-    assert upload_and_read_back(autopilot, scene_airspace(), retried) == scene_airspace()
-    assert retried == []  # a clean link never meets PX4's Busy
-
-
-@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
-def test_fence_and_rally_points_survive_a_lossy_link(autopilot):
-    faults = FaultConfig(loss_up=0.2, loss_down=0.2)
-    assert upload_and_read_back(autopilot, scene_airspace(), faults=faults, seed=5) == (
-        scene_airspace()
+def scene_mission(autopilot: str, airspace: Airspace | None = None) -> Mission:
+    takeoff = MissionItem(22, 3, (0, 0, 0, float("nan")), HOME.lat_e7, HOME.lon_e7, 20.0)
+    legs = [
+        MissionItem(16, 3, (0, 0, 0, float("nan")), HOME.lat_e7 + 900 * i, HOME.lon_e7, 20.0)
+        for i in range(1, 8)
+    ]
+    land = MissionItem(21, 3, (0, 0, 0, float("nan")), HOME.lat_e7 + 6300, HOME.lon_e7, 0.0)
+    return Mission(
+        (takeoff, *legs, land),
+        HOME,
+        AUTOPILOTS[autopilot].mav_autopilot,
+        FRAMES["quad"].mav_type,
+        airspace=scene_airspace() if airspace is None else airspace,
     )
+
+
+def sim(autopilot: str, port: int, **kw) -> SimVehicle:
+    kw.setdefault("transfer_timeout_s", TRANSFER_TIMEOUT_S if autopilot == "px4" else None)
+    return SimVehicle(
+        f"udpout:127.0.0.1:{port}", frame="quad", autopilot=autopilot, home=HOME, **kw
+    )
+
+
+def link_to(port: int):
+    link = connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=5.0)
+    link.busy_wait_s = TRANSFER_TIMEOUT_S + 0.3
+    return link
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_mission_fence_and_rally_upload_in_order_and_download_as_the_same_mission(autopilot):
+    mission = scene_mission(autopilot)
+    port = free_port()
+    with sim(autopilot, port) as vehicle, link_to(port) as link:
+        report = link.upload(mission, timeouts=FAST)
+        back = link.download(timeouts=FAST)
+        held_fence, held_rally = vehicle.mission(FENCE), vehicle.mission(RALLY)
+    assert [p.part for p in report.parts] == ["mission", "fence", "rally"]
+    assert report.verified and report.left_alone == ()
+    fence_items = 4 + 3 + 1
+    assert [p.items for p in report.parts] == [len(mission.link_items()), fence_items, 2]
+    assert all(p.elapsed_s > 0 and p.verify_s > 0 for p in report.parts)
+    assert len(held_fence) == fence_items and len(held_rally) == 2
+    assert back.airspace == scene_airspace()
+    assert [i.lat_e7 for i in back.items] == [i.lat_e7 for i in mission.items]
+    assert back.extras["warnings"] == []
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+@pytest.mark.parametrize("seed", [5, 6])
+def test_three_parts_survive_a_lossy_link(autopilot, seed):
+    faults = FaultConfig(loss_up=0.2, loss_down=0.2)
+    port = free_port()
+    with sim(autopilot, port, faults=faults, seed=seed), link_to(port) as link:
+        report = link.upload(scene_mission(autopilot), timeouts=FAST)
+        back = link.download(timeouts=FAST)
+    assert report.verified and [p.part for p in report.parts] == ["mission", "fence", "rally"]
+    assert back.airspace == scene_airspace()
+
+
+def drop_final_acks(link, mission_type: int, count: int | None) -> list[int]:
+    """Make the GCS lose its own MISSION_ACKs of ``mission_type`` (the first ``count``, or all)."""
+    send, dropped = link.connection.send, []
+
+    def lossy_send(msg):
+        ours = msg.get_type() == "MISSION_ACK" and msg.mission_type == mission_type
+        if ours and (count is None or len(dropped) < count):
+            dropped.append(msg.mission_type)
+            return
+        send(msg)
+
+    link.connection.send = lossy_send
+    return dropped
+
+
+@pytest.mark.parametrize("lost", [1, None])
+def test_px4_busy_after_a_lost_read_back_ack_is_retried_not_a_failure(lost):
+    """The final ACK of the mission read-back is lost: PX4 still serves that download and
+    refuses the fence's MISSION_COUNT with MAV_MISSION_ERROR. The link sends that ACK again
+    (with the mission's type, as PX4 wants it); if every copy is lost too, it waits out the
+    vehicle's transfer time-out and sends the fence again."""
+    port = free_port()
+    with sim("px4", port) as vehicle, link_to(port) as link:
+        dropped = drop_final_acks(link, mavlink.MAV_MISSION_TYPE_MISSION, lost)
+        report = link.upload(scene_mission("px4"), timeouts=FAST)
+        assert len(vehicle.mission(FENCE)) == 8 and len(vehicle.mission(RALLY)) == 2
+    assert report.verified and [p.part for p in report.parts] == ["mission", "fence", "rally"]
+    waited = [w for w in report.warnings if "still busy with the previous read-back" in w]
+    if lost == 1:
+        assert dropped == [0] and waited == []
+        assert report.part("fence").resends >= 1  # the ACK and COUNT sent again
+    else:
+        assert len(dropped) > 1 and len(waited) == 1
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_only_fence_sends_the_fence_alone_and_leaves_the_rest(autopilot):
+    port = free_port()
+    with sim(autopilot, port) as vehicle, link_to(port) as link:
+        report = link.upload(scene_mission(autopilot), only="fence", timeouts=FAST)
+        mission_held = vehicle.mission()
+        rally_held = vehicle.mission(RALLY)
+    assert [p.part for p in report.parts] == ["fence"]
+    assert report.left_alone == ("mission", "rally")
+    assert rally_held == [] and len(mission_held) == (1 if autopilot == "ardupilot" else 0)
+
+
+def test_only_a_part_the_mission_has_not_is_refused_before_anything_is_sent():
+    port = free_port()
+    with sim("px4", port) as vehicle, link_to(port) as link:
+        with pytest.raises(InputError, match="no rally points to upload"):
+            link.upload(scene_mission("px4", Airspace()), only="rally", timeouts=FAST)
+        assert vehicle.completed_uploads == 0
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_a_mission_without_airspace_uploads_alone_and_leaves_fence_and_rally(autopilot):
+    port = free_port()
+    old_fence = scene_mission(autopilot)
+    with sim(autopilot, port) as vehicle, link_to(port) as link:
+        link.upload(old_fence, only="fence", timeouts=FAST)
+        report = link.upload(scene_mission(autopilot, Airspace()), timeouts=FAST)
+        assert len(vehicle.mission(FENCE)) == 8  # the fence uploaded before is still there
+    assert [p.part for p in report.parts] == ["mission"]
+    assert report.left_alone == ("fence", "rally") and report.fence is None
+
+
+def big_fence(vertices: int) -> Airspace:
+    ring = [
+        (47.39 + 0.01 * __import__("math").cos(k * 6.283 / vertices),
+         8.54 + 0.01 * __import__("math").sin(-k * 6.283 / vertices))
+        for k in range(vertices)
+    ]  # fmt: skip
+    return Airspace(polygons=(FencePolygon(tuple(ring), True),))
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_a_refused_fence_names_the_part_and_says_the_mission_is_already_on_the_vehicle(autopilot):
+    airspace = replace(big_fence(80), rally_points=scene_airspace().rally_points)
+    mission = scene_mission(autopilot, airspace)  # 80 fence items: beyond 64 (PX4), 70 (ArduCopter)
+    port = free_port()
+    with sim(autopilot, port) as vehicle, link_to(port) as link:
+        with pytest.raises(MissionRejectedError) as caught:
+            link.upload(mission, timeouts=FAST)
+        assert vehicle.mission(FENCE) == []
+    message = str(caught.value)
+    assert message.startswith("the fence upload failed")
+    assert "MAV_MISSION_NO_SPACE" in message
+    assert f"mission: sent and verified ({len(mission.link_items())} items)" in message
+    assert "fence: its previous fence, unchanged" in message
+    assert "rally: not sent, its previous rally points kept" in message
+
+
+def test_ardupilot_validate_fence_refuses_a_fence_beyond_its_storage_and_keeps_the_old_one():
+    # 66 vertices and 3 circles fit the item count (70), not the 560 bytes (574 needed).
+    airspace = replace(big_fence(66), circles=scene_airspace().circles * 3)
+    port = free_port()
+    with sim("ardupilot", port) as vehicle, link_to(port) as link:
+        link.upload(scene_mission("ardupilot"), only="fence", timeouts=FAST)
+        before = vehicle.mission(FENCE)
+        with pytest.raises(MissionRejectedError, match="fence upload failed.*MAV_MISSION_ERROR"):
+            link.upload(scene_mission("ardupilot", airspace), only="fence", timeouts=FAST)
+        assert vehicle.mission(FENCE) == before
+
+
+def test_a_scripted_failure_hits_the_fence_transfer_too():
+    faults = FaultConfig(script=ScriptedFailure.WRITE_REQUEST_1_NO_RESPONSE)
+    port = free_port()
+    quick = Timeouts(handshake_s=0.2, item_s=0.1, retries=2)
+    with sim("px4", port, faults=faults) as vehicle, link_to(port) as link:
+        with pytest.raises(LinkError) as caught:
+            link.upload(scene_mission("px4"), only="fence", timeouts=quick)
+        assert vehicle.mission(FENCE) == []
+    assert str(caught.value).startswith("the fence upload failed")
+    assert "no request after item 0" in str(caught.value)
+    assert "mission: not part of this upload" in str(caught.value)
+
+
+def test_ardupilot_fence_is_reported_not_enabled_and_enable_fence_turns_it_on():
+    port = free_port()
+    with sim("ardupilot", port, parameters={"FENCE_TYPE": 3}) as vehicle, link_to(port) as link:
+        report = link.upload(scene_mission("ardupilot"), timeouts=FAST)
+        assert report.fence.active is False
+        assert "fence uploaded but not enabled (FENCE_ENABLE 0)" in report.warnings
+        assert any("FENCE_TYPE 3 has no polygon bit (4)" in w for w in report.warnings)
+        enabled = link.upload(scene_mission("ardupilot"), enable_fence=True, timeouts=FAST)
+        assert vehicle.parameters == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
+    assert enabled.fence.active is True and enabled.fence.problems == ()
+    assert enabled.fence.changed == {"FENCE_ENABLE": (0.0, 1.0), "FENCE_TYPE": (3.0, 7.0)}
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_px4_gf_action_0_is_reported_and_enable_fence_sets_hold_bytewise_over_a_lossy_link(seed):
+    faults = FaultConfig(loss_up=0.2, loss_down=0.2)
+    port = free_port()
+    with (
+        sim("px4", port, parameters={"GF_ACTION": 0}, faults=faults, seed=seed) as vehicle,
+        link_to(port) as link,
+    ):
+        report = link.upload(scene_mission("px4"), timeouts=FAST)
+        assert any("PX4 will not act on a breach" in w for w in report.warnings)
+        enabled = link.upload(scene_mission("px4"), enable_fence=True, timeouts=FAST)
+        # Bytewise: a C-cast 2.0 would have landed as 1073741824.
+        assert vehicle.parameter("GF_ACTION") == 2.0
+    assert enabled.fence.changed == {"GF_ACTION": (0.0, 2.0)} and enabled.fence.active
+
+
+def test_px4_default_gf_action_acts_on_the_fence_and_enable_fence_changes_nothing():
+    port = free_port()
+    with sim("px4", port) as vehicle, link_to(port) as link:
+        report = link.upload(scene_mission("px4"), enable_fence=True, timeouts=FAST)
+        assert vehicle.parameter("GF_ACTION") == 2.0
+    assert report.fence.active and report.fence.changed == {} and report.notes == ()
 
 
 def test_ardupilot_gives_back_rally_altitudes_in_whole_metres():
     airspace = Airspace(rally_points=(RallyPoint(47.3980, 8.5460, 30.6),))
-    back = upload_and_read_back("ardupilot", airspace)
-    assert back.rally_points == (RallyPoint(47.3980, 8.5460, 31.0),)
+    port = free_port()
+    with sim("ardupilot", port) as _, link_to(port) as link:
+        link.upload(scene_mission("ardupilot", airspace), timeouts=FAST)
+        back = link.download(timeouts=FAST)
+    assert back.airspace.rally_points == (RallyPoint(47.3980, 8.5460, 31.0),)
+
+
+def test_the_single_part_call_still_works():
+    mission = scene_mission("px4")
+    port = free_port()
+    with sim("px4", port) as vehicle, link_to(port) as link:
+        from mavplan.mission.airspace import airspace_items
+
+        fence, _ = airspace_items(mission.airspace, "px4")
+        part = replace(mission, items=fence, airspace=Airspace())
+        report = link.upload(part, mission_type=FENCE, timeouts=FAST)
+        assert report.verified and report.items == 8 and len(vehicle.mission(FENCE)) == 8
+        assert link.download(FENCE, timeouts=FAST).items == tuple(report.read_back)

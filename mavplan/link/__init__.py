@@ -8,6 +8,9 @@ over a real link, and what a script needs around them. Importing this package do
 
 from mavplan.link.client import (
     HOME_REFUSE_DISTANCE_M,
+    PARTS,
+    FenceCheck,
+    PartReport,
     UploadReport,
     VehicleLink,
     cancelled_upload_message,
@@ -31,6 +34,9 @@ from mavplan.link.transfer import (
 
 __all__ = [
     "HOME_REFUSE_DISTANCE_M",
+    "PARTS",
+    "FenceCheck",
+    "PartReport",
     "ConnectionUrlError",
     "cancelled_upload_message",
     "mission_speed_m_s",

@@ -14,7 +14,7 @@ import logging
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -23,7 +23,7 @@ from mavplan.errors import InputError, LinkError, MissionRejectedError
 from mavplan.link.commands import ClearTransfer, SetCurrentTransfer
 from mavplan.link.connection import Connection, VehicleInfo, open_connection
 from mavplan.link.download import DownloadTransfer
-from mavplan.link.machine import Outcome, TransferResult
+from mavplan.link.machine import Outcome, TransferResult, VehicleHolds
 from mavplan.link.signing import SigningKey
 from mavplan.link.timing import Progress, RttEstimator, Timeouts
 from mavplan.link.upload import UploadTransfer
@@ -57,12 +57,24 @@ _MAX_LISTED_DIFFERENCES = 10
 _READ_BACK_TRIES = 3
 
 
+#: The parts of a mission on the vehicle, in upload order, and their MAV_MISSION_TYPEs.
+PARTS: tuple[str, ...] = ("mission", "fence", "rally")
+PART_TYPES: dict[str, int] = {
+    "mission": MissionType.MISSION,
+    "fence": MissionType.FENCE,
+    "rally": MissionType.RALLY,
+}
+PART_OF_TYPE: dict[int, str] = {t: name for name, t in PART_TYPES.items()}
+_WHAT_PART_HOLDS = {"mission": "mission", "fence": "fence", "rally": "rally points"}
+
+
 @dataclass(frozen=True)
-class UploadReport:
-    """What an upload did.
+class PartReport:
+    """What the upload of one part (mission, fence or rally points) did.
 
     Attributes:
-        items: link items sent (ArduPilot's home included).
+        part: ``mission``, ``fence`` or ``rally``.
+        items: link items sent (ArduPilot's home included in the mission).
         mission_type: ``MAV_MISSION_TYPE``.
         elapsed_s: upload time, seconds (without the read-back).
         resends: messages sent again (time-outs, duplicate requests).
@@ -76,6 +88,7 @@ class UploadReport:
             the vehicle's home is not the planned home, the vehicle check was skipped).
     """
 
+    part: str
     items: int
     mission_type: int
     elapsed_s: float
@@ -85,6 +98,111 @@ class UploadReport:
     transfer: TransferResult
     read_back: tuple[MissionItem, ...] | None = None
     warnings: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class FenceCheck:
+    """Whether the vehicle will act on the fence just uploaded (its parameters).
+
+    Attributes:
+        parameters: the values read (after any change), name -> value; a parameter the
+            vehicle did not answer for is missing.
+        problems: why it will not act on the fence (empty: it will, as far as these
+            parameters tell), e.g. "fence uploaded but not enabled (FENCE_ENABLE 0)".
+        changed: what ``enable_fence`` set, name -> (old value, new value), each confirmed
+            by the vehicle's PARAM_VALUE.
+        unread: parameters the vehicle did not answer for.
+    """
+
+    parameters: dict[str, float]
+    problems: tuple[str, ...] = ()
+    changed: dict[str, tuple[float, float]] = field(default_factory=dict)
+    unread: tuple[str, ...] = ()
+
+    @property
+    def active(self) -> bool | None:
+        """True: it will act on the fence; False: it will not; None: unknown (unread)."""
+        if self.problems:
+            return False
+        return None if self.unread else True
+
+
+@dataclass(frozen=True)
+class UploadReport:
+    """What an upload did: one :class:`PartReport` per part sent, in upload order.
+
+    The attributes of a single-part upload (``items``, ``elapsed_s``, ``verified``,
+    ``read_back`` ...) are those of its main part: the mission when it was sent, else the
+    one part sent.
+
+    Attributes:
+        parts: the parts sent, in order (mission, fence, rally).
+        left_alone: parts the mission has nothing for (or ``only`` left out): not sent, the
+            vehicle keeps what it had there.
+        fence: after a fence upload, whether the vehicle will act on it (None: no fence
+            was sent, or ``check_fence=False``, or the autopilot has no such parameters).
+        notes: warnings about the whole upload (capacity, the fence parameters).
+    """
+
+    parts: tuple[PartReport, ...]
+    left_alone: tuple[str, ...] = ()
+    fence: FenceCheck | None = None
+    notes: tuple[str, ...] = ()
+
+    def part(self, name: str) -> PartReport | None:
+        """The report of part ``name`` (``mission``, ``fence``, ``rally``), None if not sent."""
+        return next((p for p in self.parts if p.part == name), None)
+
+    @property
+    def main(self) -> PartReport:
+        return self.part("mission") or self.parts[0]
+
+    @property
+    def items(self) -> int:
+        return self.main.items
+
+    @property
+    def mission_type(self) -> int:
+        return self.main.mission_type
+
+    @property
+    def elapsed_s(self) -> float:
+        return self.main.elapsed_s
+
+    @property
+    def resends(self) -> int:
+        return self.main.resends
+
+    @property
+    def verified(self) -> bool:
+        """Every part sent was read back and matched."""
+        return all(p.verified for p in self.parts)
+
+    @property
+    def verify_s(self) -> float:
+        return self.main.verify_s
+
+    @property
+    def transfer(self) -> TransferResult:
+        return self.main.transfer
+
+    @property
+    def read_back(self) -> tuple[MissionItem, ...] | None:
+        return self.main.read_back
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """Every part's warnings, then the upload's notes."""
+        return tuple(w for p in self.parts for w in p.warnings) + self.notes
+
+
+class _PartFailed(Exception):
+    """Internal: a part's upload failed; carries what the vehicle holds in that part."""
+
+    def __init__(self, error: LinkError | MissionRejectedError, holds: str):
+        super().__init__(str(error))
+        self.error = error
+        self.holds = holds
 
 
 def _describe(mav_type: int, autopilot: int) -> str:
@@ -118,6 +236,10 @@ class VehicleLink:
         self.timeouts = timeouts or Timeouts()
         self._clock = clock
         self.rtt = RttEstimator(min_rto_s=self.timeouts.min_rto_s)
+        self._busy_wait_s: float | None = None
+        # (mission type, end time) of our last download that got items, until the next
+        # transfer: PX4 may still serve it if our final ACK was lost.
+        self._last_download: tuple[int, float] | None = None
 
     @property
     def info(self) -> VehicleInfo:
@@ -172,7 +294,12 @@ class VehicleLink:
         except KeyboardInterrupt:
             machine.cancel()
             raise
-        return machine.result
+        result = machine.result
+        if isinstance(machine, DownloadTransfer) and result.ok and result.total > 0:
+            self._last_download = (result.mission_type, self._clock())
+        else:
+            self._last_download = None
+        return result
 
     def _restartable(self, result: TransferResult) -> bool:
         """A PX4 transfer the vehicle aborted with MAV_MISSION_ERROR after it had begun.
@@ -255,8 +382,14 @@ class VehicleLink:
         raise LinkError(f"{self.connection.url}: {result.message}{hint}")
 
     # -- checks before an upload -----------------------------------------------------------
-    def check_mission_fits(self, mission: Mission, *, force: bool = False) -> None:
+    def check_mission_fits(
+        self, mission: Mission, *, force: bool = False, flight_items: bool = True
+    ) -> None:
         """Refuse a mission made for another frame/autopilot, or replacing one being flown.
+
+        Args:
+            flight_items: its flight items are to be sent (else only its fence or rally
+                points: an empty flight mission is no reason to refuse).
 
         Raises:
             InputError: a flight mission without items (it would clear the vehicle's
@@ -265,7 +398,7 @@ class VehicleLink:
         """
         if force:
             return
-        if not mission.items and mission.mission_type == MissionType.MISSION:
+        if flight_items and not mission.items and mission.mission_type == MissionType.MISSION:
             raise InputError(
                 "mission",
                 "",
@@ -293,109 +426,265 @@ class VehicleLink:
         self,
         mission: Mission,
         *,
-        mission_type: int = MissionType.MISSION,
+        only: str | None = None,
+        mission_type: int | None = None,
         verify: bool = True,
         force: bool = False,
         progress: Progress | None = None,
         timeouts: Timeouts | None = None,
         check_home: bool = True,
+        check_fence: bool = True,
+        enable_fence: bool = False,
     ) -> UploadReport:
-        """Upload ``mission`` (ArduPilot: home as seq 0), then read it back and compare.
+        """Upload a mission's parts: the flight items, then its fence, then its rally points.
+
+        Each part is uploaded, read back and compared before the next one starts. A part the
+        mission has nothing for (an empty ``airspace``) is not sent: the vehicle keeps what
+        it holds there (``report.left_alone``). The fence and rally items are made for the
+        vehicle's autopilot (:func:`~mavplan.mission.airspace.airspace_items`).
 
         Args:
-            mission: the mission; its items travel as MISSION_ITEM_INT.
-            mission_type: ``MissionType`` (flight mission, fence, rally).
-            verify: download afterwards and compare item by item (:func:`compare_items`).
+            mission: the mission (ArduPilot: home goes as seq 0); items travel as
+                MISSION_ITEM_INT. A ``Mission`` whose ``mission_type`` is FENCE or RALLY
+                is sent alone as that part.
+            only: ``"mission"``, ``"fence"`` or ``"rally"``: send that part alone.
+            mission_type: send ``mission.items`` alone as this ``MissionType`` (the older
+                single-part call; prefer ``only``).
+            verify: download each part afterwards and compare item by item
+                (:func:`compare_items`).
             force: skip the checks that refuse an upload: an empty mission, another
                 frame/autopilot, a vehicle flying its mission, a vehicle home more than
                 :data:`HOME_REFUSE_DISTANCE_M` from the planned home.
-            progress: called with (items sent, total).
+            progress: called with (items sent, total) for each part.
             timeouts: override the link's time-outs.
             check_home: first ask for the vehicle's home and warn (``warnings``) when it is
                 not the mission's planned home (up to 0.5 s when the vehicle does not answer).
+            check_fence: after a fence upload, read the parameters that decide whether the
+                vehicle acts on it (ArduPilot ``FENCE_ENABLE``/``FENCE_TYPE``, PX4
+                ``GF_ACTION``) and warn when it will not (``report.fence``).
+            enable_fence: after a fence upload, set those parameters so that it acts on the
+                fence (ArduPilot ``FENCE_ENABLE`` 1 and ``FENCE_TYPE`` bit 4, PX4
+                ``GF_ACTION`` 2 when it is 0), each checked against the vehicle's
+                PARAM_VALUE.
 
         Returns:
-            An :class:`UploadReport`.
+            An :class:`UploadReport` (one :class:`PartReport` per part sent).
 
         Raises:
-            InputError: the items are not valid for the link, or the mission is empty
-                (before anything is sent).
+            InputError: the items are not valid for the link or the vehicle's autopilot, the
+                mission is empty, ``only`` names a part the mission has not (before anything
+                is sent).
             MissionRejectedError: refused before sending, NACKed by the vehicle (the
-                MAV_MISSION_RESULT is named), or read back different (the items listed).
-            LinkError: no answer after the retries (the message says what the vehicle holds).
+                MAV_MISSION_RESULT is named), read back different (the items listed), or a
+                fence parameter that does not take its new value.
+            LinkError: no answer after the retries.
+            A failure in one part names it and says what the vehicle now holds in each
+            part (sent and verified / its previous items kept / unknown).
         """
-        self.check_mission_fits(mission, force=force)
+        parts, left_alone = self._parts_to_send(mission, only, mission_type)
+        names = [name for name, _ in parts]
+        if enable_fence and "fence" not in names:
+            raise InputError(
+                "mission", "geoFence", "--enable-fence needs a fence in the upload; there is none"
+            )
+        self.check_mission_fits(mission, force=force, flight_items="mission" in names)
+        notes: list[str] = []
+        if mission.mission_type == MissionType.MISSION and not mission.airspace.is_empty:
+            from mavplan.mission.airspace import capacity_warnings
+
+            notes.extend(capacity_warnings(mission.airspace, _airspace_dialect(self.dialect)))
+        reports: list[PartReport] = []
+        for name, part in parts:
+            try:
+                reports.append(
+                    self._upload_part(
+                        name,
+                        part,
+                        verify=verify,
+                        force=force,
+                        progress=progress,
+                        timeouts=timeouts,
+                        check_home=check_home and name == "mission",
+                    )
+                )
+            except _PartFailed as failed:
+                raise type(failed.error)(
+                    self._failure_message(name, failed, reports, names, left_alone)
+                ) from failed.error
+        fence = None
+        if "fence" in names and (check_fence or enable_fence) and self.dialect.fence_parameters:
+            fence = self.fence_check(enable=enable_fence, timeouts=timeouts)
+            notes.extend(fence.problems)
+            notes.extend(
+                f"could not read {name}: whether the vehicle acts on the fence is unknown"
+                for name in fence.unread
+            )
+        return UploadReport(
+            parts=tuple(reports), left_alone=tuple(left_alone), fence=fence, notes=tuple(notes)
+        )
+
+    def _parts_to_send(
+        self, mission: Mission, only: str | None, mission_type: int | None
+    ) -> tuple[list[tuple[str, Mission]], list[str]]:
+        """The (part name, Mission of that type) to upload, in order, and the parts left alone."""
+        if only is not None and only not in PARTS:
+            raise InputError("--only", "", f"{only!r} is not one of {', '.join(PARTS)}")
+        if mission_type is not None or mission.mission_type != MissionType.MISSION:
+            kind = int(mission.mission_type if mission_type is None else mission_type)
+            name = PART_OF_TYPE.get(kind, f"mission type {kind}")
+            return [(name, replace(mission, mission_type=kind))], []
+        from mavplan.mission.airspace import airspace_items
+
+        try:
+            fence, rally = airspace_items(mission.airspace, _airspace_dialect(self.dialect))
+        except ValueError as exc:
+            raise InputError(
+                "mission", "geoFence/rallyPoints", f"cannot be sent to {self.dialect.name}: {exc}"
+            ) from None
+        candidates = [
+            ("mission", mission),
+            ("fence", replace(mission, items=fence, mission_type=MissionType.FENCE)),
+            ("rally", replace(mission, items=rally, mission_type=MissionType.RALLY)),
+        ]
+        if only is not None:
+            chosen = [(n, m) for n, m in candidates if n == only]
+            if only != "mission" and not chosen[0][1].items:
+                raise InputError(
+                    "mission",
+                    "geoFence" if only == "fence" else "rallyPoints",
+                    f"there is no {_WHAT_PART_HOLDS[only]} to upload (--only {only}); "
+                    f"the vehicle's {_WHAT_PART_HOLDS[only]} were left as they are",
+                )
+            return chosen, [n for n in PARTS if n != only]
+        parts = [(n, m) for n, m in candidates if n == "mission" or m.items]
+        return parts, [n for n, m in candidates if n != "mission" and not m.items]
+
+    def _failure_message(
+        self,
+        name: str,
+        failed: _PartFailed,
+        done: list[PartReport],
+        names: list[str],
+        left_alone: list[str],
+    ) -> str:
+        """ "the fence upload failed: ...; the vehicle now holds: mission: ..., fence: ..."."""
+        held = []
+        for part in PARTS:
+            what = _WHAT_PART_HOLDS[part]
+            report = next((r for r in done if r.part == part), None)
+            if report is not None:
+                state = (
+                    f"sent and verified ({report.items} items)"
+                    if report.verified
+                    else f"sent ({report.items} items, not read back)"
+                )
+            elif part == name:
+                state = failed.holds
+            elif part in names:
+                state = f"not sent, its previous {what} kept"
+            elif part in left_alone:
+                state = f"not part of this upload, its previous {what} kept"
+            else:
+                continue
+            held.append(f"{part}: {state}")
+        return f"the {name} upload failed: {failed}; the vehicle now holds {'; '.join(held)}"
+
+    def _upload_part(
+        self,
+        name: str,
+        mission: Mission,
+        *,
+        verify: bool,
+        force: bool,
+        progress: Progress | None,
+        timeouts: Timeouts | None,
+        check_home: bool,
+    ) -> PartReport:
+        """Upload one part and read it back; a failure is a :class:`_PartFailed`."""
+        mission_type = int(mission.mission_type)
+        what = _WHAT_PART_HOLDS.get(name, "items")
         # The items go in the vehicle's dialect whatever the file was made for (a forced or
         # GENERIC upload): ArduPilot needs home at seq 0, PX4 has none. Sending a PX4 list to
         # ArduPilot would make the takeoff item its home. Checked before anything is sent.
-        items = replace(
-            mission, autopilot=self.info.autopilot, mission_type=int(mission_type)
-        ).link_items()
-        validate_items(items, int(mission_type))
+        items = replace(mission, autopilot=self.info.autopilot).link_items()
+        validate_items(items, mission_type)
         warnings: list[str] = []
-        if not force and (
-            mission.vehicle_type == mavlink.MAV_TYPE_GENERIC
-            or mission.autopilot == mavlink.MAV_AUTOPILOT_GENERIC
+        if (
+            name == "mission"
+            and not force
+            and (
+                mission.vehicle_type == mavlink.MAV_TYPE_GENERIC
+                or mission.autopilot == mavlink.MAV_AUTOPILOT_GENERIC
+            )
         ):
             warnings.append(
                 "the mission does not say which frame and autopilot it is for (a .waypoints "
                 "file): the vehicle check was skipped (give --frame and --autopilot to check)"
             )
-        if check_home and int(mission_type) == MissionType.MISSION:
+        if check_home and mission_type == MissionType.MISSION:
             warnings.extend(
                 self._home_warnings(mission.home, timeouts or self.timeouts, refuse=not force)
             )
-        result = self._run_restarting(
-            lambda: UploadTransfer(
-                items, progress=progress, **self._machine_kwargs(mission_type, timeouts)
-            )
-        )
-        received: TransferResult | None = None
-        verify_s = 0.0
-        if result.outcome is Outcome.TIMEOUT and result.total > 0 and result.done == result.total:
-            # Every item went out, the final MISSION_ACK never came (lost, or ArduPilot that
-            # does not answer a repeated last item). Only a read-back can tell what the
-            # vehicle stored; if it is exactly what we sent, that is a success.
-            start = self._clock()
-            received = self._read_back_after(result, items, mission_type, timeouts)
-            verify_s = self._clock() - start
-            diffs = compare_items(
-                items, received.items, self.dialect, mission_type=int(mission_type)
-            )
-            if diffs:
-                raise LinkError(
-                    f"{self.connection.url}: {result.message}; a read-back shows "
-                    f"{_holds_description(received.items, items, self.dialect)}: "
-                    f"{_differences_message(diffs, len(items))}"
+        holds = "unknown (check with mavplan download)"
+        try:
+            result = self._upload_transfer(items, mission_type, progress, timeouts, warnings)
+            holds = _holds_words(result.vehicle_holds, what)
+            received: TransferResult | None = None
+            verify_s = 0.0
+            if (
+                result.outcome is Outcome.TIMEOUT
+                and result.total > 0
+                and result.done == result.total
+            ):
+                # Every item went out, the final MISSION_ACK never came (lost, or ArduPilot
+                # that does not answer a repeated last item). Only a read-back can tell what
+                # the vehicle stored; if it is exactly what we sent, that is a success.
+                start = self._clock()
+                received = self._read_back_after(result, items, mission_type, timeouts)
+                verify_s = self._clock() - start
+                diffs = compare_items(
+                    items, received.items, self.dialect, mission_type=mission_type
                 )
-            warnings.append(
-                f"the vehicle never acknowledged the last item (the final MISSION_ACK was "
-                f"lost); a read-back shows it holds exactly the {len(items)} items sent"
-            )
-        elif result.outcome is Outcome.PROTOCOL_ERROR and result.ack_result == (
-            mavlink.MAV_MISSION_ACCEPTED
-        ):
-            # Accepted too early: say what it flies now.
-            try:
-                back = self._download_items(mission_type, timeouts, None).items
-                held = _holds_description(back, items, self.dialect)
-            except (LinkError, MissionRejectedError) as exc:
-                held = f"unknown (the read-back failed: {exc})"
-            raise MissionRejectedError(f"{result.message}; read back, it holds {held}")
-        else:
-            self._raise_for(result)
-        if verify and received is None:
-            start = self._clock()
-            received = self._download_items(mission_type, timeouts, None)
-            verify_s = self._clock() - start
-            diffs = compare_items(
-                items, received.items, self.dialect, mission_type=int(mission_type)
-            )
-            if diffs:
-                raise MissionRejectedError(_differences_message(diffs, len(items)))
-        return UploadReport(
+                if diffs:
+                    holds = _holds_description(received.items, items, self.dialect)
+                    raise LinkError(
+                        f"{self.connection.url}: {result.message}; a read-back shows "
+                        f"{holds}: {_differences_message(diffs, len(items))}"
+                    )
+                warnings.append(
+                    f"the vehicle never acknowledged the last {name} item (the final "
+                    f"MISSION_ACK was lost); a read-back shows it holds exactly the "
+                    f"{len(items)} items sent"
+                )
+            elif result.outcome is Outcome.PROTOCOL_ERROR and result.ack_result == (
+                mavlink.MAV_MISSION_ACCEPTED
+            ):
+                # Accepted too early: say what it flies now.
+                try:
+                    back = self._download_items(mission_type, timeouts, None).items
+                    holds = _holds_description(back, items, self.dialect)
+                except (LinkError, MissionRejectedError) as exc:
+                    holds = f"unknown (the read-back failed: {exc})"
+                raise MissionRejectedError(f"{result.message}; read back, it holds {holds}")
+            else:
+                self._raise_for(result)
+            holds = f"unknown (the new {what} were accepted; the read-back did not finish)"
+            if verify and received is None:
+                start = self._clock()
+                received = self._download_items(mission_type, timeouts, None)
+                verify_s = self._clock() - start
+                diffs = compare_items(
+                    items, received.items, self.dialect, mission_type=mission_type
+                )
+                if diffs:
+                    holds = f"{len(received.items)} items that differ from those sent"
+                    raise MissionRejectedError(_differences_message(diffs, len(items)))
+        except (LinkError, MissionRejectedError) as exc:
+            raise _PartFailed(exc, holds) from exc
+        return PartReport(
+            part=name,
             items=len(items),
-            mission_type=int(mission_type),
+            mission_type=mission_type,
             elapsed_s=result.elapsed_s,
             resends=result.resends,
             verified=received is not None,
@@ -404,6 +693,76 @@ class VehicleLink:
             read_back=tuple(received.items) if received is not None else None,
             warnings=tuple(warnings),
         )
+
+    def _upload_transfer(
+        self,
+        items: list[MissionItem],
+        mission_type: int,
+        progress: Progress | None,
+        timeouts: Timeouts | None,
+        warnings: list[str],
+    ) -> TransferResult:
+        """Run the upload machine; once more after the vehicle's transfer time-out when PX4
+        refused the COUNT as busy with our own read-back (its final ACK lost)."""
+        stale = self._stale_download_type()
+        last = self._last_download
+
+        def machine(stale_type):
+            return UploadTransfer(
+                items,
+                progress=progress,
+                stale_download_type=stale_type,
+                **self._machine_kwargs(mission_type, timeouts),
+            )
+
+        result = self._run_restarting(lambda: machine(stale))
+        busy = (
+            stale is not None
+            and result.outcome is Outcome.REJECTED
+            and result.ack_result == mavlink.MAV_MISSION_ERROR
+            and result.done == 0
+        )
+        if busy:
+            # PX4 keeps a download open until our final ACK or its transfer time-out (5 s)
+            # and answers MISSION_COUNT meanwhile with MAV_MISSION_ERROR ("IGN
+            # MISSION_COUNT: Busy"); it still holds its previous items. Wait it out, retry.
+            assert last is not None  # stale is only set after a download
+            wait_s = max(0.0, last[1] + self.busy_wait_s - self._clock())
+            log.info("the vehicle is busy with our last read-back; waiting %.1f s", wait_s)
+            self._wait(wait_s)
+            result = self._run_restarting(lambda: machine(None))
+            if result.ok or result.outcome is Outcome.TIMEOUT:
+                warnings.append(
+                    f"the vehicle was still busy with the previous read-back (its final "
+                    f"MISSION_ACK was lost) and refused MISSION_COUNT with MAV_MISSION_ERROR: "
+                    f"sent again after its transfer time-out ({wait_s:.1f} s)"
+                )
+        return result
+
+    @property
+    def busy_wait_s(self) -> float:
+        """How long after our last download PX4 may still be busy with it: its transfer
+        time-out (5 s) plus a margin. Settable (a simulator with a shorter time-out)."""
+        if self._busy_wait_s is not None:
+            return self._busy_wait_s
+        return self.dialect.timers.transfer_timeout_s + 0.5
+
+    @busy_wait_s.setter
+    def busy_wait_s(self, value: float | None) -> None:
+        self._busy_wait_s = value
+
+    def _stale_download_type(self) -> int | None:
+        """The type of our download that just ended, if the vehicle may still be serving it."""
+        if self._last_download is None or not self.dialect.error_ack_may_be_busy:
+            return None
+        kind, ended_s = self._last_download
+        return kind if self._clock() - ended_s < self.busy_wait_s else None
+
+    def _wait(self, seconds: float) -> None:
+        """Keep receiving (and dropping) for ``seconds``."""
+        end = self._clock() + seconds
+        while (left := end - self._clock()) > 0:
+            self.connection.recv(min(_POLL_S, left))
 
     def _read_back_after(
         self,
@@ -458,20 +817,68 @@ class VehicleLink:
         self,
         mission_type: int = MissionType.MISSION,
         *,
+        with_airspace: bool = True,
         progress: Progress | None = None,
         timeouts: Timeouts | None = None,
     ) -> Mission:
-        """Read the vehicle's mission (or fence / rally points).
+        """Read the vehicle's mission with its fence and rally points (or one of them).
+
+        The flight mission comes first, then the fence and the rally points, which become
+        its ``airspace`` (:func:`~mavplan.mission.airspace.airspace_from_items`). A vehicle
+        that refuses the fence or rally download with ``MAV_MISSION_UNSUPPORTED`` gives an
+        empty part and a warning in ``mission.extras["warnings"]``.
 
         The home position: ArduPilot's seq 0 (removed from ``items``); on PX4 the vehicle's
         HOME_POSITION when it sends one (requested with MAV_CMD_REQUEST_MESSAGE), otherwise
         lat/lon 0 and a NaN altitude. ``mission.extras["home_source"]`` says which:
         ``"mission seq 0"``, ``"HOME_POSITION"`` or ``"unknown"``.
 
+        Args:
+            mission_type: ``MissionType.FENCE`` or ``RALLY`` reads only those items (a
+                ``Mission`` of that type, no airspace).
+            with_airspace: with the flight mission, read the fence and rally points too.
+            progress: called with (items received, total) for each part.
+            timeouts: override the link's time-outs.
+
         Raises:
-            MissionRejectedError: the vehicle refused (MAV_MISSION_RESULT named).
+            MissionRejectedError: the vehicle refused (MAV_MISSION_RESULT named), or its
+                fence does not make sense (a polygon cut short: the seq named).
             LinkError: no answer after the retries.
         """
+        mission = self._download_part(mission_type, progress, timeouts)
+        if int(mission_type) != MissionType.MISSION or not with_airspace:
+            return mission
+        from mavplan.mission.airspace import airspace_from_items
+
+        warnings: list[str] = []
+        parts: dict[str, tuple[MissionItem, ...]] = {}
+        for name in ("fence", "rally"):
+            result = self._run_restarting(
+                lambda kind=PART_TYPES[name]: DownloadTransfer(
+                    progress=progress, **self._machine_kwargs(kind, timeouts)
+                )
+            )
+            if result.ack_result == mavlink.MAV_MISSION_UNSUPPORTED:
+                warnings.append(
+                    f"the vehicle does not give out its {_WHAT_PART_HOLDS[name]} "
+                    f"(MAV_MISSION_UNSUPPORTED): the file has none"
+                )
+                parts[name] = ()
+                continue
+            self._raise_for(result)
+            parts[name] = tuple(result.items)
+        try:
+            airspace = airspace_from_items(
+                parts["fence"], parts["rally"], source=self.connection.url
+            )
+        except InputError as exc:
+            raise MissionRejectedError(f"the vehicle's fence or rally points: {exc}") from None
+        extras = {**mission.extras, "warnings": warnings}
+        return replace(mission, airspace=airspace, extras=extras)
+
+    def _download_part(
+        self, mission_type: int, progress: Progress | None, timeouts: Timeouts | None
+    ) -> Mission:
         result = self._download_items(mission_type, timeouts, progress)
         items = list(result.items)
         info = self.info
@@ -578,6 +985,137 @@ class VehicleLink:
             self.connection.recv(max(0.0, wait))
         return self.connection.home_position
 
+    # -- parameters ------------------------------------------------------------------------
+    def read_parameter(self, name: str, *, timeouts: Timeouts | None = None) -> tuple[float, int]:
+        """A parameter's value and ``MAV_PARAM_TYPE`` (PARAM_REQUEST_READ, re-sent after the
+        RTO until ``(retries + 1)`` handshake time-outs passed), decoded in the autopilot's
+        encoding (PX4 bytewise, ArduPilot C cast).
+
+        Raises:
+            LinkError: no PARAM_VALUE for it (the parameter named).
+        """
+        request = mavlink.MAVLink_param_request_read_message(
+            self.info.system_id, self.info.component_id, name.encode("ascii"), -1
+        )
+        answer = self._param_exchange(request, name, lambda value: True, timeouts)
+        if answer is None:
+            raise LinkError(
+                f"{self.connection.url}: no PARAM_VALUE for {name} after "
+                f"{(timeouts or self.timeouts).retries + 1} requests"
+            )
+        return answer
+
+    def set_parameter(
+        self,
+        name: str,
+        value: float,
+        *,
+        param_type: int | None = None,
+        timeouts: Timeouts | None = None,
+    ) -> float:
+        """Set a parameter (PARAM_SET) and check the value the vehicle echoes (PARAM_VALUE).
+
+        The PARAM_SET is re-sent until the echo shows ``value`` (a lost message, or a late
+        answer to an earlier request carrying the old value) or the patience runs out.
+
+        Args:
+            param_type: its ``MAV_PARAM_TYPE`` (read from the vehicle when None).
+
+        Returns:
+            The value the vehicle now holds.
+
+        Raises:
+            LinkError: no PARAM_VALUE came back (the parameter named).
+            MissionRejectedError: the vehicle echoes another value (both named).
+        """
+        if param_type is None:
+            _, param_type = self.read_parameter(name, timeouts=timeouts)
+        message = mavlink.MAVLink_param_set_message(
+            self.info.system_id,
+            self.info.component_id,
+            name.encode("ascii"),
+            self.dialect.encode_param(value, param_type),
+            param_type,
+        )
+        answer = self._param_exchange(message, name, lambda got: got == value, timeouts)
+        if answer is None:
+            raise LinkError(
+                f"{self.connection.url}: set {name} to {value:g}, but no PARAM_VALUE came back"
+            )
+        if answer[0] != value:
+            raise MissionRejectedError(
+                f"set {name} to {value:g}, but the vehicle answers {name} = {answer[0]:g}"
+            )
+        return answer[0]
+
+    def _param_exchange(self, message, name: str, good, timeouts: Timeouts | None):
+        """Send ``message`` until a PARAM_VALUE for ``name`` passes ``good(value)``.
+
+        Returns:
+            (value, type) of the good answer, else of the last answer, else None.
+        """
+        timeouts = timeouts or self.timeouts
+        deadline = self._clock() + (timeouts.retries + 1) * timeouts.handshake_s
+        last = None
+        next_send = self._clock()
+        sent_at = None
+        while self._clock() < deadline:
+            now = self._clock()
+            if now >= next_send:
+                self.connection.send(message)
+                sent_at = now if sent_at is None else math.inf  # Karn: a re-send gives no sample
+                next_send = now + self.rtt.rto_s(timeouts.handshake_s)
+            msg = self.connection.recv(min(_POLL_S, max(0.0, next_send - self._clock())))
+            if (
+                msg is None
+                or msg.get_type() != "PARAM_VALUE"
+                or msg.get_srcSystem() != self.info.system_id
+                or str(msg.param_id).split("\0", 1)[0] != name
+            ):
+                continue
+            value = self.dialect.decode_param(msg.param_value, msg.param_type)
+            last = (value, int(msg.param_type))
+            if good(value):
+                if sent_at is not None and math.isfinite(sent_at):
+                    self.rtt.observe(self._clock() - sent_at)
+                return last
+        return last
+
+    def fence_check(self, *, enable: bool = False, timeouts: Timeouts | None = None) -> FenceCheck:
+        """Whether the vehicle will act on an uploaded fence, from its parameters
+        (the dialect's ``fence_parameters``); with ``enable``, set them so that it does.
+
+        Raises:
+            LinkError: with ``enable``, a parameter that does not answer (named).
+            MissionRejectedError: with ``enable``, a parameter that does not take its value.
+        """
+        values: dict[str, float] = {}
+        types: dict[str, int] = {}
+        unread: list[str] = []
+        for spec in self.dialect.fence_parameters:
+            try:
+                values[spec.name], types[spec.name] = self.read_parameter(
+                    spec.name, timeouts=timeouts
+                )
+            except LinkError:
+                if enable:
+                    raise
+                unread.append(spec.name)
+        changed: dict[str, tuple[float, float]] = {}
+        if enable:
+            for name, value in self.dialect.fence_enable_values(values).items():
+                old = values[name]
+                values[name] = self.set_parameter(
+                    name, value, param_type=types[name], timeouts=timeouts
+                )
+                changed[name] = (old, values[name])
+        return FenceCheck(
+            parameters=values,
+            problems=tuple(self.dialect.fence_problems(values)),
+            changed=changed,
+            unread=tuple(unread),
+        )
+
     def clear(
         self, mission_type: int = MissionType.MISSION, *, timeouts: Timeouts | None = None
     ) -> None:
@@ -597,6 +1135,25 @@ class VehicleLink:
         """
         machine = SetCurrentTransfer(seq, **self._machine_kwargs(MissionType.MISSION, timeouts))
         self._raise_for(self._run(machine))
+
+
+def _holds_words(holds: VehicleHolds, what: str) -> str:
+    """What a part holds after its transfer ended, in words."""
+    if holds is VehicleHolds.NEW:
+        return f"the new {what}"
+    if holds is VehicleHolds.OLD:
+        return f"its previous {what}, unchanged"
+    if holds is VehicleHolds.PARTIAL:
+        return f"a mix of its previous {what} and part of the new ones"
+    if holds is VehicleHolds.EMPTY:
+        return f"no {what}"
+    return "unknown (check with mavplan download)"
+
+
+def _airspace_dialect(dialect: Dialect) -> str:
+    """The airspace rules to make fence and rally items with: ArduPilot's, else PX4's (a
+    generic vehicle gets the items as QGroundControl and MAVSDK send them)."""
+    return "ardupilot" if dialect.name == "ardupilot" else "px4"
 
 
 def _holds_description(
@@ -715,6 +1272,9 @@ def download_mission(url: str, *, connect_kwargs: dict | None = None, **kwargs) 
 
 __all__ = [
     "HOME_REFUSE_DISTANCE_M",
+    "PARTS",
+    "FenceCheck",
+    "PartReport",
     "UploadReport",
     "VehicleLink",
     "cancelled_upload_message",

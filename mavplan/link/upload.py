@@ -37,6 +37,10 @@ class UploadTransfer(Transfer):
         autopilot: ``MAV_AUTOPILOT`` of the vehicle, or its dialect (ArduPilot tolerates
             INVALID_SEQUENCE; what a failed upload leaves behind differs).
         progress: called with (items answered, total) whenever a new item goes out.
+        stale_download_type: the ``MAV_MISSION_TYPE`` of our own download that ended just
+            before (its final ACK may have been lost, leaving PX4 busy): the ACK re-sent
+            on a busy answer carries this type, as PX4 only takes an ACK of the type it
+            is sending. None: this upload's type.
 
     Raises:
         InputError: the items fail :func:`validate_items`.
@@ -52,9 +56,15 @@ class UploadTransfer(Transfer):
     ERROR_PROBES = 3
 
     def __init__(
-        self, items: Sequence[MissionItem], *, progress: Progress | None = None, **kwargs
+        self,
+        items: Sequence[MissionItem],
+        *,
+        progress: Progress | None = None,
+        stale_download_type: int | None = None,
+        **kwargs,
     ) -> None:
         super().__init__(**kwargs)
+        self._stale_type = self.mission_type if stale_download_type is None else stale_download_type
         validate_items(items, self.mission_type)
         self.items = tuple(items)
         self._messages: list[mavlink.MAVLink_mission_item_int_message | None] = [None] * len(
@@ -200,8 +210,9 @@ class UploadTransfer(Transfer):
             # PX4 answers MISSION_COUNT with MAV_MISSION_ERROR while it is busy, e.g. still
             # serving our previous download because its final MISSION_ACK was lost (it waits
             # 5 s for it: MavlinkMissionManager::handle_mission_count). Send that ACK again
-            # (PX4 ignores an ACK from anyone but its transfer partner) and retry, up to
-            # ``retries`` times (the ACK may be lost too).
+            # (PX4 takes it only from its transfer partner and with the mission type it is
+            # sending: handle_mission_ack) and retry, up to ``retries`` times (the ACK may
+            # be lost too).
             self._busy_retries += 1
             log.debug("upload: MAV_MISSION_ERROR on MISSION_COUNT; ending a stale download")
             self._send_msg(
@@ -209,7 +220,7 @@ class UploadTransfer(Transfer):
                     self.addr.target_system,
                     self.addr.target_component,
                     mavlink.MAV_MISSION_ACCEPTED,
-                    self.mission_type,
+                    self._stale_type,
                 )
             )
             self._send_count()
@@ -282,7 +293,7 @@ class UploadTransfer(Transfer):
         Args:
             refused: the vehicle ended it with an error MISSION_ACK (else: silence/cancel).
         """
-        if self.dialect.atomic_upload:
+        if self.dialect.upload_is_atomic(self.mission_type):
             # PX4 stores the new mission only when the last item arrived and then accepts;
             # a refusal or an abort leaves the old one (atomic swap). With every item sent
             # and no ACK at all it may have committed: unknown.

@@ -626,7 +626,9 @@ class MissionServer:
             self._list_during_upload(partner, mission_type)
             return
         count = self._count(mission_type)
-        self._download = _Download(mission_type, count, partner, now_s)
+        # An empty list is answered with MISSION_COUNT(0) and nothing begins (PX4 stays idle:
+        # "WPM: mission is empty"), so no final ACK is awaited.
+        self._download = _Download(mission_type, count, partner, now_s) if count else None
         self._send(self._mav.mission_count_encode(partner[0], partner[1], count, mission_type))
 
     def _on_request(self, msg, partner, now_s) -> None:
