@@ -301,3 +301,20 @@ def test_the_single_part_call_still_works():
         report = link.upload(part, mission_type=FENCE, timeouts=FAST)
         assert report.verified and report.items == 8 and len(vehicle.mission(FENCE)) == 8
         assert link.download(FENCE, timeouts=FAST).items == tuple(report.read_back)
+
+
+def test_a_vehicle_without_fence_or_rally_downloads_an_empty_airspace_with_a_warning():
+    port = free_port()
+    with sim("px4", port, mission_types=(0,)) as _, link_to(port) as link:
+        with pytest.raises(MissionRejectedError) as caught:
+            link.upload(scene_mission("px4"), timeouts=FAST)
+        back = link.download(timeouts=FAST)
+    assert str(caught.value).startswith("the fence upload failed")
+    assert "MAV_MISSION_UNSUPPORTED" in str(caught.value)
+    assert "mission: sent and verified" in str(caught.value)
+    assert back.airspace == Airspace() and len(back.items) == 9
+    assert back.extras["warnings"] == [
+        "the vehicle does not give out its fence (MAV_MISSION_UNSUPPORTED): the file has none",
+        "the vehicle does not give out its rally points (MAV_MISSION_UNSUPPORTED): the file has "
+        "none",
+    ]

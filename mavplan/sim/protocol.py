@@ -237,6 +237,9 @@ class MissionServer:
         script: a scripted failure, or None.
         error_ack: the ``MAV_MISSION_RESULT`` the scripted error ACKs carry.
         on_upload: called with (mission type, items stored) after each completed upload.
+        mission_types: the mission types it keeps (default all three); uploads and downloads
+            of the others are refused with ``MAV_MISSION_UNSUPPORTED`` (a vehicle without
+            fence or rally support).
     """
 
     #: The autopilot this server behaves as (set by each subclass).
@@ -255,6 +258,7 @@ class MissionServer:
         script: ScriptedFailure | None = None,
         error_ack: int = M.MAV_MISSION_ERROR,
         on_upload: Callable[[int, int], None] | None = None,
+        mission_types: tuple[int, ...] = MISSION_TYPES,
     ):
         self.autopilot = self.dialect.name
         self._mav = encoder
@@ -269,6 +273,7 @@ class MissionServer:
         self.script = script
         self.error_ack = error_ack
         self.on_upload = on_upload
+        self.mission_types = tuple(mission_types)
         self.lock = threading.RLock()
         # What each store holds, in link sequence order. ArduPilot's mission keeps a slot at
         # seq 0 (whatever was uploaded there); reads replace it with the vehicle's home.
@@ -474,7 +479,7 @@ class MissionServer:
     def _on_count(self, msg, partner, now_s) -> None:
         mission_type = msg.mission_type
         count = msg.count
-        if mission_type not in MISSION_TYPES:
+        if mission_type not in self.mission_types:
             self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
             return
         if self._count_during_transfer(msg, partner, now_s):
@@ -611,7 +616,7 @@ class MissionServer:
 
     def _on_request_list(self, msg, partner, now_s) -> None:
         mission_type = msg.mission_type
-        if mission_type not in MISSION_TYPES:
+        if mission_type not in self.mission_types:
             self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
             return
         self._first_armed[S.READ_REQUEST_1_FIRST_NO_RESPONSE] = True

@@ -139,6 +139,8 @@ class SimVehicle:
             autopilot's defaults (ArduCopter ``FENCE_ENABLE`` 0, ``FENCE_TYPE`` 7; PX4
             ``GF_ACTION`` 2); they answer ``PARAM_REQUEST_READ`` and ``PARAM_SET`` in the
             autopilot's encoding (:mod:`mavplan.sim.params`).
+        mission_types: the ``MAV_MISSION_TYPE``s it keeps (default mission, fence and rally);
+            the others are refused with ``MAV_MISSION_UNSUPPORTED``.
         line_rate_bps: emulate a serial line of this many bits/s (8N1, 10 bits a byte) in
             both directions, on any transport: received bytes reach the vehicle, and its
             packets leave, no faster than the line carries them. None: no limit. (``baud``
@@ -174,6 +176,7 @@ class SimVehicle:
         line_rate_bps: float | None = None,
         on_upload: Callable[[int, int], None] | None = None,
         parameters: dict[str, float] | None = None,
+        mission_types: tuple[int, ...] = (0, 1, 2),
     ):
         self.url = url
         self.frame = frame_profile(frame)
@@ -225,6 +228,7 @@ class SimVehicle:
             script=self.faults.script,
             error_ack=self.faults.error_ack,
             on_upload=on_upload,
+            mission_types=tuple(mission_types),
         )
         self._params = ParamServer(
             self.dialect,
@@ -550,7 +554,11 @@ class SimVehicle:
             if self.dialect.param_bytewise
             else M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
         )
-        return _CAPABILITIES | encoding
+        kept = self._server.mission_types
+        missing = (
+            0 if M.MAV_MISSION_TYPE_FENCE in kept else M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        ) | (0 if M.MAV_MISSION_TYPE_RALLY in kept else M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+        return (_CAPABILITIES | encoding) & ~missing
 
     def _autopilot_version_message(self):
         return self._mav.autopilot_version_encode(
