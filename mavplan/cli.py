@@ -282,6 +282,47 @@ def _flag_names(url_flag: str = "--connect", file: str | None = None):
         raise
 
 
+_PART_WORDS = {"mission": "mission", "fence": "fence", "rally": "rally points"}
+
+
+def _and(words: list[str]) -> str:
+    return " and ".join(words) if len(words) < 3 else ", ".join(words[:-1]) + " and " + words[-1]
+
+
+def _fence_json(fence) -> dict | None:
+    if fence is None:
+        return None
+    return {
+        "active": fence.active,
+        "parameters": fence.parameters,
+        "problems": list(fence.problems),
+        "changed": {k: list(v) for k, v in fence.changed.items()},
+        "unread": list(fence.unread),
+    }
+
+
+def _fence_lines(fence) -> list[str]:
+    """What a person is told about whether the vehicle will act on the fence."""
+    if fence is None:
+        return []
+    lines = [
+        f"fence: set {name} {old:g} -> {new:g} (the vehicle confirmed it)"
+        for name, (old, new) in fence.changed.items()
+    ]
+    values = ", ".join(f"{k} {v:g}" for k, v in fence.parameters.items())
+    if fence.active:
+        lines.append(f"fence: the vehicle will act on it ({values})")
+    else:
+        lines.extend(f"fence: {p.removeprefix('fence ')}" for p in fence.problems)
+        if fence.problems:
+            lines.append("fence: --enable-fence sets the parameters so that it does")
+        lines.extend(
+            f"fence: could not read {name}: whether the vehicle acts on it is unknown"
+            for name in fence.unread
+        )
+    return lines
+
+
 def cmd_upload(args: argparse.Namespace) -> dict:
     from mavplan.link import connect
 
@@ -303,10 +344,12 @@ def cmd_upload(args: argparse.Namespace) -> dict:
             with _flag_names(file=str(args.file)):
                 report = link.upload(
                     mission,
+                    only=args.only,
                     verify=not args.no_verify,
                     force=args.force,
                     progress=progress,
                     timeouts=_timeouts(args),
+                    enable_fence=args.enable_fence,
                 )
         except KeyboardInterrupt:
             raise _Interrupted(
@@ -320,6 +363,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         if sim is not None:
             sim.stop()
     held = list(report.read_back) if report.read_back is not None else None
+    fence_problems = set(report.fence.problems) if report.fence is not None else set()
     summary = {
         # A scenario FILE was planned here: its plan summary (as ``plan --json``) comes first.
         **(plan_summary or {}),
@@ -329,6 +373,20 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         "verified": report.verified,
         "upload_time_s": round(report.elapsed_s, 3),
         "resends": report.resends,
+        "parts": [
+            {
+                "part": part.part,
+                "items": part.items,
+                "upload_time_s": round(part.elapsed_s, 4),
+                "verify_time_s": round(part.verify_s, 4),
+                "resends": part.resends,
+                "verified": part.verified,
+                "warnings": list(part.warnings),
+            }
+            for part in report.parts
+        ],
+        "left_alone": list(report.left_alone),
+        "fence": _fence_json(report.fence),
     }
     if held is not None:
         summary["vehicle_holds"] = _describe_items(held)
@@ -336,14 +394,29 @@ def cmd_upload(args: argparse.Namespace) -> dict:
     if link_warnings:
         summary["warnings"] = [*summary.get("warnings", []), *link_warnings]
     for warning in link_warnings:
-        log.warning("%s", warning)
+        if warning not in fence_problems:  # said on stdout, with the fence's state
+            log.warning("%s", warning)
     if not args.json:
-        print(
-            f"uploaded {summary['mission_items']} items to {summary['connect']}"
-            + (" and read them back: identical" if not args.no_verify else " (not verified)")
-        )
-        if held is not None:
-            print(f"the vehicle now holds {len(held)} items:")
+        sent = _and([_PART_WORDS[p.part] for p in report.parts])
+        checked = " and read them back: identical" if not args.no_verify else " (not read back)"
+        print(f"uploaded the {sent} to {summary['connect']}{checked}")
+        for part in report.parts:
+            times = f"upload {part.elapsed_s:.3f} s"
+            if part.verified:
+                times += f", read-back {part.verify_s:.3f} s"
+            print(f"  {part.part:8s} {part.items:4d} items   {times}")
+        if report.left_alone:
+            words = [_PART_WORDS[p] for p in report.left_alone]
+            why = (
+                f"--only {args.only}"
+                if args.only
+                else f"the file has no {_and(words).replace(' and ', ' or ')}"
+            )
+            print(f"the vehicle's {_and(words)} were left as they are ({why})")
+        for line in _fence_lines(report.fence):
+            print(line)
+        if held is not None and report.part("mission") is not None:
+            print(f"the vehicle now holds {len(held)} mission items:")
             for row in summary["vehicle_holds"]:
                 print(
                     f"  {row['seq']:4d} {row['command']:22s} {row['lat_deg']:.7f} {row['lon_deg']:.7f} {row['alt_m']:.2f}"
@@ -353,6 +426,8 @@ def cmd_upload(args: argparse.Namespace) -> dict:
 
 def cmd_download(args: argparse.Namespace) -> dict:
     from mavplan.link import connect
+    from mavplan.link.client import airspace_counts
+    from mavplan.mission.airspace import Airspace
     from mavplan.mission.files import write_mission_file
 
     output = Path(args.output)
@@ -369,19 +444,39 @@ def cmd_download(args: argparse.Namespace) -> dict:
         if progress is not None:
             progress.close()
         link.close()
+    from dataclasses import replace
+
     from mavplan.link import substitute_missing_home
 
     mission, warning = substitute_missing_home(mission)
+    warnings = list(mission.extras.get("warnings", []))
     if warning:
-        log.warning("%s", warning)
+        warnings.append(warning)
+    fence_items, rally_points = airspace_counts(mission.airspace)
+    is_plan = output.suffix.lower() == ".plan"
+    if not is_plan and not mission.airspace.is_empty:
+        warnings.append(
+            f"the vehicle's fence ({fence_items} items) and rally points ({rally_points}) were "
+            f"not written: a {output.suffix} file cannot hold them (download to a .plan)"
+        )
+        mission = replace(mission, airspace=Airspace())
+    for w in warnings:
+        log.warning("%s", w)
     path = write_mission_file(mission, output)
     if not args.json:
-        print(f"downloaded {len(mission.link_items())} items into {path}")
+        what = f"{len(mission.link_items())} mission items"
+        if is_plan:
+            what += f", {fence_items} fence items and {rally_points} rally points"
+        print(f"downloaded {what} into {path}")
     return {
         "status": "ok",
         "files": [str(path)],
         "mission_items": len(mission.link_items()),
+        "fence_items": fence_items,
+        "rally_points": rally_points,
+        "airspace_written": is_plan,
         "home_source": mission.extras.get("home_source", "unknown"),
+        **({"warnings": warnings} if warnings else {}),
     }
 
 
@@ -757,13 +852,27 @@ def build_parser() -> argparse.ArgumentParser:
         )
         p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
-    p = sub.add_parser("upload", help="upload a .plan, .waypoints or scenario file, then verify")
+    p = sub.add_parser(
+        "upload",
+        help="upload a .plan, .waypoints or scenario file (mission, fence, rally), then verify",
+    )
     p.add_argument("file", help=".plan, .waypoints, or a scenario (planned first)")
     link_args(p, connect_required=False)
     p.add_argument(
         "--sim", action="store_true", help="upload to a simulated vehicle started in-process"
     )
-    p.add_argument("--no-verify", action="store_true", help="skip reading the mission back")
+    p.add_argument("--no-verify", action="store_true", help="skip reading the parts back")
+    p.add_argument(
+        "--only",
+        choices=("mission", "fence", "rally"),
+        help="send only this part (default: the mission, then its fence and rally points)",
+    )
+    p.add_argument(
+        "--enable-fence",
+        action="store_true",
+        help="after the fence upload, set the parameters that make the vehicle act on it "
+        "(ArduPilot FENCE_ENABLE=1 and FENCE_TYPE bit 4; PX4 GF_ACTION=2 Hold when it is 0)",
+    )
     p.add_argument(
         "--force",
         action="store_true",
@@ -781,7 +890,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_upload)
 
     p = sub.add_parser(
-        "download", help="read the vehicle's mission into a .plan or .waypoints file"
+        "download",
+        help="read the vehicle's mission, fence and rally points into a .plan "
+        "(a .waypoints holds the mission only)",
     )
     link_args(p, connect_required=True)
     p.add_argument("-o", "--output", required=True, metavar="FILE", help=".plan or .waypoints")

@@ -1150,6 +1150,14 @@ def _holds_words(holds: VehicleHolds, what: str) -> str:
     return "unknown (check with mavplan download)"
 
 
+def airspace_counts(airspace) -> tuple[int, int]:
+    """(fence items, rally points) an airspace makes on the link (a polygon is one item per
+    vertex, a circle and the return point one each)."""
+    fence = sum(len(p.vertices_lat_lon_deg) for p in airspace.polygons) + len(airspace.circles)
+    fence += airspace.breach_return is not None
+    return fence, len(airspace.rally_points)
+
+
 def _airspace_dialect(dialect: Dialect) -> str:
     """The airspace rules to make fence and rally items with: ArduPilot's, else PX4's (a
     generic vehicle gets the items as QGroundControl and MAVSDK send them)."""

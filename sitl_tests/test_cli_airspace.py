@@ -1,0 +1,178 @@
+"""``mavplan upload`` / ``download`` with a mission's fence and rally points, as a user runs them.
+
+Each command is its own process (``python -m mavplan.cli``) over real UDP sockets; the vehicle is
+a :class:`~mavplan.sim.SimVehicle` in the test process, so its stores and parameters can be
+looked at afterwards.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.mission.airspace import Airspace
+from mavplan.mission.files import read_mission_file, write_mission_file
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from test_airspace_link import HOME, big_fence, scene_airspace, scene_mission  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+CLI = [sys.executable, "-m", "mavplan.cli"]
+FENCE, RALLY = mavlink.MAV_MISSION_TYPE_FENCE, mavlink.MAV_MISSION_TYPE_RALLY
+
+
+def run_cli(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*CLI, *argv], text=True, capture_output=True, timeout=120, cwd=ROOT, check=False
+    )
+
+
+def plan_file(tmp_path: Path, autopilot: str, airspace: Airspace | None = None) -> Path:
+    path = tmp_path / f"scene-{autopilot}.plan"
+    write_mission_file(scene_mission(autopilot, airspace), path)
+    return path
+
+
+@pytest.fixture
+def vehicle(sim_vehicle, free_udp_port):
+    def start(autopilot: str, **kw):
+        sim = sim_vehicle(f"udpout:127.0.0.1:{free_udp_port}", autopilot=autopilot, home=HOME, **kw)
+        return sim, f"udpin:127.0.0.1:{free_udp_port}"
+
+    return start
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_upload_lists_each_part_and_download_writes_the_same_airspace(tmp_path, vehicle, autopilot):
+    sim, url = vehicle(autopilot)
+    up = run_cli("upload", str(plan_file(tmp_path, autopilot)), "--connect", url)
+    assert up.returncode == 0, up.stderr
+    assert (
+        f"uploaded the mission, fence and rally points to {url} and read them back: identical"
+        in up.stdout
+    )
+    lines = up.stdout.splitlines()
+    for part, items in (("mission", 9 + (autopilot == "ardupilot")), ("fence", 8), ("rally", 2)):
+        (line,) = [ln for ln in lines if ln.split()[:1] == [part]]
+        assert f"{items} items" in line and "upload " in line and "read-back " in line
+    assert len(sim.mission(FENCE)) == 8 and len(sim.mission(RALLY)) == 2
+
+    back = tmp_path / "back.plan"
+    down = run_cli("download", "--connect", url, "-o", str(back))
+    assert down.returncode == 0, down.stderr
+    assert "8 fence items and 2 rally points" in down.stdout
+    assert read_mission_file(back).airspace == scene_airspace()
+
+    wpl = tmp_path / "back.waypoints"
+    down = run_cli("download", "--connect", url, "-o", str(wpl), "--json")
+    assert down.returncode == 0, down.stderr
+    summary = json.loads(down.stdout)
+    assert (summary["fence_items"], summary["rally_points"], summary["airspace_written"]) == (
+        8,
+        2,
+        False,
+    )
+    assert "were not written: a .waypoints file cannot hold them" in down.stderr
+    assert len(read_mission_file(wpl).items) == 9
+
+
+def test_upload_json_has_the_parts(tmp_path, vehicle):
+    _, url = vehicle("px4")
+    up = run_cli("upload", str(plan_file(tmp_path, "px4")), "--connect", url, "--json")
+    assert up.returncode == 0, up.stderr
+    summary = json.loads(up.stdout)
+    assert [p["part"] for p in summary["parts"]] == ["mission", "fence", "rally"]
+    assert [p["items"] for p in summary["parts"]] == [9, 8, 2]
+    assert all(p["verified"] and p["upload_time_s"] >= 0 for p in summary["parts"])
+    assert summary["left_alone"] == [] and summary["fence"]["active"] is True
+    assert summary["fence"]["parameters"] == {"GF_ACTION": 2.0}
+
+
+def test_only_fence_sends_the_fence_and_says_the_rest_was_left(tmp_path, vehicle):
+    sim, url = vehicle("ardupilot")
+    up = run_cli(
+        "upload", str(plan_file(tmp_path, "ardupilot")), "--connect", url, "--only", "fence"
+    )
+    assert up.returncode == 0, up.stderr
+    assert "uploaded the fence to" in up.stdout
+    assert "the vehicle's mission and rally points were left as they are (--only fence)" in (
+        up.stdout
+    )
+    assert len(sim.mission(FENCE)) == 8 and sim.mission(RALLY) == [] and len(sim.mission()) == 1
+
+
+def test_a_mission_without_airspace_says_fence_and_rally_were_left(tmp_path, vehicle):
+    _, url = vehicle("px4")
+    up = run_cli("upload", str(plan_file(tmp_path, "px4", Airspace())), "--connect", url)
+    assert up.returncode == 0, up.stderr
+    assert "uploaded the mission to" in up.stdout
+    assert (
+        "the vehicle's fence and rally points were left as they are (the file has no fence or "
+        "rally points)" in up.stdout
+    )
+
+
+def test_a_refused_fence_exits_5_naming_the_part_and_the_mission_already_on_board(
+    tmp_path, vehicle
+):
+    sim, url = vehicle("px4")
+    airspace = replace(big_fence(80), rally_points=scene_airspace().rally_points)
+    up = run_cli("upload", str(plan_file(tmp_path, "px4", airspace)), "--connect", url)
+    assert up.returncode == 5, up.stderr
+    assert "the fence upload failed" in up.stderr and "MAV_MISSION_NO_SPACE" in up.stderr
+    assert "mission: sent and verified (9 items)" in up.stderr
+    assert "rally: not sent, its previous rally points kept" in up.stderr
+    assert len(sim.mission()) == 9 and sim.mission(FENCE) == []
+
+
+def test_ardupilot_fence_not_enabled_is_said_and_enable_fence_sets_it(tmp_path, vehicle):
+    sim, url = vehicle("ardupilot", parameters={"FENCE_TYPE": 3})
+    path = str(plan_file(tmp_path, "ardupilot"))
+    up = run_cli("upload", path, "--connect", url)
+    assert up.returncode == 0, up.stderr
+    assert "fence: uploaded but not enabled (FENCE_ENABLE 0)" in up.stdout
+    assert "FENCE_TYPE 3 has no polygon bit (4)" in up.stdout
+    assert sim.parameters == {"FENCE_ENABLE": 0.0, "FENCE_TYPE": 3.0}
+    up = run_cli("upload", path, "--connect", url, "--enable-fence")
+    assert up.returncode == 0, up.stderr
+    assert "fence: set FENCE_ENABLE 0 -> 1 (the vehicle confirmed it)" in up.stdout
+    assert "fence: set FENCE_TYPE 3 -> 7 (the vehicle confirmed it)" in up.stdout
+    assert "fence: the vehicle will act on it (FENCE_ENABLE 1, FENCE_TYPE 7)" in up.stdout
+    assert sim.parameters == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
+
+
+def test_px4_gf_action_0_is_said_and_enable_fence_sets_hold(tmp_path, vehicle):
+    sim, url = vehicle("px4", parameters={"GF_ACTION": 0})
+    path = str(plan_file(tmp_path, "px4"))
+    up = run_cli("upload", path, "--connect", url)
+    assert "PX4 will not act on a breach" in up.stdout, up.stderr
+    up = run_cli("upload", path, "--connect", url, "--enable-fence")
+    assert up.returncode == 0, up.stderr
+    assert "fence: set GF_ACTION 0 -> 2 (the vehicle confirmed it)" in up.stdout
+    assert sim.parameter("GF_ACTION") == 2.0
+
+
+def test_enable_fence_without_a_fence_is_refused_with_exit_2(tmp_path, vehicle):
+    _, url = vehicle("px4")
+    up = run_cli(
+        "upload", str(plan_file(tmp_path, "px4", Airspace())), "--connect", url, "--enable-fence"
+    )
+    assert up.returncode == 2 and "--enable-fence needs a fence" in up.stderr
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_upload_sim_takes_the_three_parts(tmp_path, autopilot):
+    up = run_cli("upload", str(plan_file(tmp_path, autopilot)), "--sim", "--json")
+    assert up.returncode == 0, up.stderr
+    summary = json.loads(up.stdout)
+    assert [(p["part"], p["verified"]) for p in summary["parts"]] == [
+        ("mission", True),
+        ("fence", True),
+        ("rally", True),
+    ]
