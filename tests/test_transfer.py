@@ -581,3 +581,54 @@ def test_a_nan_param_received_is_unset_not_impossible():
     from mavplan.link.wire import received_item_problem
 
     assert received_item_problem(_vehicle_item(0, p4=float("nan"))) is None
+
+
+def fence_circle(i: int) -> MissionItem:
+    return MissionItem(
+        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION, 0, (50.0, 0, 0, 0), 241203000 + i, 1206736000
+    )
+
+
+def rally_point(i: int) -> MissionItem:
+    return MissionItem(mavlink.MAV_CMD_NAV_RALLY_POINT, 3, (0, 0, 0, 0), 241203000 + i, 1206736000)
+
+
+def test_px4_busy_on_count_resends_the_final_ack_of_our_previous_download_with_its_type():
+    """PX4 takes a download's final ACK only with the type it is sending (handle_mission_ack):
+    the fence upload after a mission read-back must end that read-back with type MISSION."""
+    sent, clock = [], FakeClock()
+    up = UploadTransfer(
+        [fence_circle(i) for i in range(2)],
+        target_system=1,
+        target_component=1,
+        send=sent.append,
+        now=clock,
+        autopilot=PX4,
+        mission_type=MissionType.FENCE,
+        stale_download_type=MissionType.MISSION,
+    )
+    up.start()
+    up.handle(ack(mavlink.MAV_MISSION_ERROR, mtype=MissionType.FENCE))  # "IGN MISSION_COUNT: Busy"
+    assert types(sent) == ["MISSION_COUNT", "MISSION_ACK", "MISSION_COUNT"]
+    assert sent[1].mission_type == MissionType.MISSION and sent[1].type == 0
+    assert sent[2].mission_type == MissionType.FENCE and not up.done
+
+
+def test_ardupilot_fence_upload_refused_keeps_the_old_fence_and_its_rally_upload_does_not():
+    for mission_type, holds in ((MissionType.FENCE, VehicleHolds.OLD), (2, VehicleHolds.UNKNOWN)):
+        sent, clock = [], FakeClock()
+        make = fence_circle if mission_type == MissionType.FENCE else rally_point
+        up = UploadTransfer(
+            [make(i) for i in range(2)],
+            target_system=1,
+            target_component=1,
+            send=sent.append,
+            now=clock,
+            autopilot=ARDUPILOT,
+            mission_type=mission_type,
+        )
+        up.start()
+        up.handle(request(0, mtype=mission_type, legacy=True))
+        up.handle(request(1, mtype=mission_type, legacy=True))
+        up.handle(ack(mavlink.MAV_MISSION_ERROR, mtype=mission_type))  # validate_fence failed
+        assert up.result.vehicle_holds is holds
