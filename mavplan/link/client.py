@@ -668,7 +668,7 @@ class VehicleLink:
                 raise MissionRejectedError(f"{result.message}; read back, it holds {holds}")
             else:
                 self._raise_for(result)
-            holds = f"unknown (the new {what} were accepted; the read-back did not finish)"
+            holds = f"the new {what} as far as its ACK tells (the read-back to check it failed)"
             if verify and received is None:
                 start = self._clock()
                 received = self._download_items(mission_type, timeouts, None)
