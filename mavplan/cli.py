@@ -412,7 +412,12 @@ def cmd_upload(args: argparse.Namespace) -> dict:
                 if args.only
                 else f"the file has no {_and(words).replace(' and ', ' or ')}"
             )
-            print(f"the vehicle's {_and(words)} were left as they are ({why})")
+            verb = (
+                "were left as they are"
+                if len(words) > 1 or words == ["rally points"]
+                else ("was left as it is")
+            )
+            print(f"the vehicle's {_and(words)} {verb} ({why})")
         for line in _fence_lines(report.fence):
             print(line)
         if held is not None and report.part("mission") is not None:

@@ -553,7 +553,7 @@ class VehicleLink:
                     "mission",
                     "geoFence" if only == "fence" else "rallyPoints",
                     f"there is no {_WHAT_PART_HOLDS[only]} to upload (--only {only}); "
-                    f"the vehicle's {_WHAT_PART_HOLDS[only]} were left as they are",
+                    f"nothing was sent",
                 )
             return chosen, [n for n in PARTS if n != only]
         parts = [(n, m) for n, m in candidates if n == "mission" or m.items]
