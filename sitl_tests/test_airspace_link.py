@@ -318,3 +318,35 @@ def test_a_vehicle_without_fence_or_rally_downloads_an_empty_airspace_with_a_war
         "the vehicle does not give out its rally points (MAV_MISSION_UNSUPPORTED): the file has "
         "none",
     ]
+
+
+def test_px4_download_after_a_lost_mission_read_back_ack_ends_it_before_the_fence_list():
+    """PX4 ignores a fence MISSION_REQUEST_LIST while it still sends the mission (our final
+    ACK lost): the link sends that ACK again first, so the fence list is not ignored."""
+    port = free_port()
+    with sim("px4", port) as _, link_to(port) as link:
+        link.upload(scene_mission("px4"), timeouts=FAST)
+        texts = []
+        recv = link.connection.recv
+
+        def watching_recv(timeout_s):
+            msg = recv(timeout_s)
+            if msg is not None and msg.get_type() == "STATUSTEXT":
+                texts.append(msg.text)
+            return msg
+
+        link.connection.recv = watching_recv
+        dropped = drop_final_acks(link, mavlink.MAV_MISSION_TYPE_MISSION, 1)
+        back = link.download(timeouts=FAST)
+    assert dropped == [0] and back.airspace == scene_airspace()
+    assert not any("already active" in t for t in texts), texts
+
+
+def test_values_of_every_part_are_checked_before_anything_is_sent():
+    # A rally altitude beyond float32 cannot travel: refused before the mission goes out.
+    airspace = replace(scene_airspace(), rally_points=(RallyPoint(47.39, 8.54, 1e39),))
+    port = free_port()
+    with sim("px4", port) as vehicle, link_to(port) as link:
+        with pytest.raises(InputError, match="rally seq 0: altitude 1e"):
+            link.upload(scene_mission("px4", airspace), timeouts=FAST)
+        assert vehicle.completed_uploads == 0

@@ -285,6 +285,18 @@ class VehicleLink:
         # Whatever arrived before this transfer (a late ACK of the previous one, ArduPilot's
         # OPERATION_CANCELLED for an upload it gave up on) cannot answer it: drop it unread.
         self._drain(0.0, limit_s=0.2)
+        stale = self._stale_download_type()
+        if isinstance(machine, DownloadTransfer) and stale not in (None, machine.mission_type):
+            # PX4 ignores a list request of another type while it still sends our previous
+            # download (its final ACK may have been lost): end that one first, once more.
+            self.connection.send(
+                mavlink.MAVLink_mission_ack_message(
+                    self.info.system_id,
+                    self.info.component_id,
+                    mavlink.MAV_MISSION_ACCEPTED,
+                    stale,
+                )
+            )
         try:
             machine.start()
             while not machine.done:
@@ -488,6 +500,13 @@ class VehicleLink:
                 "mission", "geoFence", "--enable-fence needs a fence in the upload; there is none"
             )
         self.check_mission_fits(mission, force=force, flight_items="mission" in names)
+        for name, part in parts:  # every part's values before anything is sent
+            try:
+                link_items = replace(part, autopilot=self.info.autopilot).link_items()
+                validate_items(link_items, int(part.mission_type))
+            except InputError as exc:
+                where = exc.key_path if name == "mission" else f"{name} {exc.key_path}".strip()
+                raise InputError(exc.source, where, exc.problem) from None
         notes: list[str] = []
         if mission.mission_type == MissionType.MISSION and not mission.airspace.is_empty:
             from mavplan.mission.airspace import capacity_warnings

@@ -349,6 +349,11 @@ class MissionServer:
         if up.mission_type == MISSION:
             self.current_seq = max(up.current_seq, 0)
 
+    def _list_during_download(self, partner, mission_type: int) -> bool:
+        """A ``MISSION_REQUEST_LIST`` while a download runs; True when it was ignored (else
+        the download starts again)."""
+        return False
+
     def _list_during_upload(self, partner, mission_type: int) -> None:
         """A ``MISSION_REQUEST_LIST`` while an upload runs."""
         self._ack(partner, M.MAV_MISSION_DENIED, mission_type)
@@ -629,6 +634,8 @@ class MissionServer:
             return
         if self._upload is not None:
             self._list_during_upload(partner, mission_type)
+            return
+        if self._download is not None and self._list_during_download(partner, mission_type):
             return
         count = self._count(mission_type)
         # An empty list is answered with MISSION_COUNT(0) and nothing begins (PX4 stays idle:

@@ -5,7 +5,8 @@ asked for with ``MISSION_REQUEST_INT`` (the legacy ``MISSION_REQUEST`` after a f
 out-of-sequence item ignored (also the repeated last item: ``handle_mission_item_both``), a
 repeated last item after the upload acknowledged again, a ``MISSION_COUNT`` mid-upload answered
 with a re-request of item 0 if none came yet (else ``MAV_MISSION_ERROR``), a download that must
-request seq n or n - 1 (else ``MAV_MISSION_ERROR``) and is abandoned after 5 s of silence.
+request seq n or n - 1 (else ``MAV_MISSION_ERROR``) and is abandoned after 5 s of silence (or
+ended by the GCS's ACK of its type; meanwhile a list request of another type is ignored).
 """
 
 from __future__ import annotations
@@ -77,6 +78,16 @@ class Px4MissionServer(MissionServer):
 
     def _item_out_of_sequence(self, up: _Upload, item: WireItem, partner, now_s) -> None:
         up.last_recv_s = now_s  # PX4 counts it as traffic, then ignores it
+
+    def _list_during_download(self, partner, mission_type: int) -> bool:
+        # handle_mission_request_list: only idle, or sending the same type, starts a download.
+        down = self._download
+        if down is not None and (partner != down.partner or mission_type != down.mission_type):
+            self._statustext(
+                M.MAV_SEVERITY_CRITICAL, "Mission download request ignored, already active"
+            )
+            return True
+        return False
 
     def _list_during_upload(self, partner, mission_type: int) -> None:
         self._statustext(M.MAV_SEVERITY_INFO, "Mission download request ignored, already active")
