@@ -112,6 +112,36 @@ def check_vertex_total(source: str, obstacles: Sequence[geometry.Obstacle]) -> N
         )
 
 
+#: How close (metres) to the edge of the inclusion fence a point given in the scenario may
+#: be: the written fence's edges run straight in latitude/longitude and stray up to 0.25 m
+#: from the local edges (``max_edge_error_m`` of
+#: :func:`mavplan.mission.airspace.fence_polygon_from_local`), and the written point moves by
+#: the 1e-7 degree grid (about 1 cm).
+INCLUSION_EDGE_TOLERANCE_M = 0.3
+
+
+def check_inside_inclusion(
+    source: str, path: str, p: Sequence[float], bounds: geometry.Bounds, margin_m: float
+) -> None:
+    """With ``geofence.inclusion: bounds``, a point the mission flies to (start, goal, stop,
+    rally point) is inside the inclusion polygon (the footprint of ``bounds`` grown by
+    ``geofence.margin``) by at least :data:`INCLUSION_EDGE_TOLERANCE_M`, so the written fence
+    holds it too."""
+    x, y = float(p[0]), float(p[1])
+    (x0, y0, _), (x1, y1, _) = bounds.min_m, bounds.max_m
+    inside_m = min(x - x0, x1 - x, y - y0, y1 - y) + float(margin_m)
+    if inside_m < INCLUSION_EDGE_TOLERANCE_M:
+        where = "outside" if inside_m < 0 else f"{fmt(round(inside_m, 3))} m inside"
+        raise ScenarioError(
+            source,
+            path,
+            f"is {where} the inclusion fence (the footprint of bounds grown by geofence.margin "
+            f"{fmt(margin_m)} m); a point must be at least {fmt(INCLUSION_EDGE_TOLERANCE_M)} m "
+            "inside it (the written fence's edges run straight in latitude/longitude): raise "
+            "geofence.margin or move the point",
+        )
+
+
 def nearest_obstacle_to_segment(
     world: geometry.World, a: Sequence[float], b: Sequence[float]
 ) -> tuple[int, float]:
