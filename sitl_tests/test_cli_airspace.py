@@ -176,3 +176,23 @@ def test_upload_sim_takes_the_three_parts(tmp_path, autopilot):
         ("fence", True),
         ("rally", True),
     ]
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_the_hospital_scene_plans_and_uploads_mission_fence_and_rally_verified(tmp_path, autopilot):
+    """Issue 9's end-to-end case: two no-fly zones, a margin and two rally points, planned and
+    uploaded as three verified parts to the simulated vehicle of either autopilot."""
+    text = (ROOT / "missions" / "hospital-nofly.yaml").read_text()
+    scene = tmp_path / "hospital.yaml"
+    scene.write_text(text.replace("autopilot: ardupilot", f"autopilot: {autopilot}"))
+    up = run_cli("upload", str(scene), "--sim", "--json")
+    assert up.returncode == 0, up.stderr
+    summary = json.loads(up.stdout)
+    assert [(p["part"], p["verified"]) for p in summary["parts"]] == [
+        ("mission", True),
+        ("fence", True),
+        ("rally", True),
+    ]
+    # inclusion polygon (4) + school (4) + helipad circle (1); two rally points
+    assert [p["items"] for p in summary["parts"]][1:] == [9, 2]
+    assert summary["fence"]["active"] is (autopilot == "px4")  # ArduCopter: FENCE_ENABLE 0
