@@ -6,7 +6,10 @@ items). For each autopilot and link (loopback UDP; 20 % loss each way; an emulat
 57,600-baud radio, both directions paced), the median over ``--repeat`` runs (a fresh vehicle
 and connection each) of each part's upload and read-back time, seconds.
 
-    python tools/bench_airspace.py [--repeat 5] [--json]
+    python tools/bench_airspace.py [--repeat 5] [--json] [--scenario missions/hospital-nofly.yaml]
+
+With ``--scenario`` the mission, fence and rally points are that scenario's, planned once for
+each autopilot (its ``vehicle.autopilot`` replaced).
 
 The vehicle's timers are the firmware's (PX4 250 ms re-request / 5 s transfer time-out,
 ArduPilot 1 s / 8 s); the link's are mavplan's defaults with 10 retries. Figures depend on the
@@ -77,15 +80,36 @@ def scene(autopilot: str) -> Mission:
     )
 
 
-def one_run(autopilot: str, link_kw: dict, seed: int) -> dict[str, tuple[float, float, int]]:
+def planned(path: str, autopilot: str) -> Mission:
+    """The scenario's mission (with its airspace) for ``autopilot``."""
+    from dataclasses import replace
+
+    from mavplan.pipeline import plan_mission
+    from mavplan.scenario import load_scenario
+    from mavplan.vehicles import autopilot_dialect
+
+    scenario = load_scenario(path)
+    scenario = replace(
+        scenario, vehicle=replace(scenario.vehicle, autopilot=autopilot_dialect(autopilot).name)
+    )
+    return plan_mission(scenario).mission
+
+
+def one_run(
+    autopilot: str, link_kw: dict, seed: int, mission: Mission
+) -> dict[str, tuple[float, float, int]]:
     port = free_udp_port()
     with (
         SimVehicle(
-            f"udpout:127.0.0.1:{port}", autopilot=autopilot, home=HOME, seed=seed, **link_kw
+            f"udpout:127.0.0.1:{port}",
+            autopilot=autopilot,
+            home=mission.home,
+            seed=seed,
+            **link_kw,
         ),
         connect(f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=10.0) as link,
     ):
-        report = link.upload(scene(autopilot), check_fence=False, timeouts=TIMEOUTS)
+        report = link.upload(mission, check_fence=False, timeouts=TIMEOUTS)
     return {p.part: (p.elapsed_s, p.verify_s, p.items) for p in report.parts}
 
 
@@ -93,11 +117,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--scenario", help="a scenario file whose mission and airspace to send")
     args = parser.parse_args()
     rows = []
     for autopilot in ("px4", "ardupilot"):
+        mission = planned(args.scenario, autopilot) if args.scenario else scene(autopilot)
         for name, link_kw in LINKS.items():
-            runs = [one_run(autopilot, link_kw, seed) for seed in range(args.repeat)]
+            runs = [one_run(autopilot, link_kw, seed, mission) for seed in range(args.repeat)]
             for part in ("mission", "fence", "rally"):
                 rows.append(
                     {
