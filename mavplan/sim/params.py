@@ -89,19 +89,19 @@ class ParamServer:
         ):
             return True
         if kind == "PARAM_REQUEST_LIST":
-            for name in self._names:
-                self._send_value(name)
+            for each in self._names:
+                self._send_value(each)
         elif kind == "PARAM_REQUEST_READ":
-            name = self._name_of(msg.param_id, msg.param_index)
-            if name is not None:
-                self._send_value(name)
+            wanted = self._name_of(msg.param_id, msg.param_index)
+            if wanted is not None:
+                self._send_value(wanted)
         else:
-            name = self._name_of(msg.param_id, -1)
-            if name is None or math.isnan(msg.param_value) or math.isinf(msg.param_value):
+            target = self._name_of(msg.param_id, -1)
+            if target is None or math.isnan(msg.param_value) or math.isinf(msg.param_value):
                 self.ignored_sets += 1
                 return True
-            self.values[name] = self._received_value(name, msg.param_value)
-            self._send_value(name)
+            self.values[target] = self._received_value(target, msg.param_value)
+            self._send_value(target)
         return True
 
     def _name_of(self, param_id, index: int) -> str | None:
