@@ -632,3 +632,28 @@ def test_ardupilot_fence_upload_refused_keeps_the_old_fence_and_its_rally_upload
         up.handle(request(1, mtype=mission_type, legacy=True))
         up.handle(ack(mavlink.MAV_MISSION_ERROR, mtype=mission_type))  # validate_fence failed
         assert up.result.vehicle_holds is holds
+
+
+def test_a_request_as_late_as_the_vehicles_own_re_request_timer_is_no_rtt_sample():
+    """ArduPilot re-requests a lost request after 1 s: an item -> request exchange that long
+    times the vehicle's timer, not the link, and would inflate the next read-back's RTO."""
+    from mavplan.link.timing import RttEstimator
+
+    sent, clock, rtt = [], FakeClock(), RttEstimator()
+    up = UploadTransfer(
+        [waypoint(i) for i in range(3)],
+        target_system=1,
+        target_component=1,
+        send=sent.append,
+        now=clock,
+        autopilot=ARDUPILOT,
+        rtt=rtt,
+    )
+    up.start()
+    clock.advance(0.01)
+    up.handle(request(0, legacy=True))  # COUNT -> request 0: 10 ms
+    clock.advance(1.0)
+    up.handle(request(1, legacy=True))  # the vehicle's repeat after its 1 s timer
+    clock.advance(0.02)
+    up.handle(request(2, legacy=True))  # 20 ms
+    assert rtt.samples == 2 and rtt.srtt_s < 0.02

@@ -156,6 +156,15 @@ class UploadTransfer(Transfer):
         advanced = seq > self._last_request
         self._last_request = seq
         if new_item:
+            if (
+                self._probe_s is not None
+                and self._now() - self._probe_s >= self.dialect.timers.request_timeout_s
+            ):
+                # As long as the vehicle's own re-request timer: this request may be its
+                # repeat of one that was lost (ArduPilot's comes 1 s later), which times the
+                # vehicle's timer, not the link. No sample (as Karn's rule for our re-sends):
+                # one such sample made the next read-back wait its RTO ceilings.
+                self._sent_again()
             self._replied()  # the answer to our COUNT or to the previous item
         else:
             self._resends += 1
