@@ -350,3 +350,15 @@ def test_values_of_every_part_are_checked_before_anything_is_sent():
         with pytest.raises(InputError, match="rally seq 0: altitude 1e"):
             link.upload(scene_mission("px4", airspace), timeouts=FAST)
         assert vehicle.completed_uploads == 0
+
+
+def test_a_fence_on_the_vehicle_that_is_no_fence_fails_the_download_with_the_seq():
+    # Three vertices that each say "a polygon of 4": PX4 stores them, nobody can read them.
+    vertex = MissionItem(5001, 0, (4.0, 0, 0, 0), HOME.lat_e7, HOME.lon_e7, 0.0, False)
+    cut_short = (vertex, replace(vertex, lat_e7=HOME.lat_e7 + 900), replace(vertex, lon_e7=1))
+    port = free_port()
+    with sim("px4", port) as _, link_to(port) as link:
+        part = replace(scene_mission("px4", Airspace()), items=cut_short)
+        link.upload(part, mission_type=FENCE, timeouts=FAST)
+        with pytest.raises(LinkError, match="fence seq 0: the polygon of 4 vertices has only 3"):
+            link.download(timeouts=FAST)

@@ -860,9 +860,9 @@ class VehicleLink:
             timeouts: override the link's time-outs.
 
         Raises:
-            MissionRejectedError: the vehicle refused (MAV_MISSION_RESULT named), or its
-                fence does not make sense (a polygon cut short: the seq named).
-            LinkError: no answer after the retries.
+            MissionRejectedError: the vehicle refused (MAV_MISSION_RESULT named).
+            LinkError: no answer after the retries, or a fence that does not make sense (a
+                polygon cut short: the seq named).
         """
         mission = self._download_part(mission_type, progress, timeouts)
         if int(mission_type) != MissionType.MISSION or not with_airspace:
@@ -891,7 +891,11 @@ class VehicleLink:
                 parts["fence"], parts["rally"], source=self.connection.url
             )
         except InputError as exc:
-            raise MissionRejectedError(f"the vehicle's fence or rally points: {exc}") from None
+            # As an impossible mission item: what the vehicle sent cannot be a fence (exit 4).
+            raise LinkError(
+                f"{self.connection.url}: the vehicle sent a fence or rally list that is not "
+                f"one ({exc.key_path}: {exc.problem}); nothing was written"
+            ) from None
         extras = {**mission.extras, "warnings": warnings}
         return replace(mission, airspace=airspace, extras=extras)
 
