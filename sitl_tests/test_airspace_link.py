@@ -362,3 +362,16 @@ def test_a_fence_on_the_vehicle_that_is_no_fence_fails_the_download_with_the_seq
         link.upload(part, mission_type=FENCE, timeouts=FAST)
         with pytest.raises(LinkError, match="fence seq 0: the polygon of 4 vertices has only 3"):
             link.download(timeouts=FAST)
+
+
+def test_a_parameter_that_does_not_take_its_value_or_does_not_answer_is_an_error_naming_it():
+    quick = Timeouts(handshake_s=0.2, item_s=0.1, retries=2)
+    port = free_port()
+    with sim("ardupilot", port) as vehicle, link_to(port) as link:
+        # An AP_Int8 constrains 300 to 127 and echoes that.
+        with pytest.raises(MissionRejectedError, match="set FENCE_TYPE to 300, but the vehicle "):
+            link.set_parameter("FENCE_TYPE", 300, timeouts=quick)
+        assert vehicle.parameter("FENCE_TYPE") == 127.0
+        with pytest.raises(LinkError, match="no PARAM_VALUE for NO_SUCH_PARAM after 3 requests"):
+            link.read_parameter("NO_SUCH_PARAM", timeouts=quick)
+        assert link.read_parameter("FENCE_ENABLE", timeouts=quick) == (0.0, 2)  # INT8
