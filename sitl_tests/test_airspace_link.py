@@ -375,3 +375,14 @@ def test_a_parameter_that_does_not_take_its_value_or_does_not_answer_is_an_error
         with pytest.raises(LinkError, match="no PARAM_VALUE for NO_SUCH_PARAM after 3 requests"):
             link.read_parameter("NO_SUCH_PARAM", timeouts=quick)
         assert link.read_parameter("FENCE_ENABLE", timeouts=quick) == (0.0, 2)  # INT8
+
+
+def test_a_generic_vehicle_takes_the_fence_but_nothing_is_said_about_parameters_it_lacks():
+    port = free_port()
+    with sim("generic", port, transfer_timeout_s=None) as vehicle, link_to(port) as link:
+        mission = replace(scene_mission("px4"), autopilot=mavlink.MAV_AUTOPILOT_GENERIC)
+        report = link.upload(mission, timeouts=FAST)
+        enabled = link.upload(mission, only="fence", enable_fence=True, timeouts=FAST)
+        assert len(vehicle.mission(FENCE)) == 8
+    assert report.verified and report.fence is None
+    assert enabled.fence is None and "knows no fence parameters" in enabled.notes[0]

@@ -508,7 +508,8 @@ class VehicleLink:
                 where = exc.key_path if name == "mission" else f"{name} {exc.key_path}".strip()
                 raise InputError(exc.source, where, exc.problem) from None
         notes: list[str] = []
-        if mission.mission_type == MissionType.MISSION and not mission.airspace.is_empty:
+        sends_airspace = "fence" in names or "rally" in names
+        if sends_airspace and mission.mission_type == MissionType.MISSION:
             from mavplan.mission.airspace import capacity_warnings
 
             notes.extend(capacity_warnings(mission.airspace, _airspace_dialect(self.dialect)))
@@ -531,8 +532,23 @@ class VehicleLink:
                     self._failure_message(name, failed, reports, names, left_alone)
                 ) from failed.error
         fence = None
-        if "fence" in names and (check_fence or enable_fence) and self.dialect.fence_parameters:
-            fence = self.fence_check(enable=enable_fence, timeouts=timeouts)
+        if "fence" in names and enable_fence and not self.dialect.fence_parameters:
+            notes.append(
+                f"--enable-fence: mavplan knows no fence parameters of a {self.dialect.name} "
+                "vehicle; nothing was set"
+            )
+        elif "fence" in names and (check_fence or enable_fence) and self.dialect.fence_parameters:
+            try:
+                fence = self.fence_check(enable=enable_fence, timeouts=timeouts)
+            except (LinkError, MissionRejectedError) as exc:
+                sent = "; ".join(
+                    f"{r.part}: sent{' and verified' if r.verified else ''} ({r.items} items)"
+                    for r in reports
+                )
+                raise type(exc)(
+                    f"--enable-fence failed: {exc}; the vehicle holds {sent}, and may not act "
+                    "on the fence"
+                ) from exc
             notes.extend(fence.problems)
             notes.extend(
                 f"could not read {name}: whether the vehicle acts on the fence is unknown"
