@@ -237,6 +237,9 @@ class MissionServer:
         script: a scripted failure, or None.
         error_ack: the ``MAV_MISSION_RESULT`` the scripted error ACKs carry.
         on_upload: called with (mission type, items stored) after each completed upload.
+        mission_types: the mission types it keeps (default all three); uploads and downloads
+            of the others are refused with ``MAV_MISSION_UNSUPPORTED`` (a vehicle without
+            fence or rally support).
     """
 
     #: The autopilot this server behaves as (set by each subclass).
@@ -255,6 +258,7 @@ class MissionServer:
         script: ScriptedFailure | None = None,
         error_ack: int = M.MAV_MISSION_ERROR,
         on_upload: Callable[[int, int], None] | None = None,
+        mission_types: tuple[int, ...] = MISSION_TYPES,
     ):
         self.autopilot = self.dialect.name
         self._mav = encoder
@@ -269,6 +273,7 @@ class MissionServer:
         self.script = script
         self.error_ack = error_ack
         self.on_upload = on_upload
+        self.mission_types = tuple(mission_types)
         self.lock = threading.RLock()
         # What each store holds, in link sequence order. ArduPilot's mission keeps a slot at
         # seq 0 (whatever was uploaded there); reads replace it with the vehicle's home.
@@ -343,6 +348,11 @@ class MissionServer:
         self._stores[up.mission_type] = list(items)
         if up.mission_type == MISSION:
             self.current_seq = max(up.current_seq, 0)
+
+    def _list_during_download(self, partner, mission_type: int) -> bool:
+        """A ``MISSION_REQUEST_LIST`` while a download runs; True when it was ignored (else
+        the download starts again)."""
+        return False
 
     def _list_during_upload(self, partner, mission_type: int) -> None:
         """A ``MISSION_REQUEST_LIST`` while an upload runs."""
@@ -474,7 +484,7 @@ class MissionServer:
     def _on_count(self, msg, partner, now_s) -> None:
         mission_type = msg.mission_type
         count = msg.count
-        if mission_type not in MISSION_TYPES:
+        if mission_type not in self.mission_types:
             self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
             return
         if self._count_during_transfer(msg, partner, now_s):
@@ -589,6 +599,13 @@ class MissionServer:
             self.on_upload(up.mission_type, self._count(up.mission_type))
 
     def _finish_upload(self, up: _Upload, partner) -> None:
+        problem = self.dialect.validate_fence(up.buffer) if up.mission_type == FENCE else None
+        if problem is not None:
+            # ArduPilot's write_fence: the whole fence is refused, the old one stays.
+            self._upload = None
+            self._statustext(M.MAV_SEVERITY_WARNING, problem)
+            self._ack(partner, M.MAV_MISSION_ERROR, up.mission_type)
+            return
         if self.script is S.WRITE_FINAL_ACK_ERROR:
             # The vehicle failed to commit: PX4 keeps its old mission; ArduPilot has already
             # overwritten its store item by item.
@@ -604,7 +621,7 @@ class MissionServer:
 
     def _on_request_list(self, msg, partner, now_s) -> None:
         mission_type = msg.mission_type
-        if mission_type not in MISSION_TYPES:
+        if mission_type not in self.mission_types:
             self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
             return
         self._first_armed[S.READ_REQUEST_1_FIRST_NO_RESPONSE] = True
@@ -618,8 +635,12 @@ class MissionServer:
         if self._upload is not None:
             self._list_during_upload(partner, mission_type)
             return
+        if self._download is not None and self._list_during_download(partner, mission_type):
+            return
         count = self._count(mission_type)
-        self._download = _Download(mission_type, count, partner, now_s)
+        # An empty list is answered with MISSION_COUNT(0) and nothing begins (PX4 stays idle:
+        # "WPM: mission is empty"), so no final ACK is awaited.
+        self._download = _Download(mission_type, count, partner, now_s) if count else None
         self._send(self._mav.mission_count_encode(partner[0], partner[1], count, mission_type))
 
     def _on_request(self, msg, partner, now_s) -> None:
