@@ -68,6 +68,11 @@ DEGREE_END = 6  # first and last piece for m > 3
 DEGREE_MIDDLE = 8  # middle pieces for m > 4
 #: Chords of the first batch :func:`curve_keeps_clearance` tests (then 4x as many each time).
 _FIRST_CHORDS = 4
+#: ... and at most this many at a time: a short batch of short chords is decided by the
+#: world's scalar kernels (measured: the stage 1.6-2x faster with 1000-5000 obstacles than
+#: with batches growing past 16 into the vectorised path, the same elsewhere).
+_MAX_CHORDS_PER_BATCH = 16
+_MANY_CHORDS = 1024
 
 
 # ---------------------------------------------------------------------------------------------
@@ -540,12 +545,14 @@ def curve_keeps_clearance(
     # not free ends the test. The answer is that of testing every chord at once.
     order = np.argsort(np.abs(np.arange(n) - 0.5 * (n - 1)), kind="stable")
     done, size = 0, _FIRST_CHORDS
+    # A curve of very many chords (a fine tolerance) goes in batches that grow without bound.
+    most = _MAX_CHORDS_PER_BATCH if n <= _MANY_CHORDS else n
     while done < n:
         rows = order[done : done + size]
         if not np.all(inflated.segments_free(p[rows], p[rows + 1])):
             return False
         done += size
-        size *= 4
+        size = min(size * 4, most)
     return True
 
 
