@@ -379,3 +379,13 @@ def test_batched_queries_refuse_malformed_arrays():
         world.segments_free(np.zeros((4, 2)), np.zeros((4, 2)))
     with pytest.raises(ValueError, match="differ in shape"):
         world.segments_clearance(np.zeros((4, 3)), np.zeros((3, 3)))
+
+
+@PROPS
+@given(scene=st.lists(obstacles, min_size=1, max_size=8))
+def test_packed_piece_boxes_are_the_pieces_own_bounding_boxes(scene):
+    from mavplan.geometry.distance import PieceSet
+
+    pieces = PieceSet(scene)
+    assert pieces.lo.tolist() == [list(p.aabb_min_m) for p in pieces.pieces]
+    assert pieces.hi.tolist() == [list(p.aabb_max_m) for p in pieces.pieces]

@@ -71,11 +71,18 @@ class _Group:
     def segment_distances(self, a, d, loc, stop_below: float | None) -> np.ndarray:
         raise NotImplementedError  # pragma: no cover - overridden
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - overridden
+        """(lo, hi): (n, 3) bounding boxes of the group's pieces, in their order."""
+        raise NotImplementedError
+
 
 class _Spheres(_Group):
     def __init__(self, pieces: list[SpherePiece]):
         self.c = np.array([p.center_m for p in pieces], dtype=float).reshape(-1, 3)
         self.r = np.array([p.radius_m for p in pieces], dtype=float)
+
+    def bounds(self):
+        return self.c - self.r[:, None], self.c + self.r[:, None]
 
     def point_distances(self, q, loc):
         gap = q - self.c[loc]
@@ -89,6 +96,9 @@ class _Boxes(_Group):
     def __init__(self, pieces: list[BoxPiece]):
         self.lo = np.array([p.min_m for p in pieces], dtype=float).reshape(-1, 3)
         self.hi = np.array([p.max_m for p in pieces], dtype=float).reshape(-1, 3)
+
+    def bounds(self):
+        return self.lo, self.hi
 
     def project(self, q, loc):
         return np.clip(q, self.lo[loc], self.hi[loc])
@@ -112,6 +122,13 @@ class _Cylinders(_Group):
         self.r = np.array([p.radius_m for p in pieces], dtype=float)
         self.z = np.array([(p.z_min_m, p.z_max_m) for p in pieces], dtype=float).reshape(-1, 2)
 
+    def bounds(self):
+        r = self.r[:, None]
+        return (
+            np.column_stack((self.c - r, self.z[:, 0])),
+            np.column_stack((self.c + r, self.z[:, 1])),
+        )
+
     def project(self, q, loc):
         return project_cylinder(q, self.c[loc], self.r[loc], self.z[loc])
 
@@ -130,6 +147,13 @@ class _Prisms(_Group):
         normals = np.stack((edges[..., 1], -edges[..., 0]), axis=-1) / edge_len[..., None]
         z = np.array([(p.z_min_m, p.z_max_m) for p in pieces], dtype=float)
         self.arrays = (verts, edges, normals, edge_len**2, z)
+
+    def bounds(self):
+        verts, z = self.arrays[0], self.arrays[4]
+        return (
+            np.column_stack((verts.min(axis=1), z[:, 0])),
+            np.column_stack((verts.max(axis=1), z[:, 1])),
+        )
 
     def _params(self, loc):
         return tuple(x[loc] for x in self.arrays)
@@ -190,12 +214,17 @@ class PieceSet:
             keys[key].append(piece)
         self.pieces = pieces
         self.count = len(pieces)
-        self.lo = np.array([p.aabb_min_m for p in pieces], dtype=float).reshape(-1, 3)
-        self.hi = np.array([p.aabb_max_m for p in pieces], dtype=float).reshape(-1, 3)
         self.owner = np.array(owner, dtype=np.int64)
         self.group = np.array(group, dtype=np.int64)
         self.local = np.array(local, dtype=np.int64)
         self._groups: list[_Group] = [_GROUP_OF[key[0]](keys[key]) for key in order]
+        # Bounding boxes from the packed arrays (the same numbers as each piece's
+        # aabb_min_m / aabb_max_m, without a Python call per piece).
+        self.lo = np.empty((self.count, 3))
+        self.hi = np.empty((self.count, 3))
+        for g, packed in enumerate(self._groups):
+            rows = np.flatnonzero(self.group == g)  # in local order: pieces were appended
+            self.lo[rows], self.hi[rows] = packed.bounds()
 
     def _by_group(self, ids: np.ndarray) -> Iterator[tuple[_Group, np.ndarray, np.ndarray]]:
         groups = self.group[ids]
