@@ -129,10 +129,14 @@ def test_joints_are_c1_c2_by_finite_differences(case):
         speed = np.linalg.norm(d1_p)
         e_scale = max(np.abs(derivative_nodes(p, 2)).max(), np.abs(derivative_nodes(q, 2)).max())
         np.testing.assert_allclose(d1_p, d1_q, atol=1e-4 * speed + 1e-6)
-        np.testing.assert_allclose(d2_p, d2_q, atol=2e-2 * e_scale + 1e-6)
+        # The stencils' truncation error grows with the curve's higher derivatives (a small
+        # alpha bends hard): a relative tolerance too, still far from a real C2 break (O(1)).
+        np.testing.assert_allclose(d2_p, d2_q, rtol=1e-3, atol=2e-2 * e_scale + 1e-6)
         # And the finite differences agree with eqs 12-13 evaluated analytically.
         np.testing.assert_allclose(d1_p, bezier_derivative(p, 1.0)[0], atol=1e-4 * speed + 1e-6)
-        np.testing.assert_allclose(d2_q, bezier_derivative(q, 0.0, 2)[0], atol=2e-2 * e_scale)
+        np.testing.assert_allclose(
+            d2_q, bezier_derivative(q, 0.0, 2)[0], rtol=1e-3, atol=2e-2 * e_scale
+        )
 
 
 @settings(max_examples=60, derandomize=True, deadline=None)

@@ -286,13 +286,24 @@ def test_any_bad_value_is_refused_with_its_key_path_never_a_crash(where, value):
     else:
         keys["rally"] = [{"position": [100, 100, value]}]
         expect = "rally[0].position"
+    # Two finite numbers are a centre like any other: the zone is then valid, or refused
+    # for where it lies (covering the start: "start.position: inside ... no_fly[0]").
+    a_centre = (
+        where == "center"
+        and isinstance(value, list)
+        and len(value) == 2
+        and all(math.isfinite(v) for v in value)
+    )
     try:
         parse_scenario_data(scene(**keys), "s.yaml")
     except ScenarioError as error:
-        assert error.key_path.startswith(expect), str(error)
         assert error.source == "s.yaml"
+        if a_centre and not error.key_path.startswith(expect):
+            assert "no_fly[0]" in error.problem, str(error)
+        else:
+            assert error.key_path.startswith(expect), str(error)
     else:  # the only good values among these: a margin of 0, a rally point on the ground
-        assert (where, value) in {("margin", 0.0), ("rally", 0.0)}
+        assert a_centre or (where, value) in {("margin", 0.0), ("rally", 0.0)}
 
 
 # -------------------------------------------------------------------- planning round them
