@@ -389,3 +389,25 @@ def test_packed_piece_boxes_are_the_pieces_own_bounding_boxes(scene):
     pieces = PieceSet(scene)
     assert pieces.lo.tolist() == [list(p.aabb_min_m) for p in pieces.pieces]
     assert pieces.hi.tolist() == [list(p.aabb_max_m) for p in pieces.pieces]
+
+
+def test_worlds_built_on_many_threads_at_once_answer_as_one_built_alone():
+    # Worlds share their packing through a module-level cache: threads that build and query
+    # worlds of the same and of other obstacles at once must each get their own answers.
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = Bounds((-100.0, -100.0, 0.0), (100.0, 100.0, 50.0))
+    scenes = [
+        tuple(Box((x - 5.0, -2.0 - k, 0.0), (x + 5.0, 2.0 + k, 20.0)) for x in range(-80, 81, 20))
+        for k in range(6)
+    ]
+    a, b = np.array([-90.0, 8.0, 10.0]), np.array([90.0, 8.0, 10.0])
+    expected = [World(bounds, s, 1.0).segment_clearance(a, b) for s in scenes]
+    assert expected == pytest.approx([6.0, 5.0, 4.0, 3.0, 2.0, 1.0])
+
+    def clearance(i: int) -> float:
+        return World(bounds, scenes[i % len(scenes)], 1.0).segment_clearance(a, b)
+
+    with ThreadPoolExecutor(max_workers=8) as pool:
+        got = list(pool.map(clearance, range(240)))
+    assert got == [expected[i % len(scenes)] for i in range(240)]

@@ -17,6 +17,7 @@ the segment misses (slab test), and runs the exact kernels on the rest.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Iterable
 from typing import Any
 
@@ -94,18 +95,22 @@ class _Shared:
 #: entry keeps its obstacles alive, so their ids cannot be reused while it lives.
 _SHARED: dict[tuple[int, ...], tuple[tuple[Obstacle, ...], _Shared]] = {}
 _SHARED_ENTRIES = 4
+_SHARED_LOCK = threading.Lock()
 
 
 def _shared_for(obstacles: tuple[Obstacle, ...]) -> _Shared:
     key = tuple(map(id, obstacles))
-    hit = _SHARED.pop(key, None)
-    if hit is not None:
-        _SHARED[key] = hit  # most recently used last: the scenario's own world stays
-        return hit[1]
-    shared = _Shared(obstacles)
-    while len(_SHARED) >= _SHARED_ENTRIES:
-        _SHARED.pop(next(iter(_SHARED)))
-    _SHARED[key] = (obstacles, shared)
+    # A lock: a Dask worker (or any caller) may plan on several threads at once.
+    with _SHARED_LOCK:
+        hit = _SHARED.pop(key, None)
+        if hit is not None:
+            _SHARED[key] = hit  # most recently used last: the scenario's own world stays
+            return hit[1]
+    shared = _Shared(obstacles)  # outside the lock: packing may take a while
+    with _SHARED_LOCK:
+        while len(_SHARED) >= _SHARED_ENTRIES:
+            _SHARED.pop(next(iter(_SHARED)))
+        _SHARED[key] = (obstacles, shared)
     return shared
 
 
