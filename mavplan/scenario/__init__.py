@@ -444,7 +444,7 @@ def parse_scenario_data(
         )
     for i, point in enumerate(rally_xyz):
         key = f"rally[{i}]"
-        geometry_checks.check_pose(source, key, point, world, labels, points.path(key))
+        geometry_checks.check_rally(source, points.path(key), point, world, labels)
     fence = (
         None if geofence is None else GeofenceSettings(geofence["inclusion"], geofence["margin"])
     )

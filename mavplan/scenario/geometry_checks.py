@@ -508,6 +508,29 @@ def check_landing_point(
     check_pose(source, key, p, without(world, on), others, path)
 
 
+def check_rally(
+    source: str,
+    path: str,
+    p: tuple[float, float, float],
+    world: geometry.World,
+    labels: Sequence[str],
+) -> None:
+    """A rally point: inside ``bounds`` and ``clearance`` from every obstacle
+    (:func:`check_pose`), and the column both autopilots descend to land there, from the point
+    down to the first surface under it (the ground or a roof, which it may touch), clear of
+    the other obstacles as a landing stop's column (``docs/airspace.md``, "Return to a rally
+    point")."""
+    check_pose(source, path.removesuffix(".position"), p, world, labels, path)
+    surface_z, on = landing_surface(p, world.bounds, world.obstacles)
+    others = [label for k, label in enumerate(labels) if k != on]
+    column = "the landing column below the rally point"
+    if on >= 0:
+        column += f" (onto {labels[on]})"
+    _check_column(
+        source, path, column, (p[0], p[1], surface_z), tuple(p), without(world, on), others
+    )
+
+
 def check_stop_takeoff(
     source: str,
     path: str,

@@ -252,10 +252,12 @@ class Scenario:
         From :data:`NO_FLY_Z_PAD_M` below the lowest to as far above the highest z anything is
         flown or checked at: ``bounds`` (every planned and written point keeps inside it), the
         ground (z = 0: landings), the start, the rally points and the autopilot's return
-        climb (``mission.rtl_altitude``, else the autopilot's default, above the start).
+        climb (``mission.rtl_altitude``, else the autopilot's default, above the start and
+        above each rally point).
         Within it the distance to a zone is the horizontal distance to its footprint; a
         finite range keeps the obstacles ordinary cylinders and prisms.
         """
+        from mavplan.scenario.geometry_checks import landing_surface  # noqa: PLC0415
         from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
 
         lo_z = [float(self.bounds.min_m[2]), 0.0, float(self.start.position_m[2])]
@@ -268,6 +270,9 @@ class Scenario:
         for p in self.rally_m:
             lo_z.append(float(p[2]))
             hi_z.append(float(p[2]))
+            if rtl is not None:  # PX4 returns RTL_RETURN_ALT above the surface under the point
+                surface_z = landing_surface(p, self.bounds, self.obstacles)[0]
+                hi_z.append(surface_z + float(rtl))
         return min(lo_z) - NO_FLY_Z_PAD_M, max(hi_z) + NO_FLY_Z_PAD_M
 
     def no_fly_obstacles(self) -> tuple[Any, ...]:
