@@ -844,6 +844,11 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
                 "the estimate counts the return to launch as a straight line home at "
                 f"{rtl_z - home_z:g} m above home (or higher, if the vehicle already is)"
             )
+            if getattr(scenario, "rally_m", ()):
+                notes.append(
+                    "the autopilot may return to a rally point nearer than home instead (and "
+                    "land there); the estimate counts the return home only"
+                )
     if segs:
         segs[-1] = replace(segs[-1], stop=True)
     return segs, notes

@@ -329,11 +329,17 @@ def plain_warnings(
     if scenario.mission.end == "rtl" and scenario.mission.rtl_altitude_m is None:
         from mavplan.pipeline import rtl_altitude_m
 
+        # PX4 returns RTL_RETURN_ALT above its destination: for a rally point, the surface there.
+        px4_rally = (
+            "; above the surface under a rally point for a return there"
+            if scenario.rally_m and scenario.vehicle.autopilot == "px4"
+            else ""
+        )
         warnings.append(
             "the mission ends with return to launch, which the autopilot flies itself; mavplan "
             f"checked that return at the autopilot's default return altitude "
-            f"({rtl_altitude_m(scenario):g} m above home): set mission.rtl_altitude if the "
-            "vehicle's RTL_ALT / RTL_RETURN_ALT is different"
+            f"({rtl_altitude_m(scenario):g} m above home{px4_rally}): set mission.rtl_altitude "
+            "if the vehicle's RTL_ALT / RTL_RETURN_ALT is different"
         )
     fallbacks = int(plan.stages["bezier"].details.get("fallbacks", 0))
     if fallbacks:

@@ -211,3 +211,25 @@ def test_the_shipped_hospital_scene_still_plans_its_rally_points_at_30_m(tmp_pat
     for rally in s.rally_m:
         problems = rtl_problems(s, s.goal.position_m, to_m=rally)
         assert not [p for p in problems if "straight line" not in p], problems
+
+
+# ------------------------------------------------------------------- what the summary says
+
+
+def test_the_summary_and_estimate_say_where_a_px4_returns_to_a_rally_point():
+    from mavplan.estimate import estimate_mission
+    from mavplan.summary import summarize
+
+    data = scene("px4", rally=[{"position": [330, 0, 60]}], mission={"end": "rtl"})
+    data["bounds"]["max"][2] = 150
+    s = parse_scenario_data(data, "s.yaml")
+    planned = plan_mission(s)
+    warning = next(w for w in summarize(planned).warnings if "return altitude" in w)
+    assert "(60 m above home; above the surface under a rally point for a return there)" in warning
+    notes = estimate_mission(s, planned.mission).notes
+    assert any("may return to a rally point nearer than home" in n for n in notes)
+    # Without rally points neither says anything about them.
+    s = parse_scenario_data(scene("px4", mission={"end": "rtl"}), "s.yaml")
+    planned = plan_mission(s)
+    assert not [w for w in summarize(planned).warnings if "rally" in w]
+    assert not [n for n in estimate_mission(s, planned.mission).notes if "rally" in n]
