@@ -293,7 +293,7 @@ def rally_surface_m(scenario: Scenario, point_m) -> tuple[float, int]:
 
 def rally_item_alt_rel_m(scenario: Scenario, point_m) -> float:
     """The altitude above home a rally item carries for the scenario's autopilot
-    (``docs/airspace.md``, "What a rally point's altitude means").
+    (``docs/airspace.md``, section 9).
 
     PX4 takes it for the place it lands (its return altitude is ``RTL_RETURN_ALT`` above
     that), so it gets the surface under the point; ArduPilot takes it for the least altitude
@@ -311,7 +311,7 @@ def rtl_path_m(scenario: Scenario, from_m, to_m=None, model: str | None = None) 
     (4, 3).
 
     Home (``to_m`` None): the return altitude is ``rtl_altitude`` above home, the descent ends
-    at the start. A rally point ``to_m`` (``docs/airspace.md``, "Return to a rally point"),
+    at the start. A rally point ``to_m`` (``docs/airspace.md``, section 9),
     as ``model`` (``"px4"`` or ``"ardupilot"``; default the scenario's autopilot) flies it:
 
     - PX4 (``RTL::computeReturnAltitude``, ``RtlDirect``): ``RTL_RETURN_ALT`` above the

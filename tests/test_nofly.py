@@ -427,7 +427,7 @@ def test_the_shipped_scene_writes_two_exclusion_zones_an_inclusion_polygon_and_t
     assert [c["inclusion"] for c in fence["circles"]] == [False]
     assert fence["circles"][0]["circle"]["radius"] == 90
     assert len(document["rallyPoints"]["points"]) == 2
-    # Rally altitudes are above home (the start), as the scene gives them.
+    # Rally altitudes are above home (the start): for ArduPilot, the given z.
     assert [p[2] for p in document["rallyPoints"]["points"]] == [30, 30]
     back = parse_plan(text, "hospital-nofly.plan")
     written = plan_mission(hospital()).mission

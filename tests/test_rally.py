@@ -1,6 +1,6 @@
 """Rally points as each autopilot flies them: the altitude written, the return and its landing.
 
-``docs/airspace.md``, "Return to a rally point": PX4 takes a rally item's altitude for the
+``docs/airspace.md``, section 9: PX4 takes a rally item's altitude for the
 place it lands (and returns ``RTL_RETURN_ALT`` above it); ArduCopter takes it for the least
 altitude to return at, then lands on the ground under the point (``RTL_ALT_FINAL`` 0). Both
 land on whatever is under the point: the ground or a roof.

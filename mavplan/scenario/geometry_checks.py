@@ -518,8 +518,8 @@ def check_rally(
     """A rally point: inside ``bounds`` and ``clearance`` from every obstacle
     (:func:`check_pose`), and the column both autopilots descend to land there, from the point
     down to the first surface under it (the ground or a roof, which it may touch), clear of
-    the other obstacles as a landing stop's column (``docs/airspace.md``, "Return to a rally
-    point")."""
+    the other obstacles as a landing stop's column (``docs/airspace.md``,
+    section 9)."""
     check_pose(source, path.removesuffix(".position"), p, world, labels, path)
     surface_z, on = landing_surface(p, world.bounds, world.obstacles)
     others = [label for k, label in enumerate(labels) if k != on]
