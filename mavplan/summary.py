@@ -353,6 +353,7 @@ def plain_warnings(
         from mavplan.mission.airspace import capacity_warnings
 
         warnings.extend(capacity_warnings(airspace, scenario.vehicle.autopilot))
+        warnings.extend(_px4_rally_warnings(scenario))
         if files and not any(str(f).endswith(".plan") for f in files):
             warnings.append(
                 "the fence and rally points are NOT written: they are in the .plan only (a "
@@ -374,6 +375,27 @@ def plain_warnings(
             f"little battery margin: about {format_duration(estimate.hover_time_left_s)} of "
             "hover left above the reserve on arrival (no wind in the estimate)"
         )
+    return warnings
+
+
+def _px4_rally_warnings(scenario) -> list[str]:
+    """PX4 returns ``RTL_RETURN_ALT`` above the surface under a rally point, whatever its z
+    (``docs/airspace.md``, section 9): say so where that is lower than the z given."""
+    if scenario.vehicle.autopilot != "px4":
+        return []
+    from mavplan.pipeline import rally_surface_m, rtl_altitude_m
+
+    rtl_m = rtl_altitude_m(scenario)
+    warnings = []
+    for i, point in enumerate(scenario.rally_m):
+        surface_z, on = rally_surface_m(scenario, point)
+        if surface_z + rtl_m < float(point[2]) - 0.5:
+            under = "roof" if on >= 0 else "ground"
+            warnings.append(
+                f"rally[{i}]: PX4 returns to it at z {surface_z + rtl_m:g} (RTL_RETURN_ALT "
+                f"{rtl_m:g} m above the {under} under it), lower than the given z "
+                f"{float(point[2]):g}, and lands there"
+            )
     return warnings
 
 

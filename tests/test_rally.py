@@ -233,3 +233,19 @@ def test_the_summary_and_estimate_say_where_a_px4_returns_to_a_rally_point():
     planned = plan_mission(s)
     assert not [w for w in summarize(planned).warnings if "rally" in w]
     assert not [n for n in estimate_mission(s, planned.mission).notes if "rally" in n]
+
+
+def test_the_summary_warns_when_px4_returns_lower_than_the_given_z():
+    from mavplan.summary import summarize
+
+    data = scene("px4", rally=[{"position": [100, 100, 80]}, {"position": [330, 0, 80]}])
+    planned = plan_mission(parse_scenario_data(data, "s.yaml"))
+    rally = [w for w in summarize(planned).warnings if w.startswith("rally[")]
+    # Over the field PX4 comes back at 60 m (RTL_RETURN_ALT above the ground), not 80; over the
+    # hall at 100 m, higher than 80: nothing to warn.
+    assert rally == [
+        "rally[0]: PX4 returns to it at z 60 (RTL_RETURN_ALT 60 m above the ground under it), "
+        "lower than the given z 80, and lands there"
+    ]
+    planned = plan_mission(parse_scenario_data(scene("ardupilot", rally=data["rally"]), "s"))
+    assert not [w for w in summarize(planned).warnings if w.startswith("rally[")]
