@@ -66,6 +66,13 @@ _log = logging.getLogger(__name__)
 DEGREE_SINGLE = 4  # m = 3
 DEGREE_END = 6  # first and last piece for m > 3
 DEGREE_MIDDLE = 8  # middle pieces for m > 4
+#: Chords of the first batch :func:`curve_keeps_clearance` tests (then 4x as many each time).
+_FIRST_CHORDS = 4
+#: ... and at most this many at a time: a short batch of short chords is decided by the
+#: world's scalar kernels (measured: the stage 1.6-2x faster with 1000-5000 obstacles than
+#: with batches growing past 16 into the vectorised path, the same elsewhere).
+_MAX_CHORDS_PER_BATCH = 16
+_MANY_CHORDS = 1024
 
 
 # ---------------------------------------------------------------------------------------------
@@ -529,7 +536,24 @@ def curve_keeps_clearance(
     t, err_m = chord_parameters(nodes_m, max_chord_error_m)
     p = bezier_points(nodes_m, t)
     inflated = world.with_clearance(required_clearance_m + err_m)
-    return bool(np.all(inflated.segments_free(p[:-1], p[1:])))
+    n = len(p) - 1
+    if n <= _FIRST_CHORDS:
+        return bool(np.all(inflated.segments_free(p[:-1], p[1:])))
+    # The same chords and clearance, in an order that rejects early: a piece fails mostly
+    # near its corner (the middle of the curve, where it cuts inside the corner), so the
+    # chords nearest the middle go first, in growing batches, and the first chord that is
+    # not free ends the test. The answer is that of testing every chord at once.
+    order = np.argsort(np.abs(np.arange(n) - 0.5 * (n - 1)), kind="stable")
+    done, size = 0, _FIRST_CHORDS
+    # A curve of very many chords (a fine tolerance) goes in batches that grow without bound.
+    most = _MAX_CHORDS_PER_BATCH if n <= _MANY_CHORDS else n
+    while done < n:
+        rows = order[done : done + size]
+        if not np.all(inflated.segments_free(p[rows], p[rows + 1])):
+            return False
+        done += size
+        size = min(size * 4, most)
+    return True
 
 
 def _nodes_in_bounds(world, nodes_m: np.ndarray) -> bool:
