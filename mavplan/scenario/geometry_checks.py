@@ -527,7 +527,13 @@ def check_rally(
     if on >= 0:
         column += f" (onto {labels[on]})"
     _check_column(
-        source, path, column, (p[0], p[1], surface_z), tuple(p), without(world, on), others
+        source,
+        path,
+        column,
+        (p[0], p[1], surface_z),
+        (p[0], p[1], p[2]),
+        without(world, on),
+        others,
     )
 
 
