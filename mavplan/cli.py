@@ -225,12 +225,21 @@ def _link_options(args) -> dict:
     )
 
 
-def _describe_items(items) -> list[dict]:
-    """Link items (seq order) as rows a person or a script can read."""
+def _describe_items(items, autopilot: int | None = None) -> list[dict]:
+    """Link items (seq order) as rows a person or a script can read: ``summary`` is what the
+    item means (``lat lon alt`` for a position, ``speed 10 m/s`` for a DO_CHANGE_SPEED)."""
     from pymavlink.dialects.v20 import common as mavlink
 
+    from mavplan.dialects import dialect_for
+    from mavplan.mission.describe import has_position, item_summary
+
+    # ArduPilot's seq 0 is its home (AMSL), not a place it flies to.
+    home_at_0 = autopilot is not None and dialect_for(autopilot).home_in_mission
     rows = []
     for seq, item in enumerate(items):
+        summary = item_summary(item)
+        if home_at_0 and seq == 0:
+            summary += " (home, AMSL)"
         name = (
             mavlink.enums["MAV_CMD"][item.command].name
             if item.command in mavlink.enums["MAV_CMD"]
@@ -245,9 +254,33 @@ def _describe_items(items) -> list[dict]:
                 "lat_deg": item.lat_deg,
                 "lon_deg": item.lon_deg,
                 "alt_m": item.alt_m,
+                "position": has_position(item),
+                "summary": summary,
             }
         )
     return rows
+
+
+def _held_airspace_lines(report) -> list[str]:
+    """The fence and rally points the vehicle gave back after the upload, compactly."""
+    from mavplan.mission.airspace import airspace_from_items
+    from mavplan.mission.describe import airspace_lines
+
+    lines = []
+    for name, words in (("fence", "fence items"), ("rally", "rally points")):
+        part = report.part(name)
+        if part is None or part.read_back is None:
+            continue
+        fence_items = part.read_back if name == "fence" else ()
+        rally_items = part.read_back if name == "rally" else ()
+        lines.append(f"the vehicle now holds {len(part.read_back)} {words}:")
+        try:
+            airspace = airspace_from_items(fence_items, rally_items, source="vehicle")
+        except InputError:  # read back identical to what was sent: cannot happen, but say so
+            lines.append("  (not a fence mavplan can describe)")
+            continue
+        lines.extend(f"  {line}" for line in airspace_lines(airspace))
+    return lines
 
 
 def _free_udp_port() -> int:
@@ -358,6 +391,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         finally:
             if progress is not None:
                 progress.close()
+            autopilot = link.info.autopilot
             link.close()
     finally:
         if sim is not None:
@@ -389,7 +423,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         "fence": _fence_json(report.fence),
     }
     if held is not None:
-        summary["vehicle_holds"] = _describe_items(held)
+        summary["vehicle_holds"] = _describe_items(held, autopilot)
     link_warnings = list(report.warnings)
     if link_warnings:
         summary["warnings"] = [*summary.get("warnings", []), *link_warnings]
@@ -423,9 +457,9 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         if held is not None and report.part("mission") is not None:
             print(f"the vehicle now holds {len(held)} mission items:")
             for row in summary["vehicle_holds"]:
-                print(
-                    f"  {row['seq']:4d} {row['command']:22s} {row['lat_deg']:.7f} {row['lon_deg']:.7f} {row['alt_m']:.2f}"
-                )
+                print(f"  {row['seq']:4d} {row['command']:22s} {row['summary']}")
+        for line in _held_airspace_lines(report):
+            print(line)
     return summary
 
 

@@ -18,6 +18,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.mission.airspace import Airspace
 from mavplan.mission.files import read_mission_file, write_mission_file
+from mavplan.mission.items import MissionItem
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_airspace_link import HOME, big_fence, scene_airspace, scene_mission  # noqa: E402
@@ -196,3 +197,45 @@ def test_the_hospital_scene_plans_and_uploads_mission_fence_and_rally_verified(t
     # inclusion polygon (4) + school (4) + helipad circle (1); two rally points
     assert [p["items"] for p in summary["parts"]][1:] == [9, 2]
     assert summary["fence"]["active"] is (autopilot == "px4")  # ArduCopter: FENCE_ENABLE 0
+
+
+def test_upload_lists_what_each_held_item_means_and_the_fence_zones_and_rally_points(
+    tmp_path, vehicle
+):
+    """Items that are no positions read as what they do, never as a waypoint at 0, 0."""
+    sim, url = vehicle("ardupilot")
+    base = scene_mission("ardupilot")
+    actions = (
+        MissionItem(178, 2, (1, 10, -1, 0)),  # DO_CHANGE_SPEED 10 m/s ground speed
+        MissionItem(115, 2, (45, 0, 0, 0)),  # CONDITION_YAW to 45 deg, absolute
+        MissionItem(93, 2, (5, -1, -1, -1)),  # NAV_DELAY 5 s
+        MissionItem(211, 2, (1, 0, 0, 0)),  # DO_GRIPPER 1 release
+    )
+    items = (base.items[0], *actions, *base.items[1:])
+    path = tmp_path / "actions.plan"
+    write_mission_file(replace(base, items=items), path)
+    up = run_cli("upload", str(path), "--connect", url)
+    assert up.returncode == 0, up.stderr
+    listing = up.stdout.split("the vehicle now holds", 1)[1]
+    assert "0.0000000" not in listing
+    rows = {ln.split()[0]: ln.split(None, 2)[1:] for ln in listing.splitlines()[1:15]}
+    assert rows["0"][1].endswith("(home, AMSL)")  # ArduPilot's seq 0
+    assert rows["2"] == ["DO_CHANGE_SPEED", "speed 10 m/s"]
+    assert rows["3"] == ["CONDITION_YAW", "heading 45 deg"]
+    assert rows["4"] == ["NAV_DELAY", "wait 5 s"]
+    assert rows["5"] == ["DO_GRIPPER", "gripper 1 release"]
+    assert rows["6"][0] == "NAV_WAYPOINT" and rows["6"][1].startswith("47.39")
+    assert "the vehicle now holds 8 fence items:" in up.stdout
+    fence = up.stdout.split("the vehicle now holds 8 fence items:\n", 1)[1].splitlines()
+    assert fence[0].startswith("  inclusion polygon, 4 vertices, lat 47.39")
+    assert fence[1].startswith("  exclusion polygon, 3 vertices")
+    assert fence[2].startswith("  exclusion circle r 150.0 m at 47.40")
+    assert fence[3] == "the vehicle now holds 2 rally points:"
+    assert fence[4].startswith("  point 0: 47.39") and fence[4].endswith(" 30.00")
+    assert fence[5].startswith("  point 1: ") and fence[5].endswith(" 45.00")
+    assert len(sim.mission()) == 14
+
+    up = run_cli("upload", str(path), "--connect", url, "--json")
+    held = json.loads(up.stdout)["vehicle_holds"]
+    assert [row["position"] for row in held][:7] == [True, True] + [False] * 4 + [True]
+    assert held[2]["summary"] == "speed 10 m/s" and held[2]["params"][1] == 10
