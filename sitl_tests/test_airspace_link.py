@@ -386,3 +386,74 @@ def test_a_generic_vehicle_takes_the_fence_but_nothing_is_said_about_parameters_
         assert len(vehicle.mission(FENCE)) == 8
     assert report.verified and report.fence is None
     assert enabled.fence is None and "knows no fence parameters" in enabled.notes[0]
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_a_vehicle_that_never_answers_fence_or_rally_lists_downloads_its_mission_with_a_warning(
+    autopilot,
+):
+    """An old mission-only vehicle ignores the fence and rally MISSION_REQUEST_LIST (no
+    MAV_MISSION_UNSUPPORTED): its mission downloads, the airspace is empty, each silence is
+    said."""
+    port = free_port()
+    mission = scene_mission(autopilot, Airspace())
+    with (
+        sim(autopilot, port, mission_types=(0,), ignore_unsupported_types=True) as vehicle,
+        link_to(port) as link,
+    ):
+        link.upload(mission, timeouts=FAST)
+        back = link.download(timeouts=FAST)
+        assert vehicle.mission(FENCE) == []
+    assert back.airspace == Airspace() and len(back.items) == len(mission.items)
+    fence_warning, rally_warning = back.extras["warnings"]
+    assert fence_warning.startswith(
+        "the vehicle did not answer the fence list request (MISSION_REQUEST_LIST of "
+        "MAV_MISSION_TYPE_FENCE, no answer in "
+    )
+    assert " s) though its heartbeat went on" in fence_warning
+    assert fence_warning.endswith("the file has no fence")
+    assert rally_warning.startswith("the vehicle did not answer the rally list request")
+    assert rally_warning.endswith("the file has no rally points")
+
+
+def test_a_silent_fence_list_on_a_link_that_died_is_still_a_link_failure():
+    """No heartbeat during the fence request either: the link is gone, not the fence support."""
+    port = free_port()
+    vehicle = sim("px4", port, mission_types=(0,), ignore_unsupported_types=True).start()
+    try:
+        assert vehicle.wait_ready()
+        link = link_to(port)
+        link.upload(scene_mission("px4", Airspace()), timeouts=FAST)
+        mission_part = link._download_part
+
+        def then_die(*args):  # noqa: E306 - the vehicle goes quiet after the mission part
+            got = mission_part(*args)
+            vehicle.stop()
+            return got
+
+        link._download_part = then_die
+        with pytest.raises(LinkError, match="no MISSION_COUNT after MISSION_REQUEST_LIST"):
+            link.download(timeouts=FAST)
+        link.close()
+    finally:
+        vehicle.stop()
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_an_upload_whose_fence_gets_no_answer_fails_naming_the_part_with_the_mission_on_board(
+    autopilot,
+):
+    port = free_port()
+    mission = scene_mission(autopilot)
+    with (
+        sim(autopilot, port, mission_types=(0,), ignore_unsupported_types=True) as vehicle,
+        link_to(port) as link,
+    ):
+        with pytest.raises(LinkError) as caught:
+            link.upload(mission, timeouts=FAST)
+        assert len(vehicle.mission()) == len(mission.link_items())
+    message = str(caught.value)
+    assert message.startswith("the fence upload failed")
+    assert "timed out" in message
+    assert f"mission: sent and verified ({len(mission.link_items())} items)" in message
+    assert "rally: not sent, its previous rally points kept" in message

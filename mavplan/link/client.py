@@ -861,7 +861,10 @@ class VehicleLink:
         The flight mission comes first, then the fence and the rally points, which become
         its ``airspace`` (:func:`~mavplan.mission.airspace.airspace_from_items`). A vehicle
         that refuses the fence or rally download with ``MAV_MISSION_UNSUPPORTED`` gives an
-        empty part and a warning in ``mission.extras["warnings"]``.
+        empty part and a warning in ``mission.extras["warnings"]``; so does one that never
+        answers the fence or rally ``MISSION_REQUEST_LIST`` while its HEARTBEATs keep coming
+        (an old mission-only vehicle), after the retries. A silent vehicle that has stopped
+        beating too is a link failure.
 
         The home position: ArduPilot's seq 0 (removed from ``items``); on PX4 the vehicle's
         HOME_POSITION when it sends one (requested with MAV_CMD_REQUEST_MESSAGE), otherwise
@@ -888,6 +891,7 @@ class VehicleLink:
         warnings: list[str] = []
         parts: dict[str, tuple[MissionItem, ...]] = {}
         for name in ("fence", "rally"):
+            beats = getattr(self.connection, "heartbeats_heard", None)
             result = self._run_restarting(
                 lambda kind=PART_TYPES[name]: DownloadTransfer(
                     progress=progress, **self._machine_kwargs(kind, timeouts)
@@ -897,6 +901,15 @@ class VehicleLink:
                 warnings.append(
                     f"the vehicle does not give out its {_WHAT_PART_HOLDS[name]} "
                     f"(MAV_MISSION_UNSUPPORTED): the file has none"
+                )
+                parts[name] = ()
+                continue
+            if self._ignored_list_request(result, beats):
+                warnings.append(
+                    f"the vehicle did not answer the {name} list request (MISSION_REQUEST_LIST "
+                    f"of MAV_MISSION_TYPE_{name.upper()}, no answer in {result.elapsed_s:.1f} s) "
+                    f"though its heartbeat went on (a vehicle that keeps the mission only?): "
+                    f"the file has no {_WHAT_PART_HOLDS[name]}"
                 )
                 parts[name] = ()
                 continue
@@ -914,6 +927,13 @@ class VehicleLink:
             ) from None
         extras = {**mission.extras, "warnings": warnings}
         return replace(mission, airspace=airspace, extras=extras)
+
+    def _ignored_list_request(self, result: TransferResult, beats_before: int | None) -> bool:
+        """A download that got no MISSION_COUNT at all from a vehicle still beating."""
+        if not (result.outcome is Outcome.TIMEOUT and result.total == 0 and result.done == 0):
+            return False
+        beats_now = getattr(self.connection, "heartbeats_heard", None)
+        return beats_before is None or beats_now is None or beats_now > beats_before
 
     def _download_part(
         self, mission_type: int, progress: Progress | None, timeouts: Timeouts | None

@@ -136,6 +136,9 @@ class Connection:
         self.signing = signing
         self.info: VehicleInfo | None = None
         self.home_position = None  # the latest HOME_POSITION from the target
+        #: HEARTBEATs heard from the target: a transfer that got no answer can tell a
+        #: vehicle that ignores the request (still beating) from a dead link.
+        self.heartbeats_heard = 0
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -199,6 +202,7 @@ class Connection:
             mtype = msg.get_type()
             if mtype == "HEARTBEAT" and msg.get_srcComponent() == self.info.component_id:
                 self.info = self._info_from(msg)
+                self.heartbeats_heard += 1
             elif mtype == "HOME_POSITION":
                 self.home_position = msg
         return msg

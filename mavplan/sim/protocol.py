@@ -240,6 +240,9 @@ class MissionServer:
         mission_types: the mission types it keeps (default all three); uploads and downloads
             of the others are refused with ``MAV_MISSION_UNSUPPORTED`` (a vehicle without
             fence or rally support).
+        ignore_unsupported_types: do not answer at all the messages of the mission types it
+            does not keep (no ``MAV_MISSION_UNSUPPORTED``): an old mission-only vehicle,
+            whose firmware predates the fence and rally mission types, stays silent.
     """
 
     #: The autopilot this server behaves as (set by each subclass).
@@ -259,6 +262,7 @@ class MissionServer:
         error_ack: int = M.MAV_MISSION_ERROR,
         on_upload: Callable[[int, int], None] | None = None,
         mission_types: tuple[int, ...] = MISSION_TYPES,
+        ignore_unsupported_types: bool = False,
     ):
         self.autopilot = self.dialect.name
         self._mav = encoder
@@ -274,6 +278,7 @@ class MissionServer:
         self.error_ack = error_ack
         self.on_upload = on_upload
         self.mission_types = tuple(mission_types)
+        self.ignore_unsupported_types = ignore_unsupported_types
         self.lock = threading.RLock()
         # What each store holds, in link sequence order. ArduPilot's mission keeps a slot at
         # seq 0 (whatever was uploaded there); reads replace it with the vehicle's home.
@@ -438,6 +443,13 @@ class MissionServer:
         handler = self._HANDLERS.get(kind)
         if handler is None or not self._for_us(msg):
             return
+        mission_type = getattr(msg, "mission_type", MISSION)
+        if (
+            self.ignore_unsupported_types
+            and mission_type not in self.mission_types
+            and mission_type != M.MAV_MISSION_TYPE_ALL
+        ):
+            return  # an old vehicle that knows no such mission type: no answer at all
         partner = (msg.get_srcSystem(), msg.get_srcComponent())
         with self.lock:
             handler(self, msg, partner, now_s)

@@ -141,6 +141,9 @@ class SimVehicle:
             autopilot's encoding (:mod:`mavplan.sim.params`).
         mission_types: the ``MAV_MISSION_TYPE``s it keeps (default mission, fence and rally);
             the others are refused with ``MAV_MISSION_UNSUPPORTED``.
+        ignore_unsupported_types: stay silent instead (no answer at all to a fence or rally
+            ``MISSION_REQUEST_LIST``, ``MISSION_COUNT`` or ``MISSION_CLEAR_ALL`` of a type not
+            in ``mission_types``), as an old mission-only vehicle does.
         line_rate_bps: emulate a serial line of this many bits/s (8N1, 10 bits a byte) in
             both directions, on any transport: received bytes reach the vehicle, and its
             packets leave, no faster than the line carries them. None: no limit. (``baud``
@@ -177,6 +180,7 @@ class SimVehicle:
         on_upload: Callable[[int, int], None] | None = None,
         parameters: dict[str, float] | None = None,
         mission_types: tuple[int, ...] = (0, 1, 2),
+        ignore_unsupported_types: bool = False,
     ):
         self.url = url
         self.frame = frame_profile(frame)
@@ -229,6 +233,7 @@ class SimVehicle:
             error_ack=self.faults.error_ack,
             on_upload=on_upload,
             mission_types=tuple(mission_types),
+            ignore_unsupported_types=ignore_unsupported_types,
         )
         self._params = ParamServer(
             self.dialect,
