@@ -520,12 +520,23 @@ def cmd_download(args: argparse.Namespace) -> dict:
 
 
 def cmd_sim(args: argparse.Namespace) -> dict:
+    from mavplan.dialects import BY_NAME
     from mavplan.link.connection import check_url
     from mavplan.sim import DEFAULT_HOME, SimVehicle
+    from mavplan.sim.params import parameter_problem
 
     with _flag_names():
         check_url(args.connect)
     key = _read_signing_key(args)
+    parameters: dict[str, float] = {}
+    for name, value in args.param:
+        problem = parameter_problem(BY_NAME[args.autopilot], name, value)
+        if problem is None and name in parameters:
+            problem = "given twice"
+        if problem is not None:
+            raise InputError("--param", "", f"{name}={value:g}: {problem}")
+        parameters[name] = value
+    mission_only = args.no_fence_support or args.ignore_fence_requests
 
     def on_upload(mission_type: int, held: int) -> None:
         kind = {0: "mission", 1: "geofence", 2: "rally points"}.get(mission_type, "items")
@@ -544,6 +555,9 @@ def cmd_sim(args: argparse.Namespace) -> dict:
             baud=args.baud,
             home=args.home,
             on_upload=on_upload,
+            parameters=parameters,
+            mission_types=(0,) if mission_only else (0, 1, 2),
+            ignore_unsupported_types=args.ignore_fence_requests,
         )
     except ValueError as exc:
         raise InputError("mavplan sim", "", str(exc)) from None
@@ -555,6 +569,12 @@ def cmd_sim(args: argparse.Namespace) -> dict:
         "Ctrl-C stops it",
         file=sys.stderr,
     )
+    if mission_only:
+        answer = "no answer" if args.ignore_fence_requests else "MAV_MISSION_UNSUPPORTED"
+        print(f"it keeps the mission only: fence and rally get {answer}", file=sys.stderr)
+    if parameters:
+        values = ", ".join(f"{k} {v:g}" for k, v in sim.parameters.items())
+        print(f"its fence parameters: {values}", file=sys.stderr)
     try:
         sim.run_forever()
     except OSError as exc:
@@ -808,6 +828,42 @@ def _sim_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE_OR_PASSPHRASE",
         help="require MAVLink 2 signing with this key (a key file or a passphrase)",
     )
+    p.add_argument(
+        "--param",
+        type=_parameter_setting,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="start with this fence parameter value (repeatable): ardupilot FENCE_ENABLE "
+        "(default 0), FENCE_TYPE (7); px4 GF_ACTION (2)",
+    )
+    support = p.add_mutually_exclusive_group()
+    support.add_argument(
+        "--no-fence-support",
+        action="store_true",
+        help="keep the flight mission only: fence and rally transfers are refused with "
+        "MAV_MISSION_UNSUPPORTED",
+    )
+    support.add_argument(
+        "--ignore-fence-requests",
+        action="store_true",
+        help="keep the flight mission only and never answer fence or rally messages, as an "
+        "old mission-only vehicle",
+    )
+
+
+def _parameter_setting(text: str) -> tuple[str, float]:
+    """argparse type: ``NAME=VALUE`` (a parameter id and a number)."""
+    import math
+
+    name, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not sep or not name.strip() or not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE, e.g. FENCE_ENABLE=1")
+    return name.strip(), number
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -7,7 +7,9 @@ looked at afterwards.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 import subprocess
 import sys
 from dataclasses import replace
@@ -239,3 +241,105 @@ def test_upload_lists_what_each_held_item_means_and_the_fence_zones_and_rally_po
     held = json.loads(up.stdout)["vehicle_holds"]
     assert [row["position"] for row in held][:7] == [True, True] + [False] * 4 + [True]
     assert held[2]["summary"] == "speed 10 m/s" and held[2]["params"][1] == 10
+
+
+# ------------------------------------------------------------------ mavplan sim's vehicle kinds
+
+
+@contextlib.contextmanager
+def sim_process(port: int, *flags: str):
+    """``mavplan sim`` in its own process, standing at the scene's home; Ctrl-C at the end."""
+    home = f"{HOME.lat_deg},{HOME.lon_deg},{HOME.alt_amsl_m}"
+    process = subprocess.Popen(
+        [*CLI, "sim", "--connect", f"udpout:127.0.0.1:{port}", "--home", home, *flags],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    err: list[str] = []
+    try:
+        yield err
+    finally:
+        process.send_signal(signal.SIGINT)
+        _, text = process.communicate(timeout=60)
+        err.append(text)
+    assert process.returncode == 0, text
+
+
+def test_sim_param_starts_the_vehicle_with_its_fence_enabled(tmp_path, free_udp_port):
+    url = f"udpin:127.0.0.1:{free_udp_port}"
+    flags = ("--autopilot", "ardupilot", "--param", "FENCE_ENABLE=1", "--param", "FENCE_TYPE=4")
+    with sim_process(free_udp_port, *flags) as err:
+        up = run_cli("upload", str(plan_file(tmp_path, "ardupilot")), "--connect", url)
+    assert up.returncode == 0, up.stderr
+    assert "fence: the vehicle will act on it (FENCE_ENABLE 1, FENCE_TYPE 4)" in up.stdout
+    assert "its fence parameters: FENCE_ENABLE 1, FENCE_TYPE 4" in err[0]
+
+
+@pytest.mark.parametrize(
+    ("flags", "problem"),
+    [
+        (("--param", "FENCE_ENABLE=1"), "FENCE_ENABLE=1: px4 simulates no parameter 'FENCE_ENABLE'"),
+        (("--autopilot", "ardupilot", "--param", "FENCE_TYPE=300"), "FENCE_TYPE=300: FENCE_TYPE "
+         "is an integer in [-128, 127], not 300"),
+        (("--param", "GF_ACTION=1", "--param", "GF_ACTION=2"), "GF_ACTION=2: given twice"),
+        (("--param", "GF_ACTION"), "'GF_ACTION': expected NAME=VALUE"),
+    ],
+)  # fmt: skip
+def test_sim_refuses_a_parameter_it_does_not_simulate_with_exit_2_naming_it(
+    free_udp_port, flags, problem
+):
+    done = run_cli("sim", "--connect", f"udpout:127.0.0.1:{free_udp_port}", *flags)
+    assert done.returncode == 2, done.stderr
+    assert "--param" in done.stderr and problem in done.stderr
+
+
+def test_sim_without_fence_support_refuses_the_fence_and_gives_an_empty_one(
+    tmp_path, free_udp_port
+):
+    url = f"udpin:127.0.0.1:{free_udp_port}"
+    with sim_process(free_udp_port, "--no-fence-support") as err:
+        up = run_cli("upload", str(plan_file(tmp_path, "px4")), "--connect", url)
+        back = tmp_path / "back.plan"
+        down = run_cli("download", "--connect", url, "-o", str(back))
+    assert up.returncode == 5, up.stderr
+    assert "the fence upload failed" in up.stderr and "MAV_MISSION_UNSUPPORTED" in up.stderr
+    assert "mission: sent and verified (9 items)" in up.stderr
+    assert down.returncode == 0, down.stderr
+    assert "does not give out its fence (MAV_MISSION_UNSUPPORTED)" in down.stderr
+    assert read_mission_file(back).airspace == Airspace()
+    assert "fence and rally get MAV_MISSION_UNSUPPORTED" in err[0]
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a_fence_upload(
+    tmp_path, free_udp_port, autopilot
+):
+    url = f"udpin:127.0.0.1:{free_udp_port}"
+    mission_only = plan_file(tmp_path, autopilot, Airspace())
+    with sim_process(free_udp_port, "--autopilot", autopilot, "--ignore-fence-requests") as err:
+        up = run_cli("upload", str(mission_only), "--connect", url)
+        assert up.returncode == 0, up.stderr
+        back = tmp_path / "back.plan"
+        down = run_cli("download", "--connect", url, "-o", str(back), "--json")
+        with_fence = run_cli("upload", str(plan_file(tmp_path, autopilot)), "--connect", url)
+    assert down.returncode == 0, down.stderr
+    summary = json.loads(down.stdout)
+    link_items = 9 + (autopilot == "ardupilot")  # ArduPilot: home at seq 0
+    assert (summary["mission_items"], summary["fence_items"], summary["rally_points"]) == (
+        link_items,
+        0,
+        0,
+    )
+    fence_warning, rally_warning = summary["warnings"]
+    assert fence_warning.startswith("the vehicle did not answer the fence list request")
+    assert rally_warning.startswith("the vehicle did not answer the rally list request")
+    assert fence_warning in down.stderr
+    assert len(read_mission_file(back).items) == 9
+    assert read_mission_file(back).airspace == Airspace()
+
+    assert with_fence.returncode == 4, with_fence.stderr
+    assert "the fence upload failed" in with_fence.stderr
+    assert "mission: sent and verified" in with_fence.stderr
+    assert "fence and rally get no answer" in err[0]

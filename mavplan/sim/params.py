@@ -28,7 +28,7 @@ from mavplan.dialects import Dialect
 
 M = mavlink
 
-__all__ = ["ParamServer"]
+__all__ = ["ParamServer", "parameter_problem"]
 
 _INT_LIMITS = {
     M.MAV_PARAM_TYPE_UINT8: (0, 0xFF),
@@ -38,6 +38,30 @@ _INT_LIMITS = {
     M.MAV_PARAM_TYPE_UINT32: (0, 0xFFFFFFFF),
     M.MAV_PARAM_TYPE_INT32: (-(2**31), 2**31 - 1),
 }
+
+
+def parameter_problem(dialect: Dialect, name: str, value: float) -> str | None:
+    """Why ``name = value`` cannot start a simulated ``dialect`` vehicle, or None.
+
+    The name must be one of the dialect's ``fence_parameters``; an integer parameter takes a
+    whole number its type can hold (ArduCopter's int8 ``FENCE_TYPE`` tops out at 127).
+
+    >>> from mavplan.dialects import BY_NAME
+    >>> parameter_problem(BY_NAME["ardupilot"], "FENCE_ENABLE", 1) is None
+    True
+    >>> parameter_problem(BY_NAME["px4"], "FENCE_ENABLE", 1)
+    "px4 simulates no parameter 'FENCE_ENABLE'; it has GF_ACTION"
+    """
+    specs = {spec.name: spec for spec in dialect.fence_parameters}
+    if name not in specs:
+        have = ", ".join(specs) if specs else "none"
+        return f"{dialect.name} simulates no parameter {name!r}; it has {have}"
+    if not math.isfinite(value):
+        return f"{name} must be a finite number, not {value}"
+    limits = _INT_LIMITS.get(specs[name].param_type)
+    if limits is not None and (value != int(value) or not limits[0] <= value <= limits[1]):
+        return f"{name} is an integer in [{limits[0]}, {limits[1]}], not {value:g}"
+    return None
 
 
 class ParamServer:
@@ -70,10 +94,9 @@ class ParamServer:
         self._names = list(self._specs)
         self.values: dict[str, float] = {name: float(s.default) for name, s in self._specs.items()}
         for name, value in (values or {}).items():
-            if name not in self._specs:
-                raise ValueError(
-                    f"{dialect.name} simulates no parameter {name!r}; it has {self._names}"
-                )
+            problem = parameter_problem(dialect, name, float(value))
+            if problem is not None:
+                raise ValueError(problem)
             self.values[name] = float(value)
         #: PARAM_SET messages that changed nothing (an unknown name).
         self.ignored_sets = 0
