@@ -454,6 +454,7 @@ def test_an_upload_whose_fence_gets_no_answer_fails_naming_the_part_with_the_mis
         assert len(vehicle.mission()) == len(mission.link_items())
     message = str(caught.value)
     assert message.startswith("the fence upload failed")
-    assert "timed out" in message
+    assert "timed out" in message and "its heartbeat went on meanwhile" in message
+    assert "it may keep the mission only" in message
     assert f"mission: sent and verified ({len(mission.link_items())} items)" in message
     assert "rally: not sent, its previous rally points kept" in message

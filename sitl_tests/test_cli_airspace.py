@@ -341,5 +341,6 @@ def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a
 
     assert with_fence.returncode == 4, with_fence.stderr
     assert "the fence upload failed" in with_fence.stderr
+    assert "it may keep the mission only" in with_fence.stderr
     assert "mission: sent and verified" in with_fence.stderr
     assert "fence and rally get no answer" in err[0]

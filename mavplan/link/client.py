@@ -662,6 +662,7 @@ class VehicleLink:
             )
         holds = "unknown (check with mavplan download)"
         try:
+            beats = getattr(self.connection, "heartbeats_heard", None)
             result = self._upload_transfer(items, mission_type, progress, timeouts, warnings)
             holds = _holds_words(result.vehicle_holds, what)
             received: TransferResult | None = None
@@ -701,6 +702,12 @@ class VehicleLink:
                 except (LinkError, MissionRejectedError) as exc:
                     holds = f"unknown (the read-back failed: {exc})"
                 raise MissionRejectedError(f"{result.message}; read back, it holds {holds}")
+            elif name != "mission" and self._ignored_count(result, beats):
+                raise LinkError(
+                    f"{self.connection.url}: {result.message}; its heartbeat went on "
+                    f"meanwhile: it may keep the mission only (an older vehicle ignores the "
+                    f"{name} mission type altogether; upload with --only mission)"
+                )
             else:
                 self._raise_for(result)
             holds = f"the new {what} as far as its ACK tells (the read-back to check it failed)"
@@ -932,8 +939,19 @@ class VehicleLink:
         """A download that got no MISSION_COUNT at all from a vehicle still beating."""
         if not (result.outcome is Outcome.TIMEOUT and result.total == 0 and result.done == 0):
             return False
+        return self._beating_since(beats_before)
+
+    def _ignored_count(self, result: TransferResult, beats_before: int | None) -> bool:
+        """An upload whose MISSION_COUNT got no answer at all from a vehicle still beating."""
+        if not (result.outcome is Outcome.TIMEOUT and result.done == 0):
+            return False
+        return self._beating_since(beats_before)
+
+    def _beating_since(self, beats_before: int | None) -> bool:
+        """Whether the vehicle's HEARTBEAT came since ``beats_before`` was counted (False
+        when the connection does not count them: silence stays a link failure)."""
         beats_now = getattr(self.connection, "heartbeats_heard", None)
-        return beats_before is None or beats_now is None or beats_now > beats_before
+        return beats_before is not None and beats_now is not None and beats_now > beats_before
 
     def _download_part(
         self, mission_type: int, progress: Progress | None, timeouts: Timeouts | None
