@@ -264,23 +264,33 @@ def _describe_items(items, autopilot: int | None = None) -> list[dict]:
 def _held_airspace_lines(report) -> list[str]:
     """The fence and rally points the vehicle gave back after the upload, compactly."""
     from mavplan.mission.airspace import airspace_from_items
-    from mavplan.mission.describe import airspace_lines
 
     lines = []
-    for name, words in (("fence", "fence items"), ("rally", "rally points")):
+    for name in ("fence", "rally"):
         part = report.part(name)
         if part is None or part.read_back is None:
             continue
-        fence_items = part.read_back if name == "fence" else ()
-        rally_items = part.read_back if name == "rally" else ()
-        lines.append(f"the vehicle now holds {len(part.read_back)} {words}:")
+        items = part.read_back
         try:
-            airspace = airspace_from_items(fence_items, rally_items, source="vehicle")
+            airspace = airspace_from_items(
+                items if name == "fence" else (), items if name == "rally" else ()
+            )
         except InputError:  # read back identical to what was sent: cannot happen, but say so
-            lines.append("  (not a fence mavplan can describe)")
+            lines.append(f"the vehicle now holds {len(items)} {name} items")
             continue
-        lines.extend(f"  {line}" for line in airspace_lines(airspace))
+        lines.extend(_airspace_listing(airspace, name, len(items), "now holds"))
     return lines
+
+
+def _airspace_listing(airspace, part: str, count: int, verb: str) -> list[str]:
+    """``the vehicle VERB N fence items:`` and one indented line per zone (or rally point)."""
+    from mavplan.mission.describe import airspace_lines
+
+    words = "fence items" if part == "fence" else "rally points"
+    shown = airspace_lines(airspace, fence=part == "fence", rally=part == "rally")
+    return [f"the vehicle {verb} {count} {words}" + (":" if shown else "")] + [
+        f"  {line}" for line in shown
+    ]
 
 
 def _free_udp_port() -> int:
@@ -492,6 +502,7 @@ def cmd_download(args: argparse.Namespace) -> dict:
     if warning:
         warnings.append(warning)
     fence_items, rally_points = airspace_counts(mission.airspace)
+    held_airspace = mission.airspace
     is_plan = output.suffix.lower() == ".plan"
     if not is_plan and not mission.airspace.is_empty:
         warnings.append(
@@ -507,6 +518,14 @@ def cmd_download(args: argparse.Namespace) -> dict:
         if is_plan:
             what += f", {fence_items} fence items and {rally_points} rally points"
         print(f"downloaded {what} into {path}")
+    rows = _describe_items(mission.link_items(), mission.autopilot)
+    if not args.json:
+        print(f"the vehicle holds {len(rows)} mission items" + (":" if rows else ""))
+        for row in rows:
+            print(f"  {row['seq']:4d} {row['command']:22s} {row['summary']}")
+        for part, count in (("fence", fence_items), ("rally", rally_points)):
+            for line in _airspace_listing(held_airspace, part, count, "holds"):
+                print(line)
     return {
         "status": "ok",
         "files": [str(path)],
@@ -515,6 +534,7 @@ def cmd_download(args: argparse.Namespace) -> dict:
         "rally_points": rally_points,
         "airspace_written": is_plan,
         "home_source": mission.extras.get("home_source", "unknown"),
+        "vehicle_holds": rows,
         **({"warnings": warnings} if warnings else {}),
     }
 

@@ -242,6 +242,17 @@ def test_upload_lists_what_each_held_item_means_and_the_fence_zones_and_rally_po
     assert [row["position"] for row in held][:7] == [True, True] + [False] * 4 + [True]
     assert held[2]["summary"] == "speed 10 m/s" and held[2]["params"][1] == 10
 
+    # download lists the same, in the same words.
+    down = run_cli("download", "--connect", url, "-o", str(tmp_path / "back.plan"))
+    assert down.returncode == 0, down.stderr
+    listing = down.stdout.split("the vehicle holds 14 mission items:\n", 1)[1]
+    assert "0.0000000" not in listing
+    assert "     3 CONDITION_YAW          heading 45 deg\n" in listing
+    assert "the vehicle holds 8 fence items:\n  inclusion polygon, 4 vertices" in listing
+    assert "the vehicle holds 2 rally points:\n  point 0: 47.39" in listing
+    down = run_cli("download", "--connect", url, "-o", str(tmp_path / "back.plan"), "--json")
+    assert json.loads(down.stdout)["vehicle_holds"] == held
+
 
 # ------------------------------------------------------------------ mavplan sim's vehicle kinds
 
