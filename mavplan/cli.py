@@ -228,9 +228,8 @@ def _link_options(args) -> dict:
 def _describe_items(items, autopilot: int | None = None) -> list[dict]:
     """Link items (seq order) as rows a person or a script can read: ``summary`` is what the
     item means (``lat lon alt`` for a position, ``speed 10 m/s`` for a DO_CHANGE_SPEED)."""
-    from pymavlink.dialects.v20 import common as mavlink
-
     from mavplan.dialects import dialect_for
+    from mavplan.mission.commands import command_name
     from mavplan.mission.describe import has_position, item_summary
 
     # ArduPilot's seq 0 is its home (AMSL), not a place it flies to.
@@ -240,11 +239,10 @@ def _describe_items(items, autopilot: int | None = None) -> list[dict]:
         summary = item_summary(item)
         if home_at_0 and seq == 0:
             summary += " (home, AMSL)"
-        name = (
-            mavlink.enums["MAV_CMD"][item.command].name
-            if item.command in mavlink.enums["MAV_CMD"]
-            else str(item.command)
-        )
+        # ArduPilot's own commands too (the ardupilotmega names, a superset of common's).
+        name = command_name(item.command)
+        if name.startswith("unknown"):
+            name = str(item.command)
         rows.append(
             {
                 "seq": seq,

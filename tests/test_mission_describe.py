@@ -48,6 +48,13 @@ def test_a_takeoff_without_a_place_says_where_the_vehicle_is():
     )
 
 
+def test_an_ardupilot_only_action_and_an_unknown_command_are_no_place():
+    # MAV_CMD_DO_SET_RESUME_REPEAT_DIST (215) exists only in ArduPilot's dialect.
+    assert item_summary(MissionItem(215, 3, (50, 0, 0, 0), 0, 0, 0.0)) == "param1 50"
+    assert item_summary(MissionItem(64000, 3, (1, 0, 0, 0), 0, 0, 0.0)) == "param1 1"
+    assert has_position(MissionItem(64000, 3, (0, 0, 0, 0), 473977419, 85455938, 20.0))
+
+
 def test_a_waypoint_reads_as_before():
     item = MissionItem(16, 3, (0, 0, 0, NAN), -353632610, 1491652300, 46.9575)
     assert item_summary(item) == "-35.3632610 149.1652300 46.96"

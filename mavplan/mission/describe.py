@@ -20,6 +20,7 @@ from collections.abc import Callable, Sequence
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.mission.commands import _mav_cmd_enum  # ardupilotmega's: a superset of common
 from mavplan.mission.fence import FRAME_AMSL, FRAME_TERRAIN, Airspace
 from mavplan.mission.items import MissionItem
 
@@ -153,9 +154,10 @@ def has_position(item: MissionItem) -> bool:
     """
     if item.frame == M.MAV_FRAME_MISSION:
         return False
-    entry = M.enums["MAV_CMD"].get(item.command)
-    # A command pymavlink does not know: keep showing its position, as before.
-    return bool(getattr(entry, "has_location", True)) if entry is not None else True
+    entry = _mav_cmd_enum().get(item.command)
+    if entry is None:  # a command MAVLink does not define: a place if it gives one
+        return item.lat_e7 != 0 or item.lon_e7 != 0
+    return bool(getattr(entry, "has_location", True))
 
 
 def _alt_words(frame: int) -> str:
