@@ -87,7 +87,10 @@ def reference_segment_distance(obstacle, a, b, samples=801):
 
 # --------------------------------------------------------------------------- strategies
 
-coord = st.floats(-40, 40, allow_nan=False, width=64)
+# Coordinates to the nanometre, as scenario files give them: a squared distance below
+# ~1e-308 underflows to 0, so a solid 1e-264 m from a point (which hypothesis likes to try)
+# would measure 0 while the exact box test sees it is not touched.
+coord = st.floats(-40, 40, allow_nan=False, width=64).map(lambda v: round(v, 9))
 size = st.floats(0.3, 15, allow_nan=False)
 point = st.tuples(coord, coord, coord)
 
@@ -376,3 +379,35 @@ def test_batched_queries_refuse_malformed_arrays():
         world.segments_free(np.zeros((4, 2)), np.zeros((4, 2)))
     with pytest.raises(ValueError, match="differ in shape"):
         world.segments_clearance(np.zeros((4, 3)), np.zeros((3, 3)))
+
+
+@PROPS
+@given(scene=st.lists(obstacles, min_size=1, max_size=8))
+def test_packed_piece_boxes_are_the_pieces_own_bounding_boxes(scene):
+    from mavplan.geometry.distance import PieceSet
+
+    pieces = PieceSet(scene)
+    assert pieces.lo.tolist() == [list(p.aabb_min_m) for p in pieces.pieces]
+    assert pieces.hi.tolist() == [list(p.aabb_max_m) for p in pieces.pieces]
+
+
+def test_worlds_built_on_many_threads_at_once_answer_as_one_built_alone():
+    # Worlds share their packing through a module-level cache: threads that build and query
+    # worlds of the same and of other obstacles at once must each get their own answers.
+    from concurrent.futures import ThreadPoolExecutor
+
+    bounds = Bounds((-100.0, -100.0, 0.0), (100.0, 100.0, 50.0))
+    scenes = [
+        tuple(Box((x - 5.0, -2.0 - k, 0.0), (x + 5.0, 2.0 + k, 20.0)) for x in range(-80, 81, 20))
+        for k in range(6)
+    ]
+    a, b = np.array([-90.0, 8.0, 10.0]), np.array([90.0, 8.0, 10.0])
+    expected = [World(bounds, s, 1.0).segment_clearance(a, b) for s in scenes]
+    assert expected == pytest.approx([6.0, 5.0, 4.0, 3.0, 2.0, 1.0])
+
+    def clearance(i: int) -> float:
+        return World(bounds, scenes[i % len(scenes)], 1.0).segment_clearance(a, b)
+
+    with ThreadPoolExecutor(max_workers=8) as pool:
+        got = list(pool.map(clearance, range(240)))
+    assert got == [expected[i % len(scenes)] for i in range(240)]

@@ -17,6 +17,7 @@ the segment misses (slab test), and runs the exact kernels on the rest.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Iterable
 from typing import Any
 
@@ -34,16 +35,25 @@ __all__ = ["World"]
 #: Up to this many pieces, single queries loop over all of them in pure Python and batched
 #: queries test every pair; above it they go through the grid.
 _PYTHON_LOOP_PIECES = 48
-#: A single query spanning more grid cells than this goes through the batched path.
+#: A single query whose bounding box spans more grid cells than this collects the cells
+#: along the segment instead; beyond _PYTHON_MAX_SEGMENT_CELLS of those it goes through the
+#: batched path.
 _PYTHON_MAX_CELLS = 64
+_PYTHON_MAX_SEGMENT_CELLS = 1024
+#: ... and with more candidate pieces from the grid than this (before their box tests).
+_PYTHON_MAX_CANDIDATES = 2048
 #: Pairs per all-pairs step (small worlds, batched queries).
 _PAIR_CHUNK = 1_000_000
 #: A single segment with at most this many candidate pieces is decided by the scalar
 #: kernels (:meth:`mavplan.geometry.pieces.ConvexPiece.segment_verdict`); numpy's per-call
 #: overhead dominates below that.
-_SCALAR_MAX_PIECES = 8
-#: Batches of at most this many segments loop over the scalar path one segment at a time.
+_SCALAR_MAX_PIECES = 96
+#: Batches of at most this many segments loop over the scalar path one segment at a time;
+#: in a world of at most _SCALAR_ALL_PIECES pieces every batch does (measured on the bench's
+#: scenes: the A*'s visibility table 1.7-2x faster there, the vectorised path ahead only
+#: with a grid and long segments).
 _SCALAR_MAX_SEGMENTS = 16
+_SCALAR_ALL_PIECES = 16
 
 
 def _as_points(name: str, values: Any) -> np.ndarray:
@@ -73,12 +83,35 @@ class _Shared:
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
         self.lo_list = self.pieces.lo.tolist()
         self.hi_list = self.pieces.hi.tolist()
+        self.boxes = np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
         self.scalar = self.pieces.pieces
         self.is_sphere = [isinstance(p, SpherePiece) for p in self.scalar]
-        #: Worlds of other clearances made by with_clearance, by clearance (a few at most:
-        #: the Bezier stage asks for the same inflated clearances piece after piece, and each
-        #: new one would rebuild its inflated boxes).
-        self.variants: dict[float, World] = {}
+
+
+#: The shared part of the last few worlds, by the identities of their obstacles: the
+#: scenario's validation, the planner's world (with its margin) and the mission check's
+#: (without) are built from the same obstacle objects, and packing thousands of obstacles
+#: into pieces and a grid costs more than planning among them. Obstacles are frozen and each
+#: entry keeps its obstacles alive, so their ids cannot be reused while it lives.
+_SHARED: dict[tuple[int, ...], tuple[tuple[Obstacle, ...], _Shared]] = {}
+_SHARED_ENTRIES = 4
+_SHARED_LOCK = threading.Lock()
+
+
+def _shared_for(obstacles: tuple[Obstacle, ...]) -> _Shared:
+    key = tuple(map(id, obstacles))
+    # A lock: a Dask worker (or any caller) may plan on several threads at once.
+    with _SHARED_LOCK:
+        hit = _SHARED.pop(key, None)
+        if hit is not None:
+            _SHARED[key] = hit  # most recently used last: the scenario's own world stays
+            return hit[1]
+    shared = _Shared(obstacles)  # outside the lock: packing may take a while
+    with _SHARED_LOCK:
+        while len(_SHARED) >= _SHARED_ENTRIES:
+            _SHARED.pop(next(iter(_SHARED)))
+        _SHARED[key] = (obstacles, shared)
+    return shared
 
 
 class World:
@@ -104,9 +137,9 @@ class World:
                     f"obstacles[{i}] must be a Box, Cylinder, Sphere or Prism, "
                     f"got {type(obstacle).__name__}"
                 )
-        self._init(bounds, obstacles, clearance_m, _Shared(obstacles))
+        self._init(bounds, obstacles, clearance_m, _shared_for(obstacles), {})
 
-    def _init(self, bounds, obstacles, clearance_m, shared: _Shared) -> None:
+    def _init(self, bounds, obstacles, clearance_m, shared: _Shared, variants: dict) -> None:
         try:
             c = float(clearance_m)
         except (TypeError, ValueError):
@@ -117,6 +150,9 @@ class World:
         self._obstacles = obstacles
         self._clearance_m = c
         self._shared = shared
+        #: Worlds of other clearances made by with_clearance, by clearance (a few at most:
+        #: the Bezier stage asks for the same inflated clearances piece after piece).
+        self._variants = variants
         self._inflated: list[tuple[float, ...]] | None = None
         self._fast: tuple | None = None  # what the scalar path reads, gathered on first use
         lo, hi = bounds.min_m, bounds.max_m
@@ -150,12 +186,12 @@ class World:
         Raises:
             ValueError: the clearance is negative or not finite.
         """
-        variants = self._shared.variants
+        variants = self._variants
         key = clearance_m if isinstance(clearance_m, float) else None
         if key is not None and key in variants:
             return variants[key]
         other = World.__new__(World)
-        other._init(self._bounds, self._obstacles, clearance_m, self._shared)
+        other._init(self._bounds, self._obstacles, clearance_m, self._shared, variants)
         if key is not None:
             if len(variants) >= 32:
                 variants.clear()
@@ -169,6 +205,18 @@ class World:
         )
 
     # ------------------------------------------------------------------ helpers
+
+    def _scalar_boxes(self) -> tuple[list[tuple[float, ...]], float]:
+        """(boxes, pad): the pieces' boxes, to be inflated by ``pad`` by whoever reads them.
+
+        A small world inflates its few boxes once per clearance (pad 0); a gridded one shares
+        the uninflated boxes between clearances and inflates the few candidates a query reads
+        (the Bezier stage asks for a new clearance per piece, and rebuilding thousands of
+        boxes each time cost more than the queries).
+        """
+        if self._shared.grid is None:
+            return self._inflated_boxes(), 0.0
+        return self._shared.boxes, self._clearance_m
 
     def _inflated_boxes(self) -> list[tuple[float, ...]]:
         if self._inflated is None:
@@ -267,7 +315,7 @@ class World:
             return False
         if self._shared.pieces.count == 0:
             return True
-        boxes = self._inflated_boxes()
+        boxes, pad = self._scalar_boxes()
         grid = self._shared.grid
         if grid is None:
             ids: Iterable[int] = range(len(boxes))
@@ -282,9 +330,9 @@ class World:
         near = [
             i
             for i in ids
-            if boxes[i][0] <= x <= boxes[i][3]
-            and boxes[i][1] <= y <= boxes[i][4]
-            and boxes[i][2] <= z <= boxes[i][5]
+            if boxes[i][0] - pad <= x <= boxes[i][3] + pad
+            and boxes[i][1] - pad <= y <= boxes[i][4] + pad
+            and boxes[i][2] - pad <= z <= boxes[i][5] + pad
         ]
         if not near:
             return True
@@ -399,9 +447,13 @@ class World:
         fast = self._fast
         if fast is None:
             shared = self._shared
-            boxes = self._inflated_boxes()
-            fast = self._fast = (boxes, shared.grid, shared.is_sphere, shared.scalar)
-        boxes, grid, spheres, scalar = fast
+            fast = self._fast = (
+                *self._scalar_boxes(),
+                shared.grid,
+                shared.is_sphere,
+                shared.scalar,
+            )
+        boxes, pad, grid, spheres, scalar = fast
         if grid is None:
             ids: Iterable[int] = range(len(boxes))
         else:
@@ -409,11 +461,19 @@ class World:
                 (x0 - c, y0 - c, z0 - c), (x1 + c, y1 + c, z1 + c), _PYTHON_MAX_CELLS
             )
             if found is None:
+                # A long segment: only the cells along it (a diagonal's bounding box holds
+                # most of the grid).
+                found = grid.cells_along_segment(pa, pb, c, _PYTHON_MAX_SEGMENT_CELLS)
+                if found is None:
+                    return None
+            if len(found) > _PYTHON_MAX_CANDIDATES:
                 return None
             ids = found
         hits = []
         for i in ids:
             lx, ly, lz, hx, hy, hz = boxes[i]
+            if pad:
+                lx, ly, lz, hx, hy, hz = lx - pad, ly - pad, lz - pad, hx + pad, hy + pad, hz + pad
             if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
                 continue
             if spheres[i]:
@@ -448,6 +508,8 @@ class World:
                     t_out = t2
             if t_in <= t_out:
                 hits.append(i)
+                if len(hits) > _SCALAR_MAX_PIECES:
+                    return None  # the vectorised kernels do many at once
         if not hits:
             return True
         if len(hits) > _SCALAR_MAX_PIECES:
@@ -485,7 +547,12 @@ class World:
         b = _as_points("ends", ends)
         if a.shape != b.shape:
             raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
-        if 0 < len(a) <= _SCALAR_MAX_SEGMENTS and self._shared.pieces.count:
+        n_pieces = self._shared.pieces.count
+        if (
+            n_pieces
+            and len(a) > 0
+            and (len(a) <= _SCALAR_MAX_SEGMENTS or n_pieces <= _SCALAR_ALL_PIECES)
+        ):
             # A short batch (an RRT CONNECT step): one segment at a time in pure Python.
             out = []
             undecided = []
