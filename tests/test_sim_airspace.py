@@ -154,3 +154,42 @@ def test_only_bytewise_carries_every_int32_exactly():
     assert decode_param_value(c_cast, M.MAV_PARAM_TYPE_INT32, bytewise=False) != big
     bytewise = encode_param_value(big, M.MAV_PARAM_TYPE_INT32, bytewise=True)
     assert decode_param_value(bytewise, M.MAV_PARAM_TYPE_INT32, bytewise=True) == big
+
+
+@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
+def test_a_mission_only_vehicle_refuses_or_ignores_fence_and_rally_and_still_serves_its_mission(
+    autopilot,
+):
+    from mavplan.mission.items import HomePosition
+    from mavplan.sim.servers import mission_server
+
+    def answers(ignore: bool) -> list[list[str]]:
+        mav = M.MAVLink(None, srcSystem=255, srcComponent=190)
+        sent: list = []
+        server = mission_server(
+            autopilot, mav, sent.append, system_id=1, component_id=1,
+            home=HomePosition(473977419, 85455938, 488.0), mission_types=(0,),
+            ignore_unsupported_types=ignore,
+        )  # fmt: skip
+        got = []
+        for msg in (
+            M.MAVLink_mission_request_list_message(1, 1, FENCE),
+            M.MAVLink_mission_count_message(1, 1, 3, RALLY),
+            M.MAVLink_mission_clear_all_message(1, 1, FENCE),
+            M.MAVLink_mission_request_list_message(1, 1, M.MAV_MISSION_TYPE_MISSION),
+        ):
+            msg._header = M.MAVLink_header(msg.id, srcSystem=255, srcComponent=190)
+            sent.clear()
+            server.handle(msg, 0.0)
+            got.append(
+                [
+                    m.get_type() + (f" {m.type}" if m.get_type() == "MISSION_ACK" else "")
+                    for m in sent
+                ]
+            )
+        return got
+
+    unsupported = [f"MISSION_ACK {M.MAV_MISSION_UNSUPPORTED}"]
+    refusing = answers(False)  # (its MISSION_CLEAR_ALL of the fence is not the point here)
+    assert (refusing[0], refusing[1], refusing[3]) == (unsupported, unsupported, ["MISSION_COUNT"])
+    assert answers(True) == [[], [], [], ["MISSION_COUNT"]]
