@@ -225,17 +225,24 @@ def _link_options(args) -> dict:
     )
 
 
-def _describe_items(items) -> list[dict]:
-    """Link items (seq order) as rows a person or a script can read."""
-    from pymavlink.dialects.v20 import common as mavlink
+def _describe_items(items, autopilot: int | None = None) -> list[dict]:
+    """Link items (seq order) as rows a person or a script can read: ``summary`` is what the
+    item means (``lat lon alt`` for a position, ``speed 10 m/s`` for a DO_CHANGE_SPEED)."""
+    from mavplan.dialects import dialect_for
+    from mavplan.mission.commands import command_name
+    from mavplan.mission.describe import has_position, item_summary
 
+    # ArduPilot's seq 0 is its home (AMSL), not a place it flies to.
+    home_at_0 = autopilot is not None and dialect_for(autopilot).home_in_mission
     rows = []
     for seq, item in enumerate(items):
-        name = (
-            mavlink.enums["MAV_CMD"][item.command].name
-            if item.command in mavlink.enums["MAV_CMD"]
-            else str(item.command)
-        )
+        summary = item_summary(item)
+        if home_at_0 and seq == 0:
+            summary += " (home, AMSL)"
+        # ArduPilot's own commands too (the ardupilotmega names, a superset of common's).
+        name = command_name(item.command)
+        if name.startswith("unknown"):
+            name = str(item.command)
         rows.append(
             {
                 "seq": seq,
@@ -245,9 +252,43 @@ def _describe_items(items) -> list[dict]:
                 "lat_deg": item.lat_deg,
                 "lon_deg": item.lon_deg,
                 "alt_m": item.alt_m,
+                "position": has_position(item),
+                "summary": summary,
             }
         )
     return rows
+
+
+def _held_airspace_lines(report) -> list[str]:
+    """The fence and rally points the vehicle gave back after the upload, compactly."""
+    from mavplan.mission.airspace import airspace_from_items
+
+    lines = []
+    for name in ("fence", "rally"):
+        part = report.part(name)
+        if part is None or part.read_back is None:
+            continue
+        items = part.read_back
+        try:
+            airspace = airspace_from_items(
+                items if name == "fence" else (), items if name == "rally" else ()
+            )
+        except InputError:  # read back identical to what was sent: cannot happen, but say so
+            lines.append(f"the vehicle now holds {len(items)} {name} items")
+            continue
+        lines.extend(_airspace_listing(airspace, name, len(items), "now holds"))
+    return lines
+
+
+def _airspace_listing(airspace, part: str, count: int, verb: str) -> list[str]:
+    """``the vehicle VERB N fence items:`` and one indented line per zone (or rally point)."""
+    from mavplan.mission.describe import airspace_lines
+
+    words = "fence items" if part == "fence" else "rally points"
+    shown = airspace_lines(airspace, fence=part == "fence", rally=part == "rally")
+    return [f"the vehicle {verb} {count} {words}" + (":" if shown else "")] + [
+        f"  {line}" for line in shown
+    ]
 
 
 def _free_udp_port() -> int:
@@ -358,6 +399,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         finally:
             if progress is not None:
                 progress.close()
+            autopilot = link.info.autopilot
             link.close()
     finally:
         if sim is not None:
@@ -389,7 +431,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         "fence": _fence_json(report.fence),
     }
     if held is not None:
-        summary["vehicle_holds"] = _describe_items(held)
+        summary["vehicle_holds"] = _describe_items(held, autopilot)
     link_warnings = list(report.warnings)
     if link_warnings:
         summary["warnings"] = [*summary.get("warnings", []), *link_warnings]
@@ -423,9 +465,9 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         if held is not None and report.part("mission") is not None:
             print(f"the vehicle now holds {len(held)} mission items:")
             for row in summary["vehicle_holds"]:
-                print(
-                    f"  {row['seq']:4d} {row['command']:22s} {row['lat_deg']:.7f} {row['lon_deg']:.7f} {row['alt_m']:.2f}"
-                )
+                print(f"  {row['seq']:4d} {row['command']:22s} {row['summary']}")
+        for line in _held_airspace_lines(report):
+            print(line)
     return summary
 
 
@@ -458,6 +500,7 @@ def cmd_download(args: argparse.Namespace) -> dict:
     if warning:
         warnings.append(warning)
     fence_items, rally_points = airspace_counts(mission.airspace)
+    held_airspace = mission.airspace
     is_plan = output.suffix.lower() == ".plan"
     if not is_plan and not mission.airspace.is_empty:
         warnings.append(
@@ -473,6 +516,14 @@ def cmd_download(args: argparse.Namespace) -> dict:
         if is_plan:
             what += f", {fence_items} fence items and {rally_points} rally points"
         print(f"downloaded {what} into {path}")
+    rows = _describe_items(mission.link_items(), mission.autopilot)
+    if not args.json:
+        print(f"the vehicle holds {len(rows)} mission items" + (":" if rows else ""))
+        for row in rows:
+            print(f"  {row['seq']:4d} {row['command']:22s} {row['summary']}")
+        for part, count in (("fence", fence_items), ("rally", rally_points)):
+            for line in _airspace_listing(held_airspace, part, count, "holds"):
+                print(line)
     return {
         "status": "ok",
         "files": [str(path)],
@@ -481,17 +532,29 @@ def cmd_download(args: argparse.Namespace) -> dict:
         "rally_points": rally_points,
         "airspace_written": is_plan,
         "home_source": mission.extras.get("home_source", "unknown"),
+        "vehicle_holds": rows,
         **({"warnings": warnings} if warnings else {}),
     }
 
 
 def cmd_sim(args: argparse.Namespace) -> dict:
+    from mavplan.dialects import BY_NAME
     from mavplan.link.connection import check_url
     from mavplan.sim import DEFAULT_HOME, SimVehicle
+    from mavplan.sim.params import parameter_problem
 
     with _flag_names():
         check_url(args.connect)
     key = _read_signing_key(args)
+    parameters: dict[str, float] = {}
+    for name, value in args.param:
+        problem = parameter_problem(BY_NAME[args.autopilot], name, value)
+        if problem is None and name in parameters:
+            problem = "given twice"
+        if problem is not None:
+            raise InputError("--param", "", f"{name}={value:g}: {problem}")
+        parameters[name] = value
+    mission_only = args.no_fence_support or args.ignore_fence_requests
 
     def on_upload(mission_type: int, held: int) -> None:
         kind = {0: "mission", 1: "geofence", 2: "rally points"}.get(mission_type, "items")
@@ -510,6 +573,9 @@ def cmd_sim(args: argparse.Namespace) -> dict:
             baud=args.baud,
             home=args.home,
             on_upload=on_upload,
+            parameters=parameters,
+            mission_types=(0,) if mission_only else (0, 1, 2),
+            ignore_unsupported_types=args.ignore_fence_requests,
         )
     except ValueError as exc:
         raise InputError("mavplan sim", "", str(exc)) from None
@@ -521,6 +587,12 @@ def cmd_sim(args: argparse.Namespace) -> dict:
         "Ctrl-C stops it",
         file=sys.stderr,
     )
+    if mission_only:
+        answer = "no answer" if args.ignore_fence_requests else "MAV_MISSION_UNSUPPORTED"
+        print(f"it keeps the mission only: fence and rally get {answer}", file=sys.stderr)
+    if parameters:
+        values = ", ".join(f"{k} {v:g}" for k, v in sim.parameters.items())
+        print(f"its fence parameters: {values}", file=sys.stderr)
     try:
         sim.run_forever()
     except OSError as exc:
@@ -774,6 +846,42 @@ def _sim_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE_OR_PASSPHRASE",
         help="require MAVLink 2 signing with this key (a key file or a passphrase)",
     )
+    p.add_argument(
+        "--param",
+        type=_parameter_setting,
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="start with this fence parameter value (repeatable): ardupilot FENCE_ENABLE "
+        "(default 0), FENCE_TYPE (7); px4 GF_ACTION (2)",
+    )
+    support = p.add_mutually_exclusive_group()
+    support.add_argument(
+        "--no-fence-support",
+        action="store_true",
+        help="keep the flight mission only: fence and rally transfers are refused with "
+        "MAV_MISSION_UNSUPPORTED",
+    )
+    support.add_argument(
+        "--ignore-fence-requests",
+        action="store_true",
+        help="keep the flight mission only and never answer fence or rally messages, as an "
+        "old mission-only vehicle",
+    )
+
+
+def _parameter_setting(text: str) -> tuple[str, float]:
+    """argparse type: ``NAME=VALUE`` (a parameter id and a number)."""
+    import math
+
+    name, sep, value = text.partition("=")
+    try:
+        number = float(value)
+    except ValueError:
+        number = math.nan
+    if not sep or not name.strip() or not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE, e.g. FENCE_ENABLE=1")
+    return name.strip(), number
 
 
 def build_parser() -> argparse.ArgumentParser:
