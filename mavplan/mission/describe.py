@@ -228,10 +228,10 @@ def airspace_lines(airspace: Airspace, *, fence: bool = True, rally: bool = True
             lines.append(
                 f"{kind} circle r {circle.radius_m:.1f} m at {_lat_lon(*circle.center_lat_lon_deg)}"
             )
-        point = airspace.breach_return
-        if point is not None:
+        ret = airspace.breach_return
+        if ret is not None:
             lines.append(
-                f"breach return point {_lat_lon(point.lat_deg, point.lon_deg)} {point.alt_m:.2f}"
+                f"breach return point {_lat_lon(ret.lat_deg, ret.lon_deg)} {ret.alt_m:.2f}"
             )
     if rally:
         for i, point in enumerate(airspace.rally_points):
