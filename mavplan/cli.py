@@ -440,7 +440,8 @@ def cmd_upload(args: argparse.Namespace) -> dict:
             log.warning("%s", warning)
     if not args.json:
         sent = _and([_PART_WORDS[p.part] for p in report.parts])
-        checked = " and read them back: identical" if not args.no_verify else " (not read back)"
+        them = "them" if len(report.parts) > 1 else "it"
+        checked = f" and read {them} back: identical" if not args.no_verify else " (not read back)"
         print(f"uploaded the {sent} to {summary['connect']}{checked}")
         for part in report.parts:
             times = f"upload {part.elapsed_s:.3f} s"

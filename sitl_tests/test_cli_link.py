@@ -72,7 +72,7 @@ def test_readme_two_terminal_flow_plans_uploads_and_downloads(tmp_path, free_udp
 
         up = run_cli("upload", str(plan_file), "--connect", f"udpin:{url}", "--force")
         assert up.returncode == 0, up.stderr
-        assert "and read them back: identical" in up.stdout
+        assert "uploaded the mission to" in up.stdout and "read it back: identical" in up.stdout
 
         back = tmp_path / "back.plan"
         down = run_cli("download", "--connect", f"udpin:{url}", "-o", str(back))

@@ -201,7 +201,7 @@ def test_upload_to_the_embedded_sim_with_a_signing_key_works(capsys, tmp_path):
     write_mission_file(mission(), path)
     code, out, err = run(capsys, "upload", str(path), "--sim", "--signing-key", "a passphrase")
     assert code == 0, err
-    assert "read them back: identical" in out
+    assert "uploaded the mission to sim and read it back: identical" in out
 
 
 @pytest.mark.parametrize("key", ["", "   "])
