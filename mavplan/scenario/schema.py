@@ -604,29 +604,36 @@ def no_fly_zone(c: Collector, value: Any, path: str) -> tuple[str, dict[str, Any
     return kind, fields
 
 
-def no_fly(c: Collector, value: Any, path: str = "no_fly") -> list[Any]:
-    """The ``no_fly`` list -> ``[(type, keys) or BAD, ...]``."""
+def bounded_list(
+    c: Collector, value: Any, path: str, *, of: str | None, counted: str, limit: int
+) -> list[Any]:
+    """A list key of at most ``limit`` entries, or ``[]``; ``of`` says what the list holds
+    ("a list of points", or just "a list" when None), ``counted`` what is counted.
+
+    Absent (``None``) is an empty list; anything but a list, or a longer list, is a problem
+    (and ``[]``): the entries are not looked at, so a huge list costs nothing more.
+    """
     if value is None:
         return []
     if not isinstance(value, list):
-        c.add(path, f"must be a list of zones, got {describe(value)}")
+        what = "a list" if of is None else f"a list of {of}"
+        c.add(path, f"must be {what}, got {describe(value)}")
         return []
-    if len(value) > MAX_NO_FLY_ZONES:
-        c.add(path, f"has {len(value):,} zones; a scenario has at most {MAX_NO_FLY_ZONES}")
+    if len(value) > limit:
+        c.add(path, f"has {len(value):,} {counted}; a scenario has at most {limit:,}")
         return []
+    return value
+
+
+def no_fly(c: Collector, value: Any, path: str = "no_fly") -> list[Any]:
+    """The ``no_fly`` list -> ``[(type, keys) or BAD, ...]``."""
+    value = bounded_list(c, value, path, of="zones", counted="zones", limit=MAX_NO_FLY_ZONES)
     return [no_fly_zone(c, item, f"{path}[{i}]") for i, item in enumerate(value)]
 
 
 def rally(c: Collector, value: Any, path: str = "rally") -> list[Any]:
     """The ``rally`` list -> ``[checked point keys or BAD, ...]``."""
-    if value is None:
-        return []
-    if not isinstance(value, list):
-        c.add(path, f"must be a list of points, got {describe(value)}")
-        return []
-    if len(value) > MAX_RALLY_POINTS:
-        c.add(path, f"has {len(value):,} points; a scenario has at most {MAX_RALLY_POINTS}")
-        return []
+    value = bounded_list(c, value, path, of="points", counted="points", limit=MAX_RALLY_POINTS)
     return [section(c, item, f"{path}[{i}]", RALLY_KEYS) for i, item in enumerate(value)]
 
 
@@ -684,14 +691,7 @@ def point_form(c: Collector, fields: Any, path: str) -> Any:
 
 def stops(c: Collector, value: Any, path: str = "stops") -> list[Any]:
     """The stop list -> ``[checked stop keys or BAD, ...]``."""
-    if value is None:
-        return []
-    if not isinstance(value, list):
-        c.add(path, f"must be a list of points, got {describe(value)}")
-        return []
-    if len(value) > MAX_STOPS:
-        c.add(path, f"has {len(value):,} stops; a scenario has at most {MAX_STOPS}")
-        return []
+    value = bounded_list(c, value, path, of="points", counted="stops", limit=MAX_STOPS)
     return [section(c, item, f"{path}[{i}]", STOP_KEYS) for i, item in enumerate(value)]
 
 
@@ -733,14 +733,7 @@ def build_obstacle(kind: str, f: Mapping[str, Any]) -> Any:
 
 def obstacles(c: Collector, value: Any, path: str = "obstacles") -> list[Any]:
     """The obstacle list -> ``[(type, keys) or BAD, ...]``; the counts are bounded first."""
-    if value is None:
-        return []
-    if not isinstance(value, list):
-        c.add(path, f"must be a list, got {describe(value)}")
-        return []
-    if len(value) > MAX_OBSTACLES:
-        c.add(path, f"has {len(value):,} obstacles; a scenario has at most {MAX_OBSTACLES:,}")
-        return []
+    value = bounded_list(c, value, path, of=None, counted="obstacles", limit=MAX_OBSTACLES)
     vertices = sum(
         len(o["polygon"])
         for o in value
