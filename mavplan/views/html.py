@@ -181,9 +181,47 @@ def _add_fence_labels(fig, view: View) -> None:
         )
 
 
+def _add_labelled_points(
+    fig, xyz: np.ndarray, *, labels, textposition, textfont, hovertext, marker, marker_3d, legend_kw
+) -> None:
+    """Points labelled in the top view (panel 1) and the same points in the 3D view (panel 2,
+    one legend entry for both)."""
+    import plotly.graph_objects as go
+
+    fig.add_trace(
+        go.Scatter(
+            x=xyz[:, 0],
+            y=xyz[:, 1],
+            mode="markers+text",
+            text=labels,
+            textposition=textposition,
+            textfont=textfont,
+            hovertext=hovertext,
+            hoverinfo="text",
+            marker=marker,
+            **legend_kw,
+        ),
+        1,
+        1,
+    )
+    fig.add_trace(
+        go.Scatter3d(
+            x=xyz[:, 0],
+            y=xyz[:, 1],
+            z=xyz[:, 2],
+            mode="markers",
+            hovertext=hovertext,
+            hoverinfo="text",
+            marker=marker_3d,
+            **{**legend_kw, "showlegend": False},
+        ),
+        1,
+        2,
+    )
+
+
 def _add_airspace_points(fig, view: View, legend) -> None:
     """Rally points (diamonds) and the fence return point (a cross), with their altitudes."""
-    import plotly.graph_objects as go
 
     names = {"rally": "rally points (altitude)", "fence_return": "fence return point"}
     symbols = {"rally": "diamond", "fence_return": "x"}
@@ -204,35 +242,16 @@ def _add_airspace_points(fig, view: View, legend) -> None:
             "symbol": symbols[kind],
             "line": {"color": "black", "width": 1},
         }
-        fig.add_trace(
-            go.Scatter(
-                x=xyz[:, 0],
-                y=xyz[:, 1],
-                mode="markers+text",
-                text=[html_escape.escape(p.label) for p in points],
-                textposition="bottom right",
-                textfont={"size": 9, "color": STYLES[kind].color},
-                hovertext=texts,
-                hoverinfo="text",
-                marker=marker,
-                **kw,
-            ),
-            1,
-            1,
-        )
-        fig.add_trace(
-            go.Scatter3d(
-                x=xyz[:, 0],
-                y=xyz[:, 1],
-                z=xyz[:, 2],
-                mode="markers",
-                hovertext=texts,
-                hoverinfo="text",
-                marker={**marker, "size": 5, "line": {"color": "black", "width": 1}},
-                **{**kw, "showlegend": False},
-            ),
-            1,
-            2,
+        _add_labelled_points(
+            fig,
+            xyz,
+            labels=[html_escape.escape(p.label) for p in points],
+            textposition="bottom right",
+            textfont={"size": 9, "color": STYLES[kind].color},
+            hovertext=texts,
+            marker=marker,
+            marker_3d={**marker, "size": 5, "line": {"color": "black", "width": 1}},
+            legend_kw=kw,
         )
 
 
@@ -494,35 +513,16 @@ def build_figure(view: View):
         ]
         kw = legend("waypoints", "mission items")
         marker = {"size": 5, "color": "#111111"}
-        fig.add_trace(
-            go.Scatter(
-                x=wp[:, 0],
-                y=wp[:, 1],
-                mode="markers+text",
-                text=[str(w.seq) for w in view.waypoints],
-                textposition="top right",
-                textfont={"size": 9},
-                hovertext=texts,
-                hoverinfo="text",
-                marker=marker,
-                **kw,
-            ),
-            1,
-            1,
-        )
-        fig.add_trace(
-            go.Scatter3d(
-                x=wp[:, 0],
-                y=wp[:, 1],
-                z=wp[:, 2],
-                mode="markers",
-                hovertext=texts,
-                hoverinfo="text",
-                marker={**marker, "size": 3},
-                **{**kw, "showlegend": False},
-            ),
-            1,
-            2,
+        _add_labelled_points(
+            fig,
+            wp,
+            labels=[str(w.seq) for w in view.waypoints],
+            textposition="top right",
+            textfont={"size": 9},
+            hovertext=texts,
+            marker=marker,
+            marker_3d={**marker, "size": 3},
+            legend_kw=kw,
         )
 
     symbols = {"start": "triangle-up", "home": "triangle-up", "goal": "star", "end": "square"}
