@@ -776,13 +776,10 @@ def scene_airspace() -> Airspace:
     )
 
 
-def test_mavsdk_reads_our_geofence_and_rally_points_item_for_item(mavsdk_importer, tmp_path):
-    dialect, mission_raw = mavsdk_importer
-    airspace = scene_airspace()
-    path = tmp_path / "scene.plan"
-    path.write_text(plan_text_with(airspace))
-    imported = mission_raw.import_qgroundcontrol_mission(str(path))
-    fence, rally = airspace_items(airspace, dialect)
+def assert_imported_items_are(imported, fence, rally) -> None:
+    """MAVSDK's imported geofence and rally items are ``fence`` and ``rally`` (our
+    :class:`MissionItem` s) item for item: seq, type, command, frame, position, params as
+    float32, altitude and autocontinue."""
     for got_list, want_list, mission_type in (
         (imported.geofence_items, fence, mavlink.MAV_MISSION_TYPE_FENCE),
         (imported.rally_items, rally, mavlink.MAV_MISSION_TYPE_RALLY),
@@ -801,6 +798,16 @@ def test_mavsdk_reads_our_geofence_and_rally_points_item_for_item(mavsdk_importe
             assert params == tuple(float(np.float32(p)) for p in want.params), where
             assert got.z == float(np.float32(want.alt_m)), where
             assert bool(got.autocontinue) == want.autocontinue, where
+
+
+def test_mavsdk_reads_our_geofence_and_rally_points_item_for_item(mavsdk_importer, tmp_path):
+    dialect, mission_raw = mavsdk_importer
+    airspace = scene_airspace()
+    path = tmp_path / "scene.plan"
+    path.write_text(plan_text_with(airspace))
+    imported = mission_raw.import_qgroundcontrol_mission(str(path))
+    fence, rally = airspace_items(airspace, dialect)
+    assert_imported_items_are(imported, fence, rally)
     # And back: MAVSDK's items, read as ours, are the airspace we wrote.
     back = airspace_from_items(
         [
