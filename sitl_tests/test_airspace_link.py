@@ -15,19 +15,15 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.errors import InputError, LinkError, MissionRejectedError
-from mavplan.geodesy import LocalFrame
 from mavplan.link import Timeouts, connect
 from mavplan.mission.airspace import (
     Airspace,
     FencePolygon,
     RallyPoint,
-    fence_circle_from_local,
-    fence_polygon_from_local,
-    inclusion_polygon_for_bounds,
-    rally_point_from_local,
 )
 from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.vehicles import AUTOPILOTS, FRAMES
+from tests.test_airspace import scene_airspace  # the contract's scene fence
 
 SimVehicle = pytest.importorskip("mavplan.sim.vehicle").SimVehicle
 FaultConfig = pytest.importorskip("mavplan.sim.faults").FaultConfig
@@ -36,7 +32,6 @@ ScriptedFailure = pytest.importorskip("mavplan.sim.faults").ScriptedFailure
 FAST = Timeouts(handshake_s=0.5, item_s=0.1, retries=8)
 #: The simulated PX4's transfer time-out (the real one is 5 s), short to keep the test short.
 TRANSFER_TIMEOUT_S = 1.0
-FRAME = LocalFrame(47.3977419, 8.5455938, 488.0)
 HOME = HomePosition(473977419, 85455938, 488.0)
 FENCE, RALLY = mavlink.MAV_MISSION_TYPE_FENCE, mavlink.MAV_MISSION_TYPE_RALLY
 
@@ -45,25 +40,6 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def scene_airspace() -> Airspace:
-    """Two no-fly zones, the bounds with a 10 m margin, two rally points (whole metres)."""
-    return Airspace(
-        polygons=(
-            fence_polygon_from_local(
-                inclusion_polygon_for_bounds((-200, -200), (1500, 1200), 10), FRAME, inclusion=True
-            ),
-            fence_polygon_from_local(
-                [(900, 100), (1100, 150), (1000, 400)], FRAME, inclusion=False
-            ),
-        ),
-        circles=(fence_circle_from_local((620, 520), 150, FRAME, inclusion=False),),
-        rally_points=(
-            rally_point_from_local((400, -50, 30), FRAME),
-            rally_point_from_local((1200, 900, 45), FRAME),
-        ),
-    )
 
 
 def scene_mission(autopilot: str, airspace: Airspace | None = None) -> Mission:
