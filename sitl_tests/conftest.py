@@ -14,16 +14,9 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import pytest
-from hypothesis import settings
 
 from mavplan import sim
 from mavplan.sim import SimVehicle
-
-# Every property test draws the same examples on every run and machine (a seed derived from
-# the test), and no example database replays what an earlier run found: a CI failure is
-# reproducible with the same command, and a test never fails "sometimes".
-settings.register_profile("mavplan", derandomize=True, database=None)
-settings.load_profile("mavplan")
 
 #: Short vehicle timers so failure paths finish quickly (the real ones are 0.25-1 s / 5-8 s).
 FAST_VEHICLE = {"request_timeout_s": 0.1, "transfer_timeout_s": 2.0, "heartbeat_period_s": 0.5}

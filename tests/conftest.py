@@ -8,15 +8,8 @@
 from __future__ import annotations
 
 import pytest
-from hypothesis import settings
 
 from mavplan import sim
-
-# Every property test draws the same examples on every run and machine (a seed derived from
-# the test), and no example database replays what an earlier run found: a CI failure is
-# reproducible with the same command, and a test never fails "sometimes".
-settings.register_profile("mavplan", derandomize=True, database=None)
-settings.load_profile("mavplan")
 
 
 class FakeClock:
