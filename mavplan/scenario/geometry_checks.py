@@ -178,6 +178,25 @@ def check_route_apart(source: str, route: Sequence[Sequence[float]], stop_keys: 
             )
 
 
+def _check_landing_column(
+    source: str,
+    path: str,
+    what: str,
+    foot: tuple[float, float, float],
+    top: tuple[float, float, float],
+    on: int,
+    world: geometry.World,
+    labels: Sequence[str],
+) -> None:
+    """The landing column below ``what`` clear of every obstacle but ``on``, the one it lands
+    on (-1: the ground)."""
+    column = f"the landing column below {what}"
+    if on >= 0:
+        column += f" (onto {labels[on]})"
+    others = [label for k, label in enumerate(labels) if k != on]
+    _check_column(source, path, column, foot, top, without(world, on), others)
+
+
 def _check_column(
     source: str,
     path: str,
@@ -480,12 +499,7 @@ def check_landing(
             f"above {labels[landing.on_obstacle]}, which it lands on), above bounds.max z "
             f"{fmt(world.bounds.max_m[2])}",
         )
-    on = landing.on_obstacle
-    others = [label for k, label in enumerate(labels) if k != on]
-    column = f"the landing column below {what}"
-    if on >= 0:
-        column += f" (onto {labels[on]})"
-    _check_column(source, path, column, foot, top, without(world, on), others)
+    _check_landing_column(source, path, what, foot, top, landing.on_obstacle, world, labels)
     return landing
 
 
@@ -522,19 +536,8 @@ def check_rally(
     section 9)."""
     check_pose(source, path.removesuffix(".position"), p, world, labels, path)
     surface_z, on = landing_surface(p, world.bounds, world.obstacles)
-    others = [label for k, label in enumerate(labels) if k != on]
-    column = "the landing column below the rally point"
-    if on >= 0:
-        column += f" (onto {labels[on]})"
-    _check_column(
-        source,
-        path,
-        column,
-        (p[0], p[1], surface_z),
-        (p[0], p[1], p[2]),
-        without(world, on),
-        others,
-    )
+    foot, top = (p[0], p[1], surface_z), (p[0], p[1], p[2])
+    _check_landing_column(source, path, "the rally point", foot, top, on, world, labels)
 
 
 def check_stop_takeoff(
