@@ -96,6 +96,18 @@ def _raise_collected(c: Collector, source: str) -> None:
     raise ScenarioError(source, key_path, problem)
 
 
+def _too_far(c: Collector, key: str, lat: float, lon: float, x: float, y: float) -> bool:
+    """Whether a lat/lon point lies beyond the coordinate limit (the problem is added)."""
+    if not max(abs(x), abs(y)) > MAX_HORIZONTAL_M:  # as written before: NaN is not "far"
+        return False
+    c.add(
+        key,
+        f"lat {fmt(lat)}, lon {fmt(lon)} is {fmt(round(math.hypot(x, y)))} m from the "
+        f"origin; points must be within {fmt(MAX_HORIZONTAL_M)} m of it",
+    )
+    return True
+
+
 class _Points:
     """Points of the scenario (start, goal, stops) in the local frame, from either form.
 
@@ -135,12 +147,7 @@ class _Points:
         enu = np.asarray(frame.to_enu(lats, lons, np.full(len(lats), frame.alt_amsl_m)))
         out = []
         for (lat, lon), (x, y) in zip(lat_lon, enu.reshape(-1, 3)[:, :2], strict=True):
-            if max(abs(x), abs(y)) > MAX_HORIZONTAL_M:
-                c.add(
-                    key,
-                    f"lat {fmt(lat)}, lon {fmt(lon)} is {fmt(round(math.hypot(x, y)))} m from "
-                    f"the origin; points must be within {fmt(MAX_HORIZONTAL_M)} m of it",
-                )
+            if _too_far(c, key, lat, lon, x, y):
                 return BAD
             out.append((float(x), float(y)))
         return out
@@ -159,12 +166,7 @@ class _Points:
         frame = self.frame()
         enu = frame.to_enu(lat, lon, frame.alt_amsl_m + alt)[0]
         x, y = float(enu[0]), float(enu[1])
-        if max(abs(x), abs(y)) > MAX_HORIZONTAL_M:
-            c.add(
-                key,
-                f"lat {fmt(lat)}, lon {fmt(lon)} is {fmt(round(math.hypot(x, y)))} m from the "
-                f"origin; points must be within {fmt(MAX_HORIZONTAL_M)} m of it",
-            )
+        if _too_far(c, key, lat, lon, x, y):
             return BAD
         # z is alt itself (metres above the origin), not a difference of altitudes.
         return (x, y, float(alt))
