@@ -98,7 +98,7 @@ def _raise_collected(c: Collector, source: str) -> None:
 
 def _too_far(c: Collector, key: str, lat: float, lon: float, x: float, y: float) -> bool:
     """Whether a lat/lon point lies beyond the coordinate limit (the problem is added)."""
-    if not max(abs(x), abs(y)) > MAX_HORIZONTAL_M:  # as written before: NaN is not "far"
+    if not max(abs(x), abs(y)) > MAX_HORIZONTAL_M:  # a NaN is not "far" (refused where it is read)
         return False
     c.add(
         key,
