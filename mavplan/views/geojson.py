@@ -99,17 +99,11 @@ def _airspace_features(view: View) -> list[dict]:
         )
     for point in view.airspace_points:
         features.append(
-            {
-                "type": "Feature",
-                "geometry": {
-                    "type": "Point",
-                    "coordinates": [
-                        round(point.lon_deg, COORDINATE_DECIMALS),
-                        round(point.lat_deg, COORDINATE_DECIMALS),
-                        round(point.alt_amsl_m, HEIGHT_DECIMALS),
-                    ],
-                },
-                "properties": {
+            _point_feature(
+                point.lon_deg,
+                point.lat_deg,
+                point.alt_amsl_m,
+                {
                     "kind": "rally_point" if point.kind == "rally" else "fence_return_point",
                     "index": point.index,
                     "name": point.label,
@@ -119,9 +113,26 @@ def _airspace_features(view: View) -> list[dict]:
                     "marker-color": STYLES[point.kind].color,
                     "marker-symbol": "r" if point.kind == "rally" else "cross",
                 },
-            }
+            )
         )
     return features
+
+
+def _point_feature(lon_deg: float, lat_deg: float, alt_amsl_m: float, properties: dict) -> dict:
+    """A Point feature at a position (GeoJSON order: lon, lat, height), rounded as every
+    coordinate of these files."""
+    return {
+        "type": "Feature",
+        "geometry": {
+            "type": "Point",
+            "coordinates": [
+                round(lon_deg, COORDINATE_DECIMALS),
+                round(lat_deg, COORDINATE_DECIMALS),
+                round(alt_amsl_m, HEIGHT_DECIMALS),
+            ],
+        },
+        "properties": properties,
+    }
 
 
 def feature_collection(view: View) -> dict:
@@ -153,17 +164,11 @@ def feature_collection(view: View) -> dict:
     )
     for wp in view.waypoints:
         features.append(
-            {
-                "type": "Feature",
-                "geometry": {
-                    "type": "Point",
-                    "coordinates": [
-                        round(wp.lon_deg, COORDINATE_DECIMALS),
-                        round(wp.lat_deg, COORDINATE_DECIMALS),
-                        round(wp.alt_amsl_m, HEIGHT_DECIMALS),
-                    ],
-                },
-                "properties": {
+            _point_feature(
+                wp.lon_deg,
+                wp.lat_deg,
+                wp.alt_amsl_m,
+                {
                     "kind": "waypoint",
                     "seq": wp.seq,
                     "command": wp.command,
@@ -172,7 +177,7 @@ def feature_collection(view: View) -> dict:
                     "alt_rel_m": round(wp.alt_rel_m, HEIGHT_DECIMALS),
                     "marker-size": "small",
                 },
-            }
+            )
         )
     for solid in view.solids:
         z0, z1 = z_range_m(solid.shape)
