@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mavplan.geometry import Bounds, Box, Cylinder, Prism, Sphere, World
 from mavplan.geometry.obstacles import convex_decomposition, ear_clip, signed_area
@@ -100,6 +102,118 @@ def test_convex_decomposition_covers_the_footprint_exactly(polygon):
     assert all(len(p) <= 8 for p in pieces)
     assert all(signed_area(p) > 0 for p in pieces)
     assert sum(signed_area(p) for p in pieces) == pytest.approx(abs(signed_area(polygon)))
+
+
+# The textbook decomposition, one helper call per turn and per point-in-triangle test: the
+# inlined one in mavplan.geometry.obstacles must give the same polygons, float for float.
+
+
+def _ref_cross(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _ref_area(poly):
+    n = len(poly)
+    return 0.5 * sum(
+        poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1] for i in range(n)
+    )
+
+
+def _ref_drop_collinear(poly):
+    out = list(poly)
+    changed = True
+    while changed and len(out) > 3:
+        changed = False
+        for i in range(len(out)):
+            if _ref_cross(out[i - 1], out[i], out[(i + 1) % len(out)]) == 0:
+                del out[i]
+                changed = True
+                break
+    return out
+
+
+def _ref_normalised(poly):
+    pts = [tuple(map(float, v)) for v in poly]
+    if _ref_area(pts) < 0:
+        pts.reverse()
+    return _ref_drop_collinear(pts)
+
+
+def _ref_ear_clip(poly):
+    pts = _ref_normalised(poly)
+    triangles = []
+    while len(pts) > 3:
+        n = len(pts)
+        for i in range(n):
+            a, b, c = pts[i - 1], pts[i], pts[(i + 1) % n]
+            turn = _ref_cross(a, b, c)
+            if turn == 0:
+                del pts[i]
+                break
+            if turn < 0:
+                continue
+            if any(
+                _ref_cross(a, b, p) >= 0 and _ref_cross(b, c, p) >= 0 and _ref_cross(c, a, p) >= 0
+                for p in pts
+                if p != a and p != b and p != c
+            ):
+                continue
+            triangles.append((a, b, c))
+            del pts[i]
+            break
+        else:
+            raise ValueError("not simple")
+    if len(pts) == 3 and _ref_cross(*pts) > 0:
+        triangles.append(tuple(pts))
+    return triangles
+
+
+def _ref_convex_decomposition(poly):
+    pts = _ref_normalised(poly)
+    n = len(pts)
+    if not all(_ref_cross(pts[i - 1], pts[i], pts[(i + 1) % n]) > 0 for i in range(n)):
+        return [list(t) for t in _ref_ear_clip(pts)]
+    if n <= 8:
+        return [pts]
+    return [[pts[0], *pts[k : min(k + 7, n)]] for k in range(1, n - 1, 6)]
+
+
+@st.composite
+def grid_polygons(draw):
+    """Footprints on a coarse grid, so that vertices on other edges and straight turns are
+    common: star-shaped ones (wound either way, some of more than 8 vertices) and arbitrary
+    point lists (the two must agree on any input, simple or not)."""
+    if draw(st.booleans()):
+        corner = st.tuples(st.integers(0, 4), st.integers(0, 4))
+        return draw(st.lists(corner, min_size=3, max_size=10, unique=True))
+    n = draw(st.integers(3, 14))
+    angles = sorted(draw(st.lists(st.integers(0, 23), min_size=n, max_size=n, unique=True)))
+    radii = draw(st.lists(st.integers(1, 4), min_size=n, max_size=n))
+    poly = [
+        (round(r * math.cos(t * math.pi / 12)), round(r * math.sin(t * math.pi / 12)))
+        for r, t in zip(radii, angles, strict=True)
+    ]
+    if draw(st.booleans()):
+        poly.reverse()
+    return poly
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(polygon=grid_polygons())
+def test_convex_decomposition_matches_the_textbook_one_float_for_float(polygon):
+    try:
+        expected = _ref_convex_decomposition(polygon)
+    except ValueError:
+        with pytest.raises(ValueError):
+            convex_decomposition(polygon)
+        return
+    assert convex_decomposition(polygon) == expected
+    assert signed_area(polygon) == _ref_area(polygon)
+    try:
+        assert ear_clip(polygon) == _ref_ear_clip(polygon)
+    except ValueError:
+        with pytest.raises(ValueError):
+            _ref_ear_clip(polygon)
 
 
 def test_ear_clip_of_clockwise_polygon_gives_counter_clockwise_triangles():

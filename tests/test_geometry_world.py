@@ -391,6 +391,36 @@ def test_packed_piece_boxes_are_the_pieces_own_bounding_boxes(scene):
     assert pieces.hi.tolist() == [list(p.aabb_max_m) for p in pieces.pieces]
 
 
+class _OnlyPieces:
+    """An obstacle known to PieceSet only through convex_pieces() (its general path)."""
+
+    def __init__(self, obstacle):
+        self._pieces = obstacle.convex_pieces()
+
+    def convex_pieces(self):
+        return self._pieces
+
+
+@PROPS
+@given(scene=st.lists(obstacles, min_size=1, max_size=8))
+def test_packing_from_the_shapes_fields_equals_packing_their_piece_objects(scene):
+    from mavplan.geometry.distance import PieceSet
+
+    direct = PieceSet(scene)
+    via_pieces = PieceSet([_OnlyPieces(o) for o in scene])
+    assert direct.pieces == via_pieces.pieces == [p for o in scene for p in o.convex_pieces()]
+    for name in ("owner", "group", "local", "lo", "hi"):
+        assert np.array_equal(getattr(direct, name), getattr(via_pieces, name))
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-60, 60, (50, 3))
+    d = rng.uniform(-40, 40, (50, 3))
+    ids = rng.integers(0, direct.count, 50)
+    assert np.array_equal(
+        direct.segment_distances(a, d, ids), via_pieces.segment_distances(a, d, ids)
+    )
+    assert np.array_equal(direct.point_distances(a, ids), via_pieces.point_distances(a, ids))
+
+
 def test_worlds_built_on_many_threads_at_once_answer_as_one_built_alone():
     # Worlds share their packing through a module-level cache: threads that build and query
     # worlds of the same and of other obstacles at once must each get their own answers.

@@ -53,13 +53,21 @@ _CHUNK = 20000  # pairs per kernel call: bounds temporary memory (box kernel: 15
 
 
 class HasPieces(Protocol):
-    """What :class:`PieceSet` needs of an obstacle."""
+    """What :class:`PieceSet` needs of an obstacle.
+
+    An obstacle may also have ``convex_piece_args()``: the same pieces as (piece class,
+    constructor arguments) pairs, without making them (:class:`mavplan.geometry.Box` and
+    the other shapes do).
+    """
 
     def convex_pieces(self) -> Sequence[ConvexPiece]: ...
 
 
 class _Group:
     """The pieces of one kind (and, for prisms, one vertex count) as arrays."""
+
+    #: The typed piece class whose constructor arguments are the group's rows.
+    piece_type: type[ConvexPiece]
 
     def point_distances(self, q: np.ndarray, loc: np.ndarray) -> np.ndarray:
         gap = q - self.project(q, loc)
@@ -71,15 +79,22 @@ class _Group:
     def segment_distances(self, a, d, loc, stop_below: float | None) -> np.ndarray:
         raise NotImplementedError  # pragma: no cover - overridden
 
+    def __init__(self, rows: list[tuple]):  # pragma: no cover - overridden
+        """The pieces whose constructor arguments (``piece_type(*row)``) are ``rows``."""
+        raise NotImplementedError
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - overridden
         """(lo, hi): (n, 3) bounding boxes of the group's pieces, in their order."""
         raise NotImplementedError
 
 
 class _Spheres(_Group):
-    def __init__(self, pieces: list[SpherePiece]):
-        self.c = np.array([p.center_m for p in pieces], dtype=float).reshape(-1, 3)
-        self.r = np.array([p.radius_m for p in pieces], dtype=float)
+    piece_type = SpherePiece
+
+    def __init__(self, rows: list[tuple]):
+        centers, radii = zip(*rows, strict=True)
+        self.c = np.array(centers, dtype=float).reshape(-1, 3)
+        self.r = np.array(radii, dtype=float)
 
     def bounds(self):
         return self.c - self.r[:, None], self.c + self.r[:, None]
@@ -93,9 +108,12 @@ class _Spheres(_Group):
 
 
 class _Boxes(_Group):
-    def __init__(self, pieces: list[BoxPiece]):
-        self.lo = np.array([p.min_m for p in pieces], dtype=float).reshape(-1, 3)
-        self.hi = np.array([p.max_m for p in pieces], dtype=float).reshape(-1, 3)
+    piece_type = BoxPiece
+
+    def __init__(self, rows: list[tuple]):
+        corners = np.array(rows, dtype=float).reshape(-1, 2, 3)
+        self.lo = np.ascontiguousarray(corners[:, 0])
+        self.hi = np.ascontiguousarray(corners[:, 1])
 
     def bounds(self):
         return self.lo, self.hi
@@ -117,10 +135,13 @@ class _Boxes(_Group):
 
 
 class _Cylinders(_Group):
-    def __init__(self, pieces: list[CylinderPiece]):
-        self.c = np.array([p.center_xy_m for p in pieces], dtype=float).reshape(-1, 2)
-        self.r = np.array([p.radius_m for p in pieces], dtype=float)
-        self.z = np.array([(p.z_min_m, p.z_max_m) for p in pieces], dtype=float).reshape(-1, 2)
+    piece_type = CylinderPiece
+
+    def __init__(self, rows: list[tuple]):
+        centers, radii, z_min, z_max = zip(*rows, strict=True)
+        self.c = np.array(centers, dtype=float).reshape(-1, 2)
+        self.r = np.array(radii, dtype=float)
+        self.z = np.column_stack((z_min, z_max)).astype(float, copy=False)
 
     def bounds(self):
         r = self.r[:, None]
@@ -140,12 +161,15 @@ class _Cylinders(_Group):
 class _Prisms(_Group):
     """Convex polygon prisms of one vertex count k (so the arrays are (n, k, 2))."""
 
-    def __init__(self, pieces: list[PrismPiece]):
-        verts = np.array([p.vertices_xy_m for p in pieces], dtype=float)  # counter-clockwise
+    piece_type = PrismPiece
+
+    def __init__(self, rows: list[tuple]):
+        polygons, z_min, z_max = zip(*rows, strict=True)
+        verts = np.array(polygons, dtype=float)  # counter-clockwise
         edges = np.roll(verts, -1, axis=1) - verts
         edge_len = np.hypot(edges[..., 0], edges[..., 1])
         normals = np.stack((edges[..., 1], -edges[..., 0]), axis=-1) / edge_len[..., None]
-        z = np.array([(p.z_min_m, p.z_max_m) for p in pieces], dtype=float)
+        z = np.column_stack((z_min, z_max)).astype(float, copy=False)
         self.arrays = (verts, edges, normals, edge_len**2, z)
 
     def bounds(self):
@@ -165,18 +189,28 @@ class _Prisms(_Group):
         return segment_prism(a, d, *self._params(loc))  # closed form: exact, no bisection
 
 
-def _group_key(piece: ConvexPiece) -> tuple[type, int]:
-    if isinstance(piece, PrismPiece):
-        return PrismPiece, len(piece.vertices_xy_m)
-    return type(piece), 0
+#: A packed group: its piece class, and for prisms the vertex count (0 for the other kinds).
+_Key = tuple[type[ConvexPiece], int]
 
-
-_GROUP_OF = {
+_GROUP_OF: dict[type[ConvexPiece], type[_Group]] = {
     SpherePiece: _Spheres,
     BoxPiece: _Boxes,
     CylinderPiece: _Cylinders,
     PrismPiece: _Prisms,
 }
+
+
+def _piece_args(piece: ConvexPiece) -> tuple[type[ConvexPiece], tuple]:
+    """(piece class, constructor arguments) of a typed piece."""
+    if isinstance(piece, SpherePiece):
+        return SpherePiece, (piece.center_m, piece.radius_m)
+    if isinstance(piece, BoxPiece):
+        return BoxPiece, (piece.min_m, piece.max_m)
+    if isinstance(piece, CylinderPiece):
+        return CylinderPiece, (piece.center_xy_m, piece.radius_m, piece.z_min_m, piece.z_max_m)
+    if isinstance(piece, PrismPiece):
+        return PrismPiece, (piece.vertices_xy_m, piece.z_min_m, piece.z_max_m)
+    raise TypeError(f"not a convex piece: {type(piece).__name__}")  # pragma: no cover
 
 
 class PieceSet:
@@ -188,43 +222,83 @@ class PieceSet:
 
     Attributes:
         count: number of pieces.
-        pieces: the typed pieces, in order (what the scalar fast path uses).
         lo, hi: (count, 3) piece bounding boxes, metres.
         owner: (count,) obstacle index of each piece.
         group: (count,) index of the piece's packed group; local: its row in that group.
     """
 
     def __init__(self, obstacles: Sequence[HasPieces]):
-        pieces: list[ConvexPiece] = []
+        # The pieces are packed straight from each obstacle's convex_piece_args() (the
+        # floats its convex_pieces() would hold), and the typed piece objects, which only
+        # the scalar fast path reads, made on first use: making thousands of them cost more
+        # than a plan among them.
+        rows_of: dict[_Key, list[tuple]] = {}
+        key_of_piece: list[_Key] = []
         owner: list[int] = []
+        made: dict[int, ConvexPiece] = {}
+        prism = PrismPiece
         for index, obstacle in enumerate(obstacles):
-            for piece in obstacle.convex_pieces():
-                pieces.append(piece)
+            piece_args = getattr(obstacle, "convex_piece_args", None)
+            parts: Sequence[tuple[type[ConvexPiece], tuple]]
+            if piece_args is None:
+                parts = []
+                for piece in obstacle.convex_pieces():
+                    made[len(owner) + len(parts)] = piece
+                    parts.append(_piece_args(piece))
+            else:
+                parts = piece_args()
+            for piece_type, args in parts:
+                key = (piece_type, len(args[0]) if piece_type is prism else 0)
+                rows = rows_of.get(key)
+                if rows is None:
+                    rows = rows_of[key] = []
+                rows.append(args)
+                key_of_piece.append(key)
                 owner.append(index)
-        keys: dict[tuple[type, int], list[ConvexPiece]] = {}
-        group, local = [], []
-        order: list[tuple[type, int]] = []
-        for piece in pieces:
-            key = _group_key(piece)
-            if key not in keys:
-                keys[key] = []
-                order.append(key)
-            group.append(order.index(key))
-            local.append(len(keys[key]))
-            keys[key].append(piece)
-        self.pieces = pieces
-        self.count = len(pieces)
+        # Group numbers in order of first appearance (dicts keep insertion order); a piece's
+        # row in its group is its rank among the group's pieces.
+        number = {key: g for g, key in enumerate(rows_of)}
+        kinds = [_GROUP_OF[key[0]] for key in rows_of]
+        rows_by_group = list(rows_of.values())
+        self.count = len(owner)
         self.owner = np.array(owner, dtype=np.int64)
-        self.group = np.array(group, dtype=np.int64)
-        self.local = np.array(local, dtype=np.int64)
-        self._groups: list[_Group] = [_GROUP_OF[key[0]](keys[key]) for key in order]
+        self.group = np.array([number[key] for key in key_of_piece], dtype=np.int64)
+        by_group = np.argsort(self.group, kind="stable")
+        sizes = np.array([len(r) for r in rows_by_group], dtype=np.int64)
+        self.local = np.empty(self.count, dtype=np.int64)
+        self.local[by_group] = np.arange(self.count) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+        self._groups: list[_Group] = [cls(r) for cls, r in zip(kinds, rows_by_group, strict=True)]
+        self._rows = rows_by_group
+        #: The typed pieces made so far (None: not yet), see :meth:`piece`.
+        self.made: list[ConvexPiece | None] = [None] * self.count
+        for i, piece in made.items():
+            self.made[i] = piece
         # Bounding boxes from the packed arrays (the same numbers as each piece's
         # aabb_min_m / aabb_max_m, without a Python call per piece).
         self.lo = np.empty((self.count, 3))
         self.hi = np.empty((self.count, 3))
         for g, packed in enumerate(self._groups):
-            rows = np.flatnonzero(self.group == g)  # in local order: pieces were appended
-            self.lo[rows], self.hi[rows] = packed.bounds()
+            at = np.flatnonzero(self.group == g)  # in local order: pieces were appended
+            self.lo[at], self.hi[at] = packed.bounds()
+
+    def piece(self, i: int) -> ConvexPiece:
+        """Piece ``i`` as a typed object (:mod:`mavplan.geometry.pieces`), made once."""
+        found = self.made[i]
+        if found is None:
+            g = int(self.group[i])
+            row = self._rows[g][int(self.local[i])]
+            found = self.made[i] = self._groups[g].piece_type(*row)
+        return found
+
+    @property
+    def pieces(self) -> list[ConvexPiece]:
+        """Every piece as a typed object, in order."""
+        return [self.piece(i) for i in range(self.count)]
+
+    def kind_mask(self, piece_type: type[ConvexPiece]) -> np.ndarray:
+        """(count,) bool: which pieces are of ``piece_type``."""
+        groups = [g for g, packed in enumerate(self._groups) if packed.piece_type is piece_type]
+        return np.isin(self.group, groups)
 
     def _by_group(self, ids: np.ndarray) -> Iterator[tuple[_Group, np.ndarray, np.ndarray]]:
         groups = self.group[ids]

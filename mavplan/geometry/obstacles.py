@@ -114,9 +114,17 @@ class Obstacle:
         """Upper corner of the axis-aligned bounding box, metres."""
         raise NotImplementedError
 
-    def convex_pieces(self) -> tuple[ConvexPiece, ...]:  # pragma: no cover - overridden
+    def convex_pieces(self) -> tuple[ConvexPiece, ...]:
         """The convex solids whose union is this obstacle."""
-        raise NotImplementedError
+        return tuple(piece_type(*args) for piece_type, args in self.convex_piece_args())
+
+    def convex_piece_args(self) -> tuple[tuple[type[ConvexPiece], tuple], ...]:
+        """:meth:`convex_pieces` as (piece class, constructor arguments) pairs, unmade.
+
+        What :class:`mavplan.geometry.distance.PieceSet` packs: the arrays of thousands of
+        obstacles cost less to build than their piece objects.
+        """
+        raise NotImplementedError  # pragma: no cover - overridden
 
     @cached_property
     def _piece_set(self):
@@ -177,8 +185,8 @@ class Box(Obstacle):
     def aabb_max_m(self) -> Vec3:
         return self.max_m
 
-    def convex_pieces(self) -> tuple[ConvexPiece, ...]:
-        return (BoxPiece(self.min_m, self.max_m),)
+    def convex_piece_args(self) -> tuple[tuple[type[ConvexPiece], tuple], ...]:
+        return ((BoxPiece, (self.min_m, self.max_m)),)
 
 
 @dataclass(frozen=True)
@@ -219,8 +227,8 @@ class Cylinder(Obstacle):
         x, y = self.center_xy_m
         return (x + self.radius_m, y + self.radius_m, self.z_max_m)
 
-    def convex_pieces(self) -> tuple[ConvexPiece, ...]:
-        return (CylinderPiece(self.center_xy_m, self.radius_m, self.z_min_m, self.z_max_m),)
+    def convex_piece_args(self) -> tuple[tuple[type[ConvexPiece], tuple], ...]:
+        return ((CylinderPiece, (self.center_xy_m, self.radius_m, self.z_min_m, self.z_max_m)),)
 
 
 @dataclass(frozen=True)
@@ -252,8 +260,8 @@ class Sphere(Obstacle):
     def aabb_max_m(self) -> Vec3:
         return tuple(c + self.radius_m for c in self.center_m)  # type: ignore[return-value]
 
-    def convex_pieces(self) -> tuple[ConvexPiece, ...]:
-        return (SpherePiece(self.center_m, self.radius_m),)
+    def convex_piece_args(self) -> tuple[tuple[type[ConvexPiece], tuple], ...]:
+        return ((SpherePiece, (self.center_m, self.radius_m)),)
 
 
 @dataclass(frozen=True)
@@ -312,10 +320,12 @@ class Prism(Obstacle):
         xs, ys = zip(*self.polygon_xy_m, strict=True)
         return (max(xs), max(ys), self.z_max_m)
 
-    def convex_pieces(self) -> tuple[ConvexPiece, ...]:
+    def convex_piece_args(self) -> tuple[tuple[type[ConvexPiece], tuple], ...]:
+        z_min, z_max = self.z_min_m, self.z_max_m
+        # The vertices are floats already (validated): skip convex_decomposition's copy.
         return tuple(
-            PrismPiece(tuple(poly), self.z_min_m, self.z_max_m)
-            for poly in convex_decomposition(self.polygon_xy_m)
+            (PrismPiece, (tuple(poly), z_min, z_max))
+            for poly in _convex_parts(list(self.polygon_xy_m))
         )
 
 
@@ -393,10 +403,22 @@ def signed_area(poly: Sequence[Sequence[float]]) -> float:
     >>> signed_area([(0, 0), (2, 0), (2, 1)])
     1.0
     """
-    n = len(poly)
+    # The terms in vertex order (x_i y_(i+1) - x_(i+1) y_i), summed left to right.
     return 0.5 * sum(
-        poly[i][0] * poly[(i + 1) % n][1] - poly[(i + 1) % n][0] * poly[i][1] for i in range(n)
+        p[0] * q[1] - q[0] * p[1] for p, q in zip(poly, [*poly[1:], *poly[:1]], strict=True)
     )
+
+
+def _turns(poly: Sequence[Sequence[float]]) -> list[float]:
+    """``_cross(poly[i - 1], poly[i], poly[i + 1])`` at every vertex i, inlined.
+
+    The same arithmetic as :func:`_cross`, so the same values; a call per vertex cost as
+    much as the rest of a decomposition.
+    """
+    return [
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+        for o, a, b in zip([poly[-1], *poly[:-1]], poly, [*poly[1:], poly[0]], strict=True)
+    ]
 
 
 def _check_simple_polygon(poly: list[tuple[float, float]]) -> None:
@@ -428,13 +450,14 @@ def _check_simple_polygon(poly: list[tuple[float, float]]) -> None:
 
 
 def _is_convex_ccw(poly: Sequence[Sequence[float]]) -> bool:
-    n = len(poly)
-    return all(_cross(poly[i - 1], poly[i], poly[(i + 1) % n]) > 0 for i in range(n))
+    return all(turn > 0 for turn in _turns(poly))
 
 
 def _drop_collinear(poly: list) -> list:
     """Remove vertices lying on the straight line between their neighbours."""
     out = list(poly)
+    if len(out) <= 3 or 0.0 not in _turns(out):
+        return out  # the common case, decided in one pass
     changed = True
     while changed and len(out) > 3:
         changed = False
@@ -469,23 +492,42 @@ def ear_clip(poly: Sequence[Sequence[float]]) -> list[tuple]:
     pts = [tuple(map(float, v)) for v in poly]
     if signed_area(pts) < 0:
         pts.reverse()
-    pts = _drop_collinear(pts)
+    return _clip_ears(_drop_collinear(pts))
+
+
+def _clip_ears(pts: list) -> list[tuple]:
+    """:func:`ear_clip` of counter-clockwise float vertices without straight ones (``pts``
+    is consumed)."""
     triangles: list[tuple] = []
     while len(pts) > 3:
         n = len(pts)
         for i in range(n):
             a, b, c = pts[i - 1], pts[i], pts[(i + 1) % n]
-            turn = _cross(a, b, c)
+            # _cross(a, b, c) and _in_triangle(p, a, b, c) inlined (the same arithmetic):
+            # this loop is most of the cost of building a world of prisms.
+            a0, a1, b0, b1, c0, c1 = a[0], a[1], b[0], b[1], c[0], c[1]
+            abx, aby = b0 - a0, b1 - a1
+            turn = abx * (c1 - a1) - aby * (c0 - a0)
             if turn == 0:  # a straight vertex left over by an earlier clip: drop it
                 del pts[i]
                 break
             if turn < 0:
                 continue
-            if any(_in_triangle(p, a, b, c) for p in pts if p != a and p != b and p != c):
-                continue
-            triangles.append((a, b, c))
-            del pts[i]
-            break
+            bcx, bcy, cax, cay = c0 - b0, c1 - b1, a0 - c0, a1 - c1
+            for p in pts:
+                if p in (a, b, c):
+                    continue
+                p0, p1 = p[0], p[1]
+                if (
+                    abx * (p1 - a1) - aby * (p0 - a0) >= 0
+                    and bcx * (p1 - b1) - bcy * (p0 - b0) >= 0
+                    and cax * (p1 - c1) - cay * (p0 - c0) >= 0
+                ):
+                    break  # a vertex inside: not an ear
+            else:
+                triangles.append((a, b, c))
+                del pts[i]
+                break
         else:
             raise ValueError("polygon_xy_m could not be triangulated; it is not simple")
     if len(pts) == 3 and _cross(*pts) > 0:
@@ -505,12 +547,25 @@ def convex_decomposition(poly: Sequence[Sequence[float]]) -> list[list[tuple]]:
     Returns:
         Convex polygons (lists of (x, y)) whose union is the footprint.
     """
-    pts = [tuple(map(float, v)) for v in poly]
+    return _convex_parts([tuple(map(float, v)) for v in poly])
+
+
+def _convex_parts(pts: list[tuple[float, ...]]) -> list[list[tuple]]:
+    """:func:`convex_decomposition` of vertices that are already float pairs (``pts`` is
+    consumed)."""
     if signed_area(pts) < 0:
         pts.reverse()
-    pts = _drop_collinear(pts)
-    if not _is_convex_ccw(pts):
-        return [list(t) for t in ear_clip(pts)]
+    turns = _turns(pts)
+    if len(pts) > 3 and 0.0 in turns:
+        pts = _drop_collinear(pts)
+        turns = _turns(pts)
+    if not all(turn > 0 for turn in turns):
+        # ear_clip(pts), without converting the floats again; its _drop_collinear is a
+        # no-op here unless the winding flips (it leaves no straight vertex behind).
+        if signed_area(pts) < 0:
+            pts.reverse()
+            pts = _drop_collinear(pts)
+        return [list(t) for t in _clip_ears(pts)]
     if len(pts) <= MAX_PIECE_VERTICES:
         return [pts]
     chunks = []

@@ -81,11 +81,8 @@ class _Shared:
         self.pieces = PieceSet(obstacles)
         n = self.pieces.count
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
-        self.lo_list = self.pieces.lo.tolist()
-        self.hi_list = self.pieces.hi.tolist()
         self.boxes = np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
-        self.scalar = self.pieces.pieces
-        self.is_sphere = [isinstance(p, SpherePiece) for p in self.scalar]
+        self.is_sphere = self.pieces.kind_mask(SpherePiece).tolist()
 
 
 #: The shared part of the last few worlds, by the identities of their obstacles: the
@@ -222,8 +219,8 @@ class World:
         if self._inflated is None:
             c = self._clearance_m
             self._inflated = [
-                (lo[0] - c, lo[1] - c, lo[2] - c, hi[0] + c, hi[1] + c, hi[2] + c)
-                for lo, hi in zip(self._shared.lo_list, self._shared.hi_list, strict=True)
+                (lx - c, ly - c, lz - c, hx + c, hy + c, hz + c)
+                for lx, ly, lz, hx, hy, hz in self._shared.boxes
             ]
         return self._inflated
 
@@ -451,9 +448,10 @@ class World:
                 *self._scalar_boxes(),
                 shared.grid,
                 shared.is_sphere,
-                shared.scalar,
+                shared.pieces.made,
+                shared.pieces.piece,
             )
-        boxes, pad, grid, spheres, scalar = fast
+        boxes, pad, grid, spheres, made, make = fast
         if grid is None:
             ids: Iterable[int] = range(len(boxes))
         else:
@@ -516,7 +514,10 @@ class World:
             return None
         unsure = []
         for i in hits:
-            verdict = scalar[i].segment_verdict(ax, ay, az, dx, dy, dz, c)
+            piece = made[i]
+            if piece is None:
+                piece = make(i)
+            verdict = piece.segment_verdict(ax, ay, az, dx, dy, dz, c)
             if verdict == BLOCKED:
                 return False
             if verdict == UNSURE:
