@@ -283,3 +283,68 @@ def test_the_cells_along_a_segment_hold_every_piece_its_inflated_box_crosses():
             )
             assert set(near.tolist()) <= set(found), (p, q, margin_m)
     assert walked == 900
+
+
+def _textbook_plan(piece, ax, ay, dx, dy):
+    """PrismPiece._plan's closest approach in plan for a segment that misses the footprint,
+    with one _point_segment_2d call per vertex and per segment end, as first written."""
+    from mavplan.geometry.pieces import _point_segment_2d
+
+    verts = piece.vertices_xy_m
+    best, best_t = math.inf, 0.0
+    k = len(verts)
+    bx, by = ax + dx, ay + dy
+    for i in range(k):
+        vx, vy = verts[i]
+        wx, wy = verts[(i + 1) % k]
+        t, g2 = _point_segment_2d(vx, vy, ax, ay, dx, dy)
+        if g2 < best:
+            best, best_t = g2, t
+        for t, px, py in ((0.0, ax, ay), (1.0, bx, by)):
+            _, g2 = _point_segment_2d(px, py, vx, vy, wx - vx, wy - vy)
+            if g2 < best:
+                best, best_t = g2, t
+    return best_t, math.sqrt(best)
+
+
+def _textbook_gap(piece, x, y, z):
+    """PrismPiece._gap with the edges recomputed from the vertices, as first written."""
+    verts = piece.vertices_xy_m
+    inside = all(
+        (x - vx) * nx + (y - vy) * ny <= 0.0
+        for (vx, vy), (nx, ny) in zip(verts, piece.normals, strict=True)
+    )
+    bx = by = 0.0
+    if not inside:
+        best = math.inf
+        k = len(verts)
+        for i in range(k):
+            vx, vy = verts[i]
+            wx, wy = verts[(i + 1) % k]
+            ex, ey = wx - vx, wy - vy
+            s = ((x - vx) * ex + (y - vy) * ey) / (ex * ex + ey * ey)
+            s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+            gx, gy = x - (vx + s * ex), y - (vy + s * ey)
+            if gx * gx + gy * gy < best:
+                best, bx, by = gx * gx + gy * gy, gx, gy
+    z_gap = (
+        z - piece.z_min_m if z < piece.z_min_m else z - piece.z_max_m if z > piece.z_max_m else 0.0
+    )
+    return bx, by, z_gap
+
+
+@PROPS
+@given(case=obstacle_and_segment())
+def test_prism_plan_kernels_match_their_textbook_form_float_for_float(case):
+    obstacle, a, b = case
+    if not isinstance(obstacle, Prism):
+        return
+    ax, ay, az = a.tolist()
+    dx, dy, dz = (b - a).tolist()
+    for piece in PieceSet([obstacle]).pieces:
+        t_plan, g_min, t_in, _ = piece._plan(ax, ay, dx, dy)
+        if t_in is None:
+            assert (t_plan, g_min) == _textbook_plan(piece, ax, ay, dx, dy)
+        for t in (0.0, 0.25, 0.5, 1.0):
+            p = (ax + t * dx, ay + t * dy, az + t * dz)
+            assert piece._gap(*p) == _textbook_gap(piece, *p)

@@ -126,21 +126,23 @@ def segment_bisect(a, d, project, params, stop_below):
     m = len(a)
     length = np.sqrt(np.einsum("ij,ij->i", d, d))
 
-    def fg(t, idx):
-        aa, dd = a[idx], d[idx]
+    def fg(t, aa, dd, pp):
         p = aa + t[:, None] * dd
-        gap = p - project(p, *(x[idx] for x in params))
+        gap = p - project(p, *pp)
         return np.einsum("ij,ij->i", gap, gap), 2.0 * np.einsum("ij,ij->i", gap, dd)
 
-    everyone = np.arange(m)
-    f_lo, g_lo = fg(np.zeros(m), everyone)
-    f_hi, g_hi = fg(np.ones(m), everyone)
+    f_lo, g_lo = fg(np.zeros(m), a, d, params)
+    f_hi, g_hi = fg(np.ones(m), a, d, params)
     best = np.minimum(f_lo, f_hi)
     # Convexity: f'(0) >= 0 puts the minimum at t = 0, f'(1) <= 0 at t = 1.
     active = (g_lo < 0.0) & (g_hi > 0.0) & (length > TOLERANCE_M)
     if stop_below is not None:
         active &= best >= stop_below * stop_below
     idx = np.flatnonzero(active)
+    # The active pairs' data, gathered once and cut down as pairs finish (gathering them
+    # from the full arrays at every step cost more than the step's arithmetic).
+    aa, dd, pp = a[idx], d[idx], [x[idx] for x in params]
+    best_act = best[idx]
     lo = np.zeros(len(idx))
     hi = np.ones(len(idx))
     f_lo, g_lo, f_hi, g_hi = f_lo[idx], g_lo[idx], f_hi[idx], g_hi[idx]
@@ -150,8 +152,8 @@ def segment_bisect(a, d, project, params, stop_below):
         if len(idx) == 0:
             break
         t = 0.5 * (lo + hi)
-        f_m, g_m = fg(t, idx)
-        best[idx] = np.minimum(best[idx], f_m)
+        f_m, g_m = fg(t, aa, dd, pp)
+        best_act = np.minimum(best_act, f_m)
         right = g_m > 0.0
         hi = np.where(right, t, hi)
         f_hi = np.where(right, f_m, f_hi)
@@ -161,7 +163,7 @@ def segment_bisect(a, d, project, params, stop_below):
         g_lo = np.where(right, g_lo, g_m)
         keep = (hi - lo) > width_goal
         if thresh_sq is not None:
-            keep &= best[idx] >= thresh_sq
+            keep &= best_act >= thresh_sq
             if iteration % 2 == 1:
                 # Lower bound of a convex f on [lo, hi]: where its end tangents cross.
                 dg = g_hi - g_lo
@@ -170,9 +172,12 @@ def segment_bisect(a, d, project, params, stop_below):
                 bound = np.where(dg > 0.0, f_lo + g_lo * (np.clip(t_x, lo, hi) - lo), -np.inf)
                 keep &= ~(bound > thresh_sq * (1.0 + 1e-9) + 1e-12)
         if not keep.all():
-            idx, lo, hi = idx[keep], lo[keep], hi[keep]
+            best[idx] = best_act
+            idx, lo, hi, best_act = idx[keep], lo[keep], hi[keep], best_act[keep]
+            aa, dd, pp = aa[keep], dd[keep], [x[keep] for x in pp]
             f_lo, g_lo, f_hi, g_hi = f_lo[keep], g_lo[keep], f_hi[keep], g_hi[keep]
             width_goal = width_goal[keep]
+    best[idx] = best_act
     return np.sqrt(best)
 
 

@@ -21,7 +21,7 @@ Frame: local ENU metres. This module imports nothing from the rest of mavplan.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 from mavplan.geometry.kernels import TOLERANCE_M
@@ -410,6 +410,11 @@ class PrismPiece(_VerticalPrism):
     z_min_m: float
     z_max_m: float
     normals: tuple[tuple[float, float], ...] = ()
+    #: Per edge i (vertex i to i + 1): (vx, vy, ex, ey, ex^2 + ey^2), what the scalar
+    #: kernels read edge by edge (derived, as ``normals``).
+    edges: tuple[tuple[float, float, float, float, float], ...] = field(
+        default=(), compare=False, repr=False
+    )
     kind: ClassVar[str] = "prism"
 
     def __post_init__(self) -> None:
@@ -419,11 +424,14 @@ class PrismPiece(_VerticalPrism):
                 f"a convex prism piece has 3 to {MAX_PIECE_VERTICES} vertices, not {k}"
             )
         verts = self.vertices_xy_m
-        normals = tuple(
-            (verts[(i + 1) % k][1] - verts[i][1], -(verts[(i + 1) % k][0] - verts[i][0]))
-            for i in range(k)
-        )
-        object.__setattr__(self, "normals", normals)
+        normals = []
+        edges = []
+        for (vx, vy), (wx, wy) in zip(verts, (*verts[1:], verts[0]), strict=True):
+            ex, ey = wx - vx, wy - vy
+            normals.append((ey, -ex))
+            edges.append((vx, vy, ex, ey, ex * ex + ey * ey))
+        object.__setattr__(self, "normals", tuple(normals))
+        object.__setattr__(self, "edges", tuple(edges))
 
     @property
     def aabb_min_m(self) -> Vec3:
@@ -436,21 +444,16 @@ class PrismPiece(_VerticalPrism):
         return (max(xs), max(ys), self.z_max_m)
 
     def _gap(self, x, y, z):
-        verts = self.vertices_xy_m
         inside = True
-        for (vx, vy), (nx, ny) in zip(verts, self.normals, strict=True):
+        for (vx, vy), (nx, ny) in zip(self.vertices_xy_m, self.normals, strict=True):
             if (x - vx) * nx + (y - vy) * ny > 0.0:
                 inside = False
                 break
         bx = by = 0.0
         if not inside:
             best = math.inf
-            k = len(verts)
-            for i in range(k):
-                vx, vy = verts[i]
-                wx, wy = verts[(i + 1) % k]
-                ex, ey = wx - vx, wy - vy
-                s = ((x - vx) * ex + (y - vy) * ey) / (ex * ex + ey * ey)
+            for vx, vy, ex, ey, ee in self.edges:
+                s = ((x - vx) * ex + (y - vy) * ey) / ee
                 s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
                 gx, gy = x - (vx + s * ex), y - (vy + s * ey)
                 g2 = gx * gx + gy * gy
@@ -487,16 +490,33 @@ class PrismPiece(_VerticalPrism):
 
             return enter, 0.0, t_in, enters
         best, best_t = math.inf, 0.0
-        k = len(verts)
         bx, by = ax + dx, ay + dy
-        for i in range(k):
-            vx, vy = verts[i]
-            wx, wy = verts[(i + 1) % k]
-            t, g2 = _point_segment_2d(vx, vy, ax, ay, dx, dy)  # vertex to the segment
+        dd = dx * dx + dy * dy
+        # _point_segment_2d inlined (the same arithmetic): vertex i to the segment, then
+        # each segment end to edge i; in that order, as ties keep the first t found.
+        for vx, vy, ex, ey, ee in self.edges:
+            t = 0.0
+            if dd > 0.0:
+                t = ((vx - ax) * dx + (vy - ay) * dy) / dd
+                t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+            gx, gy = vx - ax - t * dx, vy - ay - t * dy
+            g2 = gx * gx + gy * gy
             if g2 < best:
                 best, best_t = g2, t
-            for t, px, py in ((0.0, ax, ay), (1.0, bx, by)):  # segment ends to the edge
-                _, g2 = _point_segment_2d(px, py, vx, vy, wx - vx, wy - vy)
-                if g2 < best:
-                    best, best_t = g2, t
+            s = 0.0
+            if ee > 0.0:
+                s = ((ax - vx) * ex + (ay - vy) * ey) / ee
+                s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+            gx, gy = ax - vx - s * ex, ay - vy - s * ey
+            g2 = gx * gx + gy * gy
+            if g2 < best:
+                best, best_t = g2, 0.0
+            s = 0.0
+            if ee > 0.0:
+                s = ((bx - vx) * ex + (by - vy) * ey) / ee
+                s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+            gx, gy = bx - vx - s * ex, by - vy - s * ey
+            g2 = gx * gx + gy * gy
+            if g2 < best:
+                best, best_t = g2, 1.0
         return best_t, _sqrt(best), None, None
