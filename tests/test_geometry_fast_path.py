@@ -348,3 +348,39 @@ def test_prism_plan_kernels_match_their_textbook_form_float_for_float(case):
         for t in (0.0, 0.25, 0.5, 1.0):
             p = (ax + t * dx, ay + t * dy, az + t * dz)
             assert piece._gap(*p) == _textbook_gap(piece, *p)
+
+
+def _reference_cells(grid, lo, hi):
+    """Pieces registered in the cells of the box [lo, hi] (numpy, every cell enumerated)."""
+    i0 = grid._cell_index(np.asarray(lo, float)[None])[0]
+    i1 = grid._cell_index(np.asarray(hi, float)[None])[0]
+    grid_hi = grid.origin + grid.cell_m * grid.shape
+    if np.any(np.asarray(hi) < grid.origin) or np.any(np.asarray(lo) >= grid_hi):
+        return set()
+    found = set()
+    for x in range(i0[0], i1[0] + 1):
+        for y in range(i0[1], i1[1] + 1):
+            for z in range(i0[2], i1[2] + 1):
+                c = (x * grid.shape[1] + y) * grid.shape[2] + z
+                found.update(grid.items[grid.starts[c] : grid.starts[c + 1]].tolist())
+    return found
+
+
+def test_the_cells_of_a_box_hold_exactly_the_pieces_registered_there():
+    from mavplan.geometry.index import UniformGrid
+
+    rng = np.random.default_rng(31)
+    lo = rng.uniform(-450, 450, (700, 3))
+    hi = lo + rng.uniform(1, 60, (700, 3))
+    grid = UniformGrid(lo, hi)
+    for _ in range(400):
+        q_lo = rng.uniform(-520, 520, 3)
+        q_hi = q_lo + rng.uniform(0, 150, 3)
+        found = grid.cells_of_box(tuple(q_lo), tuple(q_hi), 100_000)
+        assert found is not None
+        assert len(set(found)) == len(found)  # each piece once
+        inside = np.all((q_hi >= grid.origin) & (q_lo < grid.origin + grid.cell_m * grid.shape))
+        if inside:
+            assert set(found) == _reference_cells(grid, q_lo, q_hi)
+        else:
+            assert not found

@@ -8,6 +8,8 @@ tests on them.
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
 
 from mavplan.geometry.slab import slab_hits
@@ -64,7 +66,7 @@ class UniformGrid:
         self.items = owner[order]
         n_cells = int(np.prod(self.shape))
         self.starts = np.concatenate(([0], np.cumsum(np.bincount(flat, minlength=n_cells))))
-        self._python_cells: dict[int, tuple[int, ...]] | None = None
+        self._python_cells: list[tuple[int, ...]] | None = None
         # The same as Python numbers, for the pure-Python queries.
         self._origin_py = tuple(self.origin.tolist())
         self._cell_py = tuple(self.cell_m.tolist())
@@ -79,54 +81,61 @@ class UniformGrid:
 
     # ------------------------------------------------------------------ single (pure Python)
 
-    def cells_of_box(self, lo: tuple, hi: tuple, max_cells: int) -> list[int] | None:
-        """Pieces registered in the cells a box overlaps, or None if that is > max_cells cells.
-
-        Pure Python, for single queries where numpy call overhead dominates.
-        """
+    def _cell_table(self) -> list[tuple[int, ...]]:
+        """The pieces of every cell, by flat cell index, as Python tuples (made on first use)."""
         if self._python_cells is None:
-            counts = np.diff(self.starts)
-            nonempty = np.flatnonzero(counts)
             items = self.items.tolist()
             starts = self.starts.tolist()
-            self._python_cells = {
-                int(c): tuple(items[starts[c] : starts[c + 1]]) for c in nonempty.tolist()
-            }
+            self._python_cells = [
+                tuple(items[s:e]) if e > s else () for s, e in zip(starts, starts[1:], strict=False)
+            ]
+        return self._python_cells
+
+    def cells_of_box(self, lo: tuple, hi: tuple, max_cells: int) -> Collection[int] | None:
+        """Pieces registered in the cells a box overlaps, or None if that is > max_cells cells.
+
+        Pure Python, for single queries where numpy call overhead dominates. Each piece once,
+        in no particular order (callers decide every candidate; sorting them cost more than
+        the decisions of the common query).
+        """
+        cells = self._python_cells
+        if cells is None:
+            cells = self._cell_table()
         ox, oy, oz = self._origin_py
         hx, hy, hz = self._cell_py
         sx, sy, sz = self._shape_py
         x0 = int((lo[0] - ox) // hx)
         x1 = int((hi[0] - ox) // hx)
         if x1 < 0 or x0 >= sx:
-            return []
+            return ()
         y0 = int((lo[1] - oy) // hy)
         y1 = int((hi[1] - oy) // hy)
         if y1 < 0 or y0 >= sy:
-            return []
+            return ()
         z0 = int((lo[2] - oz) // hz)
         z1 = int((hi[2] - oz) // hz)
         if z1 < 0 or z0 >= sz:
-            return []
+            return ()
         x0, y0, z0 = max(x0, 0), max(y0, 0), max(z0, 0)
         x1, y1, z1 = min(x1, sx - 1), min(y1, sy - 1), min(z1, sz - 1)
         if (x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1) > max_cells:
             return None
-        cells = self._python_cells
         if x0 == x1 and y0 == y1 and z0 == z1:
-            return list(cells.get((x0 * sy + y0) * sz + z0, ()))  # one cell: sorted already
+            return cells[(x0 * sy + y0) * sz + z0]
         found: set[int] = set()
         for x in range(x0, x1 + 1):
             for y in range(y0, y1 + 1):
                 base = (x * sy + y) * sz
-                for z in range(z0, z1 + 1):
-                    hit = cells.get(base + z)
+                for hit in cells[base + z0 : base + z1 + 1]:
                     if hit:
                         found.update(hit)
-        return sorted(found)
+        return found
 
-    def cells_along_segment(self, a: tuple, b: tuple, margin_m: float, max_cells: int):
-        """Pieces registered in the cells a segment inflated by margin_m may touch, or None if
-        that is more than max_cells cells.
+    def cells_along_segment(
+        self, a: tuple, b: tuple, margin_m: float, max_cells: int
+    ) -> Collection[int] | None:
+        """Pieces registered in the cells a segment inflated by margin_m may touch (each once,
+        in no particular order), or None if that is more than max_cells cells.
 
         Pure Python, as :meth:`cells_of_box`, but a long segment only collects, per slice of
         the axis along which it moves most, the cells of its part in that slice (widened by
@@ -136,58 +145,73 @@ class UniformGrid:
         # A hair wider than asked, so that rounding in the slice bounds never drops a cell.
         margin_m = margin_m * (1.0 + 1e-12) + 1e-9
         d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
-        k = max(range(3), key=lambda i: abs(d[i]))
+        # The axis of the largest |d| (the first of equals).
+        k = 0
+        if abs(d[1]) > abs(d[0]):
+            k = 1
+        if abs(d[2]) > abs(d[k]):
+            k = 2
         if d[k] == 0.0:
             lo = (a[0] - margin_m, a[1] - margin_m, a[2] - margin_m)
             return self.cells_of_box(
                 lo, (a[0] + margin_m, a[1] + margin_m, a[2] + margin_m), max_cells
             )
-        if self._python_cells is None:
-            self.cells_of_box(a, a, 0)  # builds the cell table
         cells = self._python_cells
-        assert cells is not None
+        if cells is None:
+            cells = self._cell_table()
         origin, size, shape = self._origin_py, self._cell_py, self._shape_py
+        sy, sz = shape[1], shape[2]
+        a_k, d_k, o_k, c_k = a[k], d[k], origin[k], size[k]
         lo_k = min(a[k], b[k]) - margin_m
         hi_k = max(a[k], b[k]) + margin_m
-        j0 = max(int((lo_k - origin[k]) // size[k]), 0)
-        j1 = min(int((hi_k - origin[k]) // size[k]), shape[k] - 1)
+        j0 = max(int((lo_k - o_k) // c_k), 0)
+        j1 = min(int((hi_k - o_k) // c_k), shape[k] - 1)
+        # The two other axes, in order: (axis, start, step, origin, cell size, cells).
+        u, v = (i for i in range(3) if i != k)
+        a_u, d_u, o_u, c_u, n_u = a[u], d[u], origin[u], size[u], shape[u]
+        a_v, d_v, o_v, c_v, n_v = a[v], d[v], origin[v], size[v], shape[v]
         found: set[int] = set()
         visited = 0
+        # The arithmetic per slice is the one of the batched _slice_long, unrolled over the
+        # two other axes (a loop and a list per slice cost as much as the cells' lookups).
         for j in range(j0, j1 + 1):
             # The part of the segment within slice j widened by the margin.
-            s_lo = origin[k] + j * size[k] - margin_m
-            s_hi = s_lo + size[k] + 2.0 * margin_m
-            t_a = (s_lo - a[k]) / d[k]
-            t_b = (s_hi - a[k]) / d[k]
+            s_lo = o_k + j * c_k - margin_m
+            s_hi = s_lo + c_k + 2.0 * margin_m
+            t_a = (s_lo - a_k) / d_k
+            t_b = (s_hi - a_k) / d_k
             t0 = max(min(t_a, t_b), 0.0)
             t1 = min(max(t_a, t_b), 1.0)
             if t0 > t1:
                 continue
-            ranges = []
-            for i in range(3):
-                if i == k:
-                    ranges.append((j, j))
-                    continue
-                p0 = a[i] + t0 * d[i]
-                p1 = a[i] + t1 * d[i]
-                lo_i = int(((p0 if p0 <= p1 else p1) - margin_m - origin[i]) // size[i])
-                hi_i = int(((p1 if p0 <= p1 else p0) + margin_m - origin[i]) // size[i])
-                if hi_i < 0 or lo_i >= shape[i]:
-                    break
-                ranges.append((max(lo_i, 0), min(hi_i, shape[i] - 1)))
-            else:
-                (x0, x1), (y0, y1), (z0, z1) = ranges
-                visited += (x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1)
-                if visited > max_cells:
-                    return None
-                for x in range(x0, x1 + 1):
-                    for y in range(y0, y1 + 1):
-                        base = (x * shape[1] + y) * shape[2]
-                        for z in range(z0, z1 + 1):
-                            hit = cells.get(base + z)
-                            if hit:
-                                found.update(hit)
-        return sorted(found)
+            p0 = a_u + t0 * d_u
+            p1 = a_u + t1 * d_u
+            u0 = int(((p0 if p0 <= p1 else p1) - margin_m - o_u) // c_u)
+            u1 = int(((p1 if p0 <= p1 else p0) + margin_m - o_u) // c_u)
+            if u1 < 0 or u0 >= n_u:
+                continue
+            p0 = a_v + t0 * d_v
+            p1 = a_v + t1 * d_v
+            v0 = int(((p0 if p0 <= p1 else p1) - margin_m - o_v) // c_v)
+            v1 = int(((p1 if p0 <= p1 else p0) + margin_m - o_v) // c_v)
+            if v1 < 0 or v0 >= n_v:
+                continue
+            lo_c = [j, j, j]
+            hi_c = [j, j, j]
+            lo_c[u], hi_c[u] = max(u0, 0), min(u1, n_u - 1)
+            lo_c[v], hi_c[v] = max(v0, 0), min(v1, n_v - 1)
+            x0, y0, z0 = lo_c
+            x1, y1, z1 = hi_c
+            visited += (x1 - x0 + 1) * (y1 - y0 + 1) * (z1 - z0 + 1)
+            if visited > max_cells:
+                return None
+            for x in range(x0, x1 + 1):
+                for y in range(y0, y1 + 1):
+                    base = (x * sy + y) * sz
+                    for hit in cells[base + z0 : base + z1 + 1]:
+                        if hit:
+                            found.update(hit)
+        return found
 
     # ------------------------------------------------------------------ batched
 
