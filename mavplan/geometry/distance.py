@@ -18,6 +18,7 @@ import numpy as np
 from mavplan.geometry.kernels import (
     TOLERANCE_M,
     project_cylinder,
+    project_cylinder_quiet,
     project_poly,
     segment_bisect,
     segment_box,
@@ -155,7 +156,7 @@ class _Cylinders(_Group):
 
     def segment_distances(self, a, d, loc, stop_below):
         params = (self.c[loc], self.r[loc], self.z[loc])
-        return segment_bisect(a, d, project_cylinder, params, stop_below)
+        return segment_bisect(a, d, project_cylinder_quiet, params, stop_below)
 
 
 class _Prisms(_Group):

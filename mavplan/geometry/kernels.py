@@ -32,6 +32,7 @@ import numpy as np
 __all__ = [
     "TOLERANCE_M",
     "project_cylinder",
+    "project_cylinder_quiet",
     "project_poly",
     "segment_bisect",
     "segment_box",
@@ -45,13 +46,22 @@ TOLERANCE_M = 1e-9
 
 def project_cylinder(q, cxy, r, z):
     """Closest points of vertical cylinders to points q (all arrays per pair)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return project_cylinder_quiet(q, cxy, r, z)
+
+
+def project_cylinder_quiet(q, cxy, r, z):
+    """:func:`project_cylinder` for callers that have silenced numpy's float warnings
+    (``r / rho`` on the axis), as :func:`segment_bisect` has: it projects dozens of times
+    per query, and entering ``np.errstate`` cost as much as the projection."""
     v = q[:, :2] - cxy
     rho = np.hypot(v[:, 0], v[:, 1])
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        scale = np.where(rho > r, r / rho, 1.0)
+    scale = np.where(rho > r, r / rho, 1.0)
     out = np.empty_like(q)
     out[:, :2] = cxy + v * scale[:, None]
-    out[:, 2] = np.clip(q[:, 2], z[:, 0], z[:, 1])
+    # np.clip's value through two ufuncs without its wrapper (a zero may change its sign,
+    # which no distance or comparison downstream can see).
+    out[:, 2] = np.minimum(np.maximum(q[:, 2], z[:, 0]), z[:, 1])
     return out
 
 
@@ -123,6 +133,13 @@ def segment_bisect(a, d, project, params, stop_below):
     Returns:
         (m,) distances, metres.
     """
+    # Once for the whole search: the quiet projectors (project_cylinder_quiet) and the
+    # tangent bound divide by zero where the value is then not used.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return _segment_bisect(a, d, project, params, stop_below)
+
+
+def _segment_bisect(a, d, project, params, stop_below):
     m = len(a)
     length = np.sqrt(np.einsum("ij,ij->i", d, d))
 
@@ -140,43 +157,41 @@ def segment_bisect(a, d, project, params, stop_below):
         active &= best >= stop_below * stop_below
     idx = np.flatnonzero(active)
     # The active pairs' data, gathered once and cut down as pairs finish (gathering them
-    # from the full arrays at every step cost more than the step's arithmetic).
+    # from the full arrays at every step cost more than the step's arithmetic); the
+    # bracket's ends as rows (t, f, f') of two arrays, so that a step moves them with two
+    # selections, not six (a few pairs run ~40 steps, each a fixed count of numpy calls).
     aa, dd, pp = a[idx], d[idx], [x[idx] for x in params]
     best_act = best[idx]
-    lo = np.zeros(len(idx))
-    hi = np.ones(len(idx))
-    f_lo, g_lo, f_hi, g_hi = f_lo[idx], g_lo[idx], f_hi[idx], g_hi[idx]
+    lower = np.array((np.zeros(len(idx)), f_lo[idx], g_lo[idx]))
+    upper = np.array((np.ones(len(idx)), f_hi[idx], g_hi[idx]))
     width_goal = TOLERANCE_M / length[idx] if len(idx) else np.zeros(0)
     thresh_sq = None if stop_below is None else stop_below * stop_below
     for iteration in range(80):
         if len(idx) == 0:
             break
-        t = 0.5 * (lo + hi)
+        t = 0.5 * (lower[0] + upper[0])
         f_m, g_m = fg(t, aa, dd, pp)
         best_act = np.minimum(best_act, f_m)
         right = g_m > 0.0
-        hi = np.where(right, t, hi)
-        f_hi = np.where(right, f_m, f_hi)
-        g_hi = np.where(right, g_m, g_hi)
-        lo = np.where(right, lo, t)
-        f_lo = np.where(right, f_lo, f_m)
-        g_lo = np.where(right, g_lo, g_m)
+        middle = np.array((t, f_m, g_m))
+        upper = np.where(right, middle, upper)
+        lower = np.where(right, lower, middle)
+        lo, hi = lower[0], upper[0]
         keep = (hi - lo) > width_goal
         if thresh_sq is not None:
             keep &= best_act >= thresh_sq
             if iteration % 2 == 1:
                 # Lower bound of a convex f on [lo, hi]: where its end tangents cross.
+                f_lo, g_lo, f_hi, g_hi = lower[1], lower[2], upper[1], upper[2]
                 dg = g_hi - g_lo
-                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                    t_x = (f_lo - f_hi + g_hi * hi - g_lo * lo) / dg
+                t_x = (f_lo - f_hi + g_hi * hi - g_lo * lo) / dg
                 bound = np.where(dg > 0.0, f_lo + g_lo * (np.clip(t_x, lo, hi) - lo), -np.inf)
                 keep &= ~(bound > thresh_sq * (1.0 + 1e-9) + 1e-12)
         if not keep.all():
             best[idx] = best_act
-            idx, lo, hi, best_act = idx[keep], lo[keep], hi[keep], best_act[keep]
+            idx, best_act, width_goal = idx[keep], best_act[keep], width_goal[keep]
             aa, dd, pp = aa[keep], dd[keep], [x[keep] for x in pp]
-            f_lo, g_lo, f_hi, g_hi = f_lo[keep], g_lo[keep], f_hi[keep], g_hi[keep]
-            width_goal = width_goal[keep]
+            lower, upper = lower[:, keep], upper[:, keep]
     best[idx] = best_act
     return np.sqrt(best)
 
