@@ -142,7 +142,7 @@ class _Cylinders(_Group):
         centers, radii, z_min, z_max = zip(*rows, strict=True)
         self.c = np.array(centers, dtype=float).reshape(-1, 2)
         self.r = np.array(radii, dtype=float)
-        self.z = np.column_stack((z_min, z_max)).astype(float, copy=False)
+        self.z = np.array((z_min, z_max), dtype=float).T.copy()
 
     def bounds(self):
         r = self.r[:, None]
@@ -170,7 +170,7 @@ class _Prisms(_Group):
         edges = np.roll(verts, -1, axis=1) - verts
         edge_len = np.hypot(edges[..., 0], edges[..., 1])
         normals = np.stack((edges[..., 1], -edges[..., 0]), axis=-1) / edge_len[..., None]
-        z = np.column_stack((z_min, z_max)).astype(float, copy=False)
+        z = np.array((z_min, z_max), dtype=float).T.copy()
         self.arrays = (verts, edges, normals, edge_len**2, z)
 
     def bounds(self):
@@ -236,6 +236,7 @@ class PieceSet:
         rows_of: dict[_Key, list[tuple]] = {}
         key_of_piece: list[_Key] = []
         owner: list[int] = []
+        local: list[int] = []
         made: dict[int, ConvexPiece] = {}
         prism = PrismPiece
         for index, obstacle in enumerate(obstacles):
@@ -253,21 +254,18 @@ class PieceSet:
                 rows = rows_of.get(key)
                 if rows is None:
                     rows = rows_of[key] = []
+                local.append(len(rows))
                 rows.append(args)
                 key_of_piece.append(key)
                 owner.append(index)
-        # Group numbers in order of first appearance (dicts keep insertion order); a piece's
-        # row in its group is its rank among the group's pieces.
+        # Group numbers in order of first appearance (dicts keep insertion order).
         number = {key: g for g, key in enumerate(rows_of)}
         kinds = [_GROUP_OF[key[0]] for key in rows_of]
         rows_by_group = list(rows_of.values())
         self.count = len(owner)
         self.owner = np.array(owner, dtype=np.int64)
         self.group = np.array([number[key] for key in key_of_piece], dtype=np.int64)
-        by_group = np.argsort(self.group, kind="stable")
-        sizes = np.array([len(r) for r in rows_by_group], dtype=np.int64)
-        self.local = np.empty(self.count, dtype=np.int64)
-        self.local[by_group] = np.arange(self.count) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+        self.local = np.array(local, dtype=np.int64)
         self._groups: list[_Group] = [cls(r) for cls, r in zip(kinds, rows_by_group, strict=True)]
         self._rows = rows_by_group
         #: The typed pieces made so far (None: not yet), see :meth:`piece`.
@@ -298,8 +296,11 @@ class PieceSet:
 
     def kind_mask(self, piece_type: type[ConvexPiece]) -> np.ndarray:
         """(count,) bool: which pieces are of ``piece_type``."""
-        groups = [g for g, packed in enumerate(self._groups) if packed.piece_type is piece_type]
-        return np.isin(self.group, groups)
+        mask = np.zeros(self.count, dtype=bool)
+        for g, packed in enumerate(self._groups):
+            if packed.piece_type is piece_type:
+                mask |= self.group == g
+        return mask
 
     def _by_group(self, ids: np.ndarray) -> Iterator[tuple[_Group, np.ndarray, np.ndarray]]:
         groups = self.group[ids]
