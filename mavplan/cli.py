@@ -41,8 +41,10 @@ def _plan_summary(planned, files: list[Path], estimate=None) -> dict:
     return summarize(planned, files, estimate).as_json()
 
 
-def _load_and_plan(path: str, seed: int | None, algorithm: str | None):
+def _load_and_plan(path: str, seed: int | None, algorithm: str | None, quality: str | None = None):
     """Load, plan, and refuse a mission the battery cannot fly (exit 3, nothing written).
+
+    ``quality`` (``--quality``) replaces the scenario's ``planner.quality`` when given.
 
     Returns:
         (scenario, planned mission, flight estimate).
@@ -52,6 +54,11 @@ def _load_and_plan(path: str, seed: int | None, algorithm: str | None):
     from mavplan.scenario import load_scenario
 
     scenario = load_scenario(path)
+    if quality is not None:
+        import dataclasses
+
+        planner = dataclasses.replace(scenario.planner, quality=quality)
+        scenario = dataclasses.replace(scenario, planner=planner)
     planned = plan_mission(scenario, seed=seed, algorithm=algorithm)
     estimate = estimate_mission(scenario, planned.mission)
     require_within_battery(estimate, scenario.source)
@@ -88,7 +95,7 @@ def cmd_plan(args: argparse.Namespace) -> dict:
         raise InputError("--formats", "", str(exc)) from None
     outdir = _check_outdir(args.output)
     seed = _check_seed(args.seed)
-    scenario, planned, estimate = _load_and_plan(args.scenario, seed, args.algorithm)
+    scenario, planned, estimate = _load_and_plan(args.scenario, seed, args.algorithm, args.quality)
     try:
         files = write_files_atomic(outdir, render_outputs(planned, scenario.name, formats))
     except OSError as exc:
@@ -768,6 +775,17 @@ def _algorithm_name(value: str) -> str:
     return value
 
 
+def _quality_name(value: str) -> str:
+    """``--quality``: one of :data:`mavplan.planning.anytime.QUALITIES`, checked when given
+    (so that ``--help`` does not import the planner)."""
+    from mavplan.planning.anytime import QUALITIES
+
+    if value not in QUALITIES:
+        names = ", ".join(repr(name) for name in QUALITIES)
+        raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {names})")
+    return value
+
+
 class _LazyArgumentsParser(argparse.ArgumentParser):
     """A subcommand's parser whose options are added on first use (parsing or help), so that
     ``mavplan plan --help`` does not import what ``mavplan sim`` needs."""
@@ -909,6 +927,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME",
         help="search algorithm, e.g. multi-rrt (the paper's), rrt, rrt-dijkstra "
         "(default: planner.algorithm)",
+    )
+    p.add_argument(
+        "--quality",
+        type=_quality_name,
+        metavar="LEVEL",
+        help="fast (one search), balanced or best (more searches, the shortest path kept; "
+        "slower) (default: planner.quality)",
     )
     p.add_argument(
         "--formats",

@@ -51,6 +51,7 @@ from mavplan.planning import (
     sample_legs,
     smooth_path,
 )
+from mavplan.planning.anytime import QUALITIES, SEARCHES, best_of_searches
 from mavplan.planning.budget import MAX_STEPS_PER_SCENE
 from mavplan.scenario import Scenario, Stop, geometry_checks
 from mavplan.validation import PLANNING_MARGIN_M, QUANTISATION_M
@@ -507,6 +508,7 @@ def plan_path(
     *,
     seed: int | None = None,
     algorithm: str | None = None,
+    quality: str | None = None,
     clock: Callable[[], float] = time.perf_counter,
 ) -> PlanResult:
     """Plan the flown geometry of a scenario, leg by leg (start -> stops -> goal): search,
@@ -518,6 +520,9 @@ def plan_path(
         algorithm: overrides ``planner.algorithm``: ``multi-rrt`` (the paper: multi-RRT then
             improved A*), ``rrt`` (single-tree RRT then improved A*) or ``rrt-dijkstra`` (the
             paper's Table 4 baseline: RRT then Dijkstra over the RRT graph).
+        quality: overrides ``planner.quality``: ``fast`` (one search per leg), ``balanced``
+            or ``best`` (more independent searches, the shortest refined path kept;
+            :mod:`mavplan.planning.anytime`).
         clock: the timer for stage times and the ``planner.timeout`` deadline (for the whole
             route).
 
@@ -536,6 +541,9 @@ def plan_path(
         raise ValueError(
             f"unknown algorithm {algorithm!r}; expected one of {', '.join(ALGORITHMS)}"
         )
+    quality = quality or scenario.planner.quality
+    if quality not in QUALITIES:
+        raise ValueError(f"unknown quality {quality!r}; expected one of {', '.join(QUALITIES)}")
     seed = scenario.planner.seed if seed is None else int(seed)
     if scenario.mission.end == "rtl":
         check_rtl(scenario)
@@ -564,7 +572,18 @@ def plan_path(
         )
         plans.append(
             _plan_leg(
-                scenario, world, leg, start_heading, rng, deadline, algorithm, seed, clock, what
+                scenario,
+                world,
+                leg,
+                start_heading,
+                rng,
+                deadline,
+                algorithm,
+                seed,
+                clock,
+                what,
+                searches=SEARCHES[quality],
+                extra_rng=_extra_rng(seed, k),
             )
         )
     if len(plans) == 1:
@@ -624,6 +643,13 @@ def _leg_end_name(scenario: Scenario, leg: RouteLeg) -> str:
     return "home (end: return)" if returning else "goal"
 
 
+def _extra_rng(seed: int, leg: int) -> Callable[[int], np.random.Generator]:
+    """The generator of search ``k`` > 0 of leg ``leg`` (``planner.quality``): its own stream
+    of the seed (a spawn key no plain ``default_rng(seed)`` has), so the first search of
+    every leg draws exactly what a single search does."""
+    return lambda k: np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(leg, k)))
+
+
 def _plan_leg(
     scenario: Scenario,
     world,
@@ -635,9 +661,15 @@ def _plan_leg(
     seed: int,
     clock: Callable[[], float],
     what: str = "",
+    *,
+    searches: int = 1,
+    extra_rng: Callable[[int], np.random.Generator] | None = None,
 ) -> PlanResult:
     """One leg: search, refine, smooth, sample legs (the paper's pipeline) in ``world`` (the
-    scenario's, with the planner's margin)."""
+    scenario's, with the planner's margin). With ``searches`` > 1, that many independent
+    searches and refinements (search ``k`` > 0 drawing from ``extra_rng(k)``), the shortest
+    refined path kept (:func:`~mavplan.planning.anytime.best_of_searches`); only the kept
+    one is smoothed."""
     # The columns were checked when the scenario was validated (with this margin).
     takeoff = takeoff_column_m(scenario)
     landing = landing_column_m(scenario) if leg.final else None
@@ -646,17 +678,24 @@ def _plan_leg(
     if start_heading is None:
         start_heading = bearing_deg(start_m, goal_m)
     step_m = default_step_m(scenario)
-    search = PLANNERS[algorithm].run(
+    if extra_rng is None:
+        extra_rng = _extra_rng(seed, 0)
+    choice = best_of_searches(
+        PLANNERS[algorithm].run,
         world,
         start_m,
         goal_m,
         rng,
+        extra_rng,
+        searches=searches,
         step_m=step_m,
         max_iterations=scenario.planner.max_iterations,
         start_heading_deg=start_heading,
         goal_heading_deg=leg.end_heading_deg,
         deadline=deadline,
+        what=what,
     )
+    search = choice.result
     if not search.success or search.path is None or search.search_path is None:
         raise PlanningError(
             f"{scenario.source}: no collision-free path from {np.round(start_m, 2).tolist()} to "
@@ -708,7 +747,18 @@ def _plan_leg(
             len(rrt_path),
             polyline_length_m(rrt_path),
             times.get("rrt", 0.0),
-            {"iterations": int(search.iterations), "tree_sizes": list(search.tree_sizes)},
+            {
+                # The kept search's; "searches" ran (planner.quality), "searches_skipped"
+                # did not (the best was already near the straight line).
+                "iterations": int(search.iterations),
+                "tree_sizes": list(search.tree_sizes),
+                "searches": len(choice.lengths_m),
+                "searches_skipped": choice.skipped,
+                "chosen_search": [choice.chosen + 1],
+                "search_lengths_m": [
+                    round(x, 3) if math.isfinite(x) else None for x in choice.lengths_m
+                ],
+            },
         ),
         "astar": StageReport(
             refine_name,

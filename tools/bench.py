@@ -5,6 +5,7 @@ Usage::
     python tools/bench.py                       # every scene, 7 runs each, OMPL if installed
     python tools/bench.py --runs 5 --no-ompl --scenes urban
     python tools/bench.py --dijkstra            # also the paper's RRT + Dijkstra baseline
+    python tools/bench.py --quality best        # every scene at planner.quality: best
 
 Scenes: every file in ``missions/``, random fields of 10, 100, 1000 and 5000 obstacles
 (``tools/random_field.py``, seed 1) and a random urban field of 60 prism buildings.
@@ -62,6 +63,7 @@ from mavplan.pipeline import (  # noqa: E402
     route_legs,
     takeoff_column_m,
 )
+from mavplan.planning.anytime import QUALITIES  # noqa: E402
 from mavplan.scenario import load_scenario, parse_scenario  # noqa: E402
 
 REFERENCE_FILE = TOOLS / "bench_reference.json"
@@ -86,8 +88,11 @@ def scenes(include_fields: bool = True) -> list[tuple[str, object]]:
     return out
 
 
-def bench_mavplan(scenario, runs: int, algorithm: str | None = None, between=None) -> dict:
-    """Median stage times and the mean flown length of ``runs`` plans (seeds 1..runs).
+def bench_mavplan(
+    scenario, runs: int, algorithm: str | None = None, between=None, quality: str | None = None
+) -> dict:
+    """Median stage times and the mean flown length of ``runs`` plans (seeds 1..runs), at
+    ``quality`` (``planner.quality``; None: the scenario's).
 
     ``between(seed)``, when given, runs after each plan (the OMPL timings), so that both are
     measured under the same machine load, run by run.
@@ -101,7 +106,7 @@ def bench_mavplan(scenario, runs: int, algorithm: str | None = None, between=Non
             # mission check share it); without this, later seeds would reuse seed 1's.
             _SHARED.clear()
             t0 = time.perf_counter()
-            plan = plan_path(scenario, seed=seed, algorithm=algorithm)
+            plan = plan_path(scenario, seed=seed, algorithm=algorithm, quality=quality)
             t1 = time.perf_counter()
             mission = mission_for_plan(scenario, plan)
             check = check_mission(scenario, mission, plan)
@@ -122,6 +127,7 @@ def bench_mavplan(scenario, runs: int, algorithm: str | None = None, between=Non
                     "total_s": t2 - t0,
                     "legs_wp": s["legs"].waypoints,
                     "flown_len": check.length_m,
+                    "searches": s["rrt"].details.get("searches", 1),
                 }
             )
     result = {k: median([r[k] for r in rows]) for k in rows[0]}
@@ -150,8 +156,9 @@ def _route(scenario) -> list[tuple[np.ndarray, np.ndarray]]:
 def _fixed_m(scenario) -> float:
     """For a route with stops: what every mission flies besides its planned legs (the takeoff
     column, each landing stop's columns, the landing column), from mavplan's seed-1 mission:
-    its flown length minus its legs' polylines."""
-    plan = plan_path(scenario, seed=1)
+    its flown length minus its legs' polylines (at quality fast: the reference's cache key
+    must not depend on planner.quality)."""
+    plan = plan_path(scenario, seed=1, quality="fast")
     check = check_mission(scenario, mission_for_plan(scenario, plan), plan)
     return check.length_m - sum(polyline_length_m(p.legs_m) for p in plan.leg_plans)
 
@@ -266,12 +273,18 @@ def main(argv=None) -> int:
     parser.add_argument("--reference-time", type=float, default=10.0)
     parser.add_argument("--refresh-reference", action="store_true")
     parser.add_argument("--dijkstra", action="store_true", help="also RRT + Dijkstra")
+    parser.add_argument(
+        "--quality",
+        choices=QUALITIES,
+        help="planner.quality for every scene (default: each scenario's own)",
+    )
     args = parser.parse_args(argv)
 
     selected = [(n, s) for n, s in scenes(not args.no_fields) if args.scenes in n]
     print(
         f"# mavplan planning benchmark: median of {args.runs} runs per scene "
-        f"(seeds 1..{args.runs}), times in ms; flown length = mean over the seeds"
+        f"(seeds 1..{args.runs}), times in ms; flown length = mean over the seeds; "
+        f"planner.quality {args.quality or 'as each scenario gives'}"
     )
     print(
         f"# reference: {REFERENCE_METHOD}, {args.reference_time:g} s (cached in {REFERENCE_FILE.name})"
@@ -281,13 +294,15 @@ def main(argv=None) -> int:
         f"{'scene':24s} {'rrt':>8s} {'astar':>8s} {'shortc':>8s} {'bezier':>8s} {'legs':>8s}"
         f" {'mission':>8s} {'total':>8s} {'pre-Bez':>8s} {'legs':>4s}"
         f" {'flown m':>9s} {'ref m':>9s} {'ratio':>6s} {'s1 rat':>6s}"
-        f" {'/RRTC':>6s} {'/RRTCs':>6s}"
+        f" {'/RRTC':>6s} {'/RRTCs':>6s} {'srch':>4s}"
     )
     ratios = []
     for name, scenario in selected:
         ref = reference_length(scenario, name, args.reference_time, args.refresh_reference)
         timer = None if args.no_ompl else ompl_timer(scenario)
-        r = bench_mavplan(scenario, args.runs, between=timer[0] if timer else None)
+        r = bench_mavplan(
+            scenario, args.runs, between=timer[0] if timer else None, quality=args.quality
+        )
         ratio = r["flown_len"] / ref if ref else float("nan")
         ratio1 = r["flown_len_seed1"] / ref if ref else float("nan")
         if ref:
@@ -301,7 +316,8 @@ def main(argv=None) -> int:
             f"{name:24s} {ms(r['rrt_s'])} {ms(r['astar_s'])} {ms(r['shortcut_s'])}"
             f" {ms(r['bezier_s'])} {ms(r['legs_s'])} {ms(r['mission_s'])} {ms(r['total_s'])}"
             f" {ms(r['pre_s'])} {r['legs_wp']:4.0f} {r['flown_len']:9.1f}"
-            f" {ref if ref else float('nan'):9.1f} {ratio:6.3f} {ratio1:6.3f} {rel[0]} {rel[1]}",
+            f" {ref if ref else float('nan'):9.1f} {ratio:6.3f} {ratio1:6.3f} {rel[0]} {rel[1]}"
+            f" {r['searches']:4.1f}",
             flush=True,
         )
     if ratios:
@@ -314,7 +330,8 @@ def main(argv=None) -> int:
     print(
         "columns: pre-Bez = every stage before the Bezier stage; ratio = mean flown length over "
         "the seeds / reference, s1 rat = seed 1's; /RRTC = pre-Bez / OMPL RRTConnect + "
-        "simplifyMax (OMPL's default range), /RRTCs = the same with range = mavplan's step"
+        "simplifyMax (OMPL's default range), /RRTCs = the same with range = mavplan's step; "
+        "srch = median searches run per plan (planner.quality)"
     )
     if args.dijkstra:
         print()

@@ -477,7 +477,7 @@ def parse_scenario_data(
         clearance_m=top["clearance"],
         obstacles=scene.obstacles,
         planner=PlannerSettings(
-            p["seed"], p["step"], p["max_iterations"], p["timeout"], p["algorithm"]
+            p["seed"], p["step"], p["max_iterations"], p["timeout"], p["algorithm"], p["quality"]
         ),
         mission=MissionSettings(
             m["altitude_frame"],

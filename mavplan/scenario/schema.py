@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mavplan import geometry
+from mavplan.planning.anytime import DEFAULT_QUALITY, QUALITIES
 from mavplan.planning.budget import MAX_STEPS_PER_SCENE
 from mavplan.planning.registry import ALGORITHMS  # the one table of planners
 from mavplan.validation import (
@@ -448,6 +449,7 @@ PLANNER_KEYS = {
     "max_iterations": Key(lambda v: whole(v, ge=1, le=MAX_ITERATIONS), 20000),
     "timeout": Key(lambda v: number(v, gt=0.0, le=MAX_TIMEOUT_S), 10.0),
     "algorithm": Key(lambda v: choice(v, ALGORITHMS, "algorithm"), "multi-rrt"),
+    "quality": Key(lambda v: choice(v, QUALITIES, "quality"), DEFAULT_QUALITY),
 }
 MISSION_KEYS = {
     "altitude_frame": Key(lambda v: choice(v, ALTITUDE_FRAMES, "altitude frame"), "relative"),

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mavplan import geometry
+from mavplan.planning.anytime import DEFAULT_QUALITY
 
 __all__ = [
     "NO_FLY_Z_PAD_M",
@@ -108,6 +109,8 @@ class PlannerSettings:
         timeout_s: planning time limit in seconds (> 0).
         algorithm: ``multi-rrt`` (the paper's), ``rrt`` (basic RRT) or ``rrt-dijkstra`` (the
             paper's baseline).
+        quality: ``fast`` (one search per leg), ``balanced`` or ``best`` (more independent
+            searches, the shortest refined path kept; :mod:`mavplan.planning.anytime`).
     """
 
     seed: int = 1
@@ -115,6 +118,7 @@ class PlannerSettings:
     max_iterations: int = 20000
     timeout_s: float = 10.0
     algorithm: str = "multi-rrt"
+    quality: str = DEFAULT_QUALITY
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,302 @@
+"""planner.quality: fast is the single search it always was; balanced and best run more
+independent searches and keep the shortest refined path, deterministically, within the
+timeout."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mavplan.cli import build_parser, main
+from mavplan.errors import ScenarioError
+from mavplan.geometry import Bounds, Box, World
+from mavplan.pipeline import bearing_deg, default_step_m, plan_path, planning_world, route_legs
+from mavplan.planning import PLANNERS, Deadline, PlanningTimeout
+from mavplan.planning.anytime import (
+    DEFAULT_QUALITY,
+    NEAR_STRAIGHT_FRACTION,
+    QUALITIES,
+    SEARCHES,
+    best_of_searches,
+)
+from mavplan.scenario import load_scenario, parse_scenario
+
+MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+CUBE = Bounds((0.0, 0.0, 0.0), (1000.0, 1000.0, 1000.0))
+WALL = Box((400.0, 0.0, 0.0), (600.0, 900.0, 1000.0))  # a gap at y > 900
+START, GOAL = np.array([100.0, 100.0, 500.0]), np.array([900.0, 100.0, 500.0])
+
+
+def _with_quality(name: str, quality) -> str:
+    """The text of ``missions/<name>.yaml`` with ``planner.quality: <quality>``."""
+    text = (MISSIONS / f"{name}.yaml").read_text()
+    assert "planner: {" in text
+    return text.replace("planner: {", f"planner: {{quality: {quality}, ", 1)
+
+
+def _extra(k: int) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(7, spawn_key=(0, k)))
+
+
+def _search(**overrides):
+    limits = dict(
+        step_m=100.0,
+        max_iterations=5000,
+        start_heading_deg=90.0,
+        goal_heading_deg=None,
+        deadline=Deadline(None),
+    )
+    return limits | overrides
+
+
+@pytest.mark.parametrize("name", ["paper-case-1", "urban-block", "narrow-gap"])
+@pytest.mark.parametrize("seed", [1, 2])
+def test_fast_plans_exactly_the_single_search_of_the_paper(name, seed):
+    scenario = load_scenario(MISSIONS / f"{name}.yaml")
+    plan = plan_path(scenario, seed=seed, quality="fast")
+    leg = route_legs(scenario)[0]
+    start_heading = scenario.start.heading_deg
+    single = PLANNERS[scenario.planner.algorithm].run(
+        planning_world(scenario),
+        leg.start_m,
+        leg.end_m,
+        np.random.default_rng(seed),
+        step_m=default_step_m(scenario),
+        max_iterations=scenario.planner.max_iterations,
+        start_heading_deg=bearing_deg(leg.start_m, leg.end_m)
+        if start_heading is None
+        else start_heading,
+        goal_heading_deg=leg.end_heading_deg,
+        deadline=Deadline(None),
+    )
+    assert np.array_equal(plan.rrt_path_m, single.search_path)
+    assert np.array_equal(plan.astar_path_m, single.stage_paths["astar"])
+    assert plan.stages["rrt"].details["searches"] == 1
+    assert plan.stages["shortcut"].length_m == pytest.approx(
+        float(np.linalg.norm(np.diff(single.path, axis=0), axis=1).sum()), abs=0
+    )
+
+
+def test_a_scenario_without_quality_plans_at_the_default_level():
+    scenario = load_scenario(MISSIONS / "paper-case-3.yaml")
+    assert scenario.planner.quality == DEFAULT_QUALITY
+    default = plan_path(scenario, seed=3)
+    given = plan_path(scenario, seed=3, quality=DEFAULT_QUALITY)
+    assert np.array_equal(default.legs_m, given.legs_m)
+
+
+@pytest.mark.parametrize("name", ["paper-case-3", "urban-block", "rooftop-relay"])
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_best_is_never_longer_than_fast_and_its_first_search_is_fast(name, seed):
+    scenario = load_scenario(MISSIONS / f"{name}.yaml")
+    fast = plan_path(scenario, seed=seed, quality="fast")
+    best = plan_path(scenario, seed=seed, quality="best")
+    assert best.stages["shortcut"].length_m <= fast.stages["shortcut"].length_m + 1e-9
+    # Leg by leg (a route with stops: every leg's first search is still the fast one).
+    fast_legs = fast.leg_plans or (fast,)
+    best_legs = best.leg_plans or (best,)
+    for f, b in zip(fast_legs, best_legs, strict=True):
+        details = b.stages["rrt"].details
+        lengths = details["search_lengths_m"]
+        assert lengths[0] == round(f.stages["shortcut"].length_m, 3)
+        assert 1 <= details["searches"] == len(lengths) <= SEARCHES["best"]
+        assert details["searches"] + details["searches_skipped"] == SEARCHES["best"]
+        kept = details["chosen_search"][0]
+        assert lengths[kept - 1] == min(x for x in lengths if x is not None)
+        assert lengths[kept - 1] == round(b.stages["shortcut"].length_m, 3)
+
+
+@pytest.mark.parametrize("quality", QUALITIES)
+def test_same_seed_same_path_bit_for_bit_at_every_level(quality):
+    scenario = load_scenario(MISSIONS / "rooftop-relay.yaml")
+    first = plan_path(scenario, seed=4, quality=quality)
+    again = plan_path(scenario, seed=4, quality=quality)
+    assert np.array_equal(first.legs_m, again.legs_m)
+    assert np.array_equal(first.rrt_path_m, again.rrt_path_m)
+    assert first.stages["rrt"].details == again.stages["rrt"].details
+
+
+def test_more_searches_find_a_shorter_way_round_the_blocks():
+    # paper-case-3, seed 1: the first search goes round the far side (measured: 7717 m
+    # refined, one of the six searches 7355 m).
+    scenario = load_scenario(MISSIONS / "paper-case-3.yaml")
+    fast = plan_path(scenario, seed=1, quality="fast")
+    best = plan_path(scenario, seed=1, quality="best")
+    assert best.stages["legs"].length_m < 0.97 * fast.stages["legs"].length_m
+
+
+def test_searches_stop_once_a_path_is_near_the_straight_line():
+    world = World(CUBE, [Box((400.0, 600.0, 0.0), (600.0, 700.0, 1000.0))], 10.0)
+    choice = best_of_searches(
+        PLANNERS["multi-rrt"].run,
+        world,
+        START,
+        GOAL,
+        np.random.default_rng(1),
+        _extra,
+        searches=SEARCHES["best"],
+        **_search(),
+    )
+    assert len(choice.lengths_m) == 1 and choice.skipped == SEARCHES["best"] - 1
+    assert choice.lengths_m[0] <= (1 + NEAR_STRAIGHT_FRACTION) * np.linalg.norm(GOAL - START)
+
+
+def test_stage_times_add_up_over_every_search():
+    world = World(CUBE, [WALL], 10.0)
+    choice = best_of_searches(
+        PLANNERS["multi-rrt"].run,
+        world,
+        START,
+        GOAL,
+        np.random.default_rng(1),
+        _extra,
+        searches=3,
+        **_search(),
+    )
+    assert len(choice.lengths_m) == 3 and choice.skipped == 0
+    alone = [
+        PLANNERS["multi-rrt"].run(world, START, GOAL, rng, **_search())
+        for rng in (np.random.default_rng(1), _extra(1), _extra(2))
+    ]
+    # The same searches as run one by one (their own streams), the shortest kept.
+    lengths = [float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum()) for r in alone]
+    assert choice.lengths_m == tuple(lengths)
+    assert np.array_equal(choice.result.path, alone[int(np.argmin(lengths))].path)
+    assert set(choice.result.stage_times_s) == {"rrt", "astar", "shortcut"}
+
+
+class _Clock:
+    """A fake clock the test moves by hand."""
+
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_a_deadline_passed_after_the_first_search_is_a_timeout_not_a_shorter_plan():
+    world = World(CUBE, [WALL], 10.0)
+    clock = _Clock()
+    calls = []
+
+    def first_takes_all_the_time(*args, **kwargs):
+        calls.append(1)
+        result = PLANNERS["multi-rrt"].run(*args, **kwargs)
+        clock.now = 100.0  # the timeout passes once the first search is done
+        return result
+
+    with pytest.raises(PlanningTimeout, match="search 2 of 3"):
+        best_of_searches(
+            first_takes_all_the_time,
+            world,
+            START,
+            GOAL,
+            np.random.default_rng(1),
+            _extra,
+            searches=3,
+            **_search(deadline=Deadline(10.0, clock)),
+        )
+    assert len(calls) == 1
+    # One search (fast) returns its path as it always did; the stages after it decide.
+    clock.now = 0.0
+    choice = best_of_searches(
+        first_takes_all_the_time,
+        world,
+        START,
+        GOAL,
+        np.random.default_rng(1),
+        _extra,
+        searches=1,
+        **_search(deadline=Deadline(10.0, clock)),
+    )
+    assert choice.result.success and choice.lengths_m[0] > 0
+
+
+def test_a_deadline_passed_inside_a_later_search_is_a_timeout():
+    world = World(CUBE, [WALL], 10.0)
+    clock = _Clock()
+    runs = []
+
+    def second_overruns(*args, **kwargs):
+        runs.append(1)
+        result = PLANNERS["multi-rrt"].run(*args, **kwargs)
+        if len(runs) == 2:
+            clock.now = 100.0
+        return result
+
+    with pytest.raises(PlanningTimeout, match="search 2 of 3"):
+        best_of_searches(
+            second_overruns,
+            world,
+            START,
+            GOAL,
+            np.random.default_rng(1),
+            _extra,
+            searches=3,
+            **_search(deadline=Deadline(10.0, clock)),
+        )
+    assert len(runs) == 2
+
+
+def test_an_unknown_quality_is_refused_naming_file_key_and_choices():
+    with pytest.raises(ScenarioError) as caught:
+        parse_scenario(_with_quality("paper-case-1", "great"), "q.yaml")
+    err = caught.value
+    assert err.exit_status == 2 and err.source == "q.yaml"
+    assert err.key_path == "planner.quality"
+    assert "unknown quality 'great'; expected one of fast, balanced, best" in err.problem
+
+
+def test_plan_refuses_an_unknown_quality_in_the_file_with_exit_2(tmp_path, capsys):
+    path = tmp_path / "q.yaml"
+    path.write_text(_with_quality("paper-case-1", 3))
+    status = main(["plan", str(path), "-o", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert status == 2 and "planner.quality" in err and "fast, balanced, best" in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_quality_flag_takes_the_levels_and_refuses_others(capsys):
+    scenario = str(MISSIONS / "urban-block.yaml")
+    for level in QUALITIES:
+        args = build_parser().parse_args(["plan", scenario, "-o", "x", "--quality", level])
+        assert args.quality == level
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args(["plan", scenario, "-o", "x", "--quality", "max"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "'max'" in err and all(level in err for level in QUALITIES)
+
+
+def test_plan_json_says_how_many_searches_ran(tmp_path, capsys):
+    status = main(
+        [
+            "plan",
+            str(MISSIONS / "paper-case-3.yaml"),
+            "-o",
+            str(tmp_path),
+            "--quality",
+            "balanced",
+            "--json",
+        ]
+    )
+    assert status == 0
+    rrt = json.loads(capsys.readouterr().out)["stages"]["rrt"]
+    assert rrt["searches"] + rrt["searches_skipped"] == SEARCHES["balanced"]
+    assert len(rrt["search_lengths_m"]) == rrt["searches"]
+
+
+def test_the_flag_overrides_the_file(tmp_path, capsys):
+    path = tmp_path / "q.yaml"
+    path.write_text(_with_quality("paper-case-3", "best"))
+    main(["plan", str(path), "-o", str(tmp_path / "a"), "--quality", "fast", "--json"])
+    fast = json.loads(capsys.readouterr().out)
+    main(["plan", str(path), "-o", str(tmp_path / "b"), "--json"])
+    best = json.loads(capsys.readouterr().out)
+    assert fast["stages"]["rrt"]["searches"] == 1
+    assert best["stages"]["rrt"]["searches"] > 1
+    assert best["length_m"] < fast["length_m"]
