@@ -300,3 +300,21 @@ def test_the_flag_overrides_the_file(tmp_path, capsys):
     assert fast["stages"]["rrt"]["searches"] == 1
     assert best["stages"]["rrt"]["searches"] > 1
     assert best["length_m"] < fast["length_m"]
+
+
+def test_a_batch_override_sets_the_quality_and_a_bad_one_names_its_manifest_line():
+    from mavplan.batch.task import MissionTask, scenario_of
+    from mavplan.errors import InputError
+
+    path = MISSIONS / "urban-block.yaml"
+
+    def task(quality):
+        overrides = {"planner": {"quality": quality}}
+        return MissionTask("a", 3, "m.jsonl line 3", str(path), path.read_text(), overrides)
+
+    assert scenario_of(task("best")).planner.quality == "best"
+    with pytest.raises(InputError) as caught:
+        scenario_of(task("ultra"))
+    assert "m.jsonl line 3" in str(caught.value)
+    assert "overrides.planner.quality" in str(caught.value)
+    assert "fast, balanced, best" in str(caught.value)
