@@ -58,7 +58,9 @@ EXCLUSION_POLYGON_XY = [(3300, 100), (4000, 100), (4000, 700), (3600, 500)]
 
 @pytest.fixture(scope="module")
 def planned():
-    return plan_mission(load_scenario(MISSIONS / "paper-case-2.yaml"))
+    # One search (planner.quality fast): the zones below are placed beside that track.
+    scenario = load_scenario(MISSIONS / "paper-case-2.yaml")
+    return plan_mission(replace(scenario, planner=replace(scenario.planner, quality="fast")))
 
 
 @pytest.fixture(scope="module")

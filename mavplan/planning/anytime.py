@@ -69,8 +69,10 @@ SEARCHES: dict[str, int] = {"fast": 1, "balanced": 3, "best": 6}
 #: The ``planner.quality`` values, in order of effort.
 QUALITIES: tuple[str, ...] = tuple(SEARCHES)
 
-#: ``planner.quality`` when the scenario gives none.
-DEFAULT_QUALITY = "fast"
+#: ``planner.quality`` when the scenario gives none: the least effort that met the path
+#: targets on the bench (every scene <= 1.05x the reference, 1.03x on average; ``fast``
+#: flies 1.08x on the random urban field), at 1-2.2x ``fast``'s time.
+DEFAULT_QUALITY = "balanced"
 
 #: No further search starts once the best refined path is within this fraction of the
 #: straight start-goal line (a lower bound on every path's length), so no search skipped
