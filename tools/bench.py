@@ -335,11 +335,14 @@ def main(argv=None) -> int:
     )
     if args.dijkstra:
         print()
-        print("## RRT + Dijkstra over the RRT graph (paper Table 4), then Bezier + legs + mission")
+        print(
+            "## RRT + Dijkstra over the RRT graph (paper Table 4: one search, planner.quality "
+            "fast), then Bezier + legs + mission"
+        )
         for name, scenario in selected:
             if name.startswith("field-"):
                 continue
-            r = bench_mavplan(scenario, min(args.runs, 3), algorithm="rrt-dijkstra")
+            r = bench_mavplan(scenario, min(args.runs, 3), algorithm="rrt-dijkstra", quality="fast")
             print(f"{name:24s} total {ms(r['total_s'])} ms, flown {r['flown_len']:9.1f} m")
     return 0
 
