@@ -369,8 +369,8 @@ def test_a_vehicle_that_never_answers_fence_or_rally_lists_downloads_its_mission
     autopilot,
 ):
     """An old mission-only vehicle ignores the fence and rally MISSION_REQUEST_LIST (no
-    MAV_MISSION_UNSUPPORTED): its mission downloads, the airspace is empty, each silence is
-    said."""
+    MAV_MISSION_UNSUPPORTED): its mission downloads, the airspace is empty, the silence is
+    said, and the rally points are not asked for after it (no second round of retries)."""
     port = free_port()
     mission = scene_mission(autopilot, Airspace())
     with (
@@ -378,8 +378,13 @@ def test_a_vehicle_that_never_answers_fence_or_rally_lists_downloads_its_mission
         link_to(port) as link,
     ):
         link.upload(mission, timeouts=FAST)
+        heard = []  # what reaches the vehicle, as a capture on its side would show
+        handle = vehicle._handle
+        vehicle._handle = lambda msg, now: (heard.append(msg), handle(msg, now))[1]
         back = link.download(timeouts=FAST)
         assert vehicle.mission(FENCE) == []
+    list_requests = [m.mission_type for m in heard if m.get_type() == "MISSION_REQUEST_LIST"]
+    assert 0 in list_requests and FENCE in list_requests and RALLY not in list_requests
     assert back.airspace == Airspace() and len(back.items) == len(mission.items)
     fence_warning, rally_warning = back.extras["warnings"]
     assert fence_warning.startswith(
@@ -388,8 +393,10 @@ def test_a_vehicle_that_never_answers_fence_or_rally_lists_downloads_its_mission
     )
     assert " s) though its heartbeat went on" in fence_warning
     assert fence_warning.endswith("the file has no fence")
-    assert rally_warning.startswith("the vehicle did not answer the rally list request")
-    assert rally_warning.endswith("the file has no rally points")
+    assert rally_warning == (
+        "the rally points were not asked for after the unanswered fence request (a vehicle "
+        "that keeps the mission only): the file has no rally points"
+    )
 
 
 def test_a_silent_fence_list_on_a_link_that_died_is_still_a_link_failure():

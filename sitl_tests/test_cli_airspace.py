@@ -345,7 +345,7 @@ def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a
     )
     fence_warning, rally_warning = summary["warnings"]
     assert fence_warning.startswith("the vehicle did not answer the fence list request")
-    assert rally_warning.startswith("the vehicle did not answer the rally list request")
+    assert rally_warning.startswith("the rally points were not asked for after the unanswered")
     assert fence_warning in down.stderr
     assert len(read_mission_file(back).items) == 9
     assert read_mission_file(back).airspace == Airspace()

@@ -190,6 +190,5 @@ def test_a_mission_only_vehicle_refuses_or_ignores_fence_and_rally_and_still_ser
         return got
 
     unsupported = [f"MISSION_ACK {M.MAV_MISSION_UNSUPPORTED}"]
-    refusing = answers(False)  # (its MISSION_CLEAR_ALL of the fence is not the point here)
-    assert (refusing[0], refusing[1], refusing[3]) == (unsupported, unsupported, ["MISSION_COUNT"])
+    assert answers(False) == [unsupported, unsupported, unsupported, ["MISSION_COUNT"]]
     assert answers(True) == [[], [], [], ["MISSION_COUNT"]]

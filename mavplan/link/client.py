@@ -870,8 +870,10 @@ class VehicleLink:
         that refuses the fence or rally download with ``MAV_MISSION_UNSUPPORTED`` gives an
         empty part and a warning in ``mission.extras["warnings"]``; so does one that never
         answers the fence or rally ``MISSION_REQUEST_LIST`` while its HEARTBEATs keep coming
-        (an old mission-only vehicle), after the retries. A silent vehicle that has stopped
-        beating too is a link failure.
+        (an old mission-only vehicle), after the retries. After an unanswered fence request
+        the rally points are not asked for (same warning): such firmware knows neither type,
+        and a second round of retries would only double the wait. A silent vehicle that has
+        stopped beating too is a link failure.
 
         The home position: ArduPilot's seq 0 (removed from ``items``); on PX4 the vehicle's
         HOME_POSITION when it sends one (requested with MAV_CMD_REQUEST_MESSAGE), otherwise
@@ -896,8 +898,18 @@ class VehicleLink:
         from mavplan.mission.airspace import airspace_from_items
 
         warnings: list[str] = []
-        parts: dict[str, tuple[MissionItem, ...]] = {}
+        parts: dict[str, tuple[MissionItem, ...] | None] = {}
         for name in ("fence", "rally"):
+            if name == "rally" and parts.get("fence") is None:
+                # The fence list request went unanswered: firmware that predates the fence
+                # mission type predates the rally type too (both came with the same MAVLink
+                # mission protocol change), so asking again would only add its retries.
+                warnings.append(
+                    "the rally points were not asked for after the unanswered fence request "
+                    "(a vehicle that keeps the mission only): the file has no rally points"
+                )
+                parts[name] = ()
+                continue
             beats = getattr(self.connection, "heartbeats_heard", None)
             result = self._run_restarting(
                 lambda kind=PART_TYPES[name]: DownloadTransfer(
@@ -918,13 +930,13 @@ class VehicleLink:
                     f"though its heartbeat went on (a vehicle that keeps the mission only?): "
                     f"the file has no {_WHAT_PART_HOLDS[name]}"
                 )
-                parts[name] = ()
+                parts[name] = None  # not answered (not the same as an empty fence)
                 continue
             self._raise_for(result)
             parts[name] = tuple(result.items)
         try:
             airspace = airspace_from_items(
-                parts["fence"], parts["rally"], source=self.connection.url
+                parts["fence"] or (), parts["rally"] or (), source=self.connection.url
             )
         except InputError as exc:
             # As an impossible mission item: what the vehicle sent cannot be a fence (exit 4).

@@ -237,9 +237,10 @@ class MissionServer:
         script: a scripted failure, or None.
         error_ack: the ``MAV_MISSION_RESULT`` the scripted error ACKs carry.
         on_upload: called with (mission type, items stored) after each completed upload.
-        mission_types: the mission types it keeps (default all three); uploads and downloads
-            of the others are refused with ``MAV_MISSION_UNSUPPORTED`` (a vehicle without
-            fence or rally support).
+        mission_types: the mission types it keeps (default all three); uploads, downloads
+            and ``MISSION_CLEAR_ALL`` of the others are refused with
+            ``MAV_MISSION_UNSUPPORTED`` (a vehicle without fence or rally support); a clear
+            of ``MAV_MISSION_TYPE_ALL`` clears the kept ones.
         ignore_unsupported_types: do not answer at all the messages of the mission types it
             does not keep (no ``MAV_MISSION_UNSUPPORTED``): an old mission-only vehicle,
             whose firmware predates the fence and rally mission types, stays silent.
@@ -723,7 +724,7 @@ class MissionServer:
     # -- clear / set current ----------------------------------------------------------------------
 
     def _clear(self, mission_type: int) -> None:
-        types = MISSION_TYPES if mission_type == M.MAV_MISSION_TYPE_ALL else (mission_type,)
+        types = self.mission_types if mission_type == M.MAV_MISSION_TYPE_ALL else (mission_type,)
         for t in types:
             self._stores[t] = self._empty_store(t)
             if t == MISSION:
@@ -731,7 +732,9 @@ class MissionServer:
 
     def _on_clear_all(self, msg, partner, now_s) -> None:
         mission_type = msg.mission_type
-        if mission_type not in (*MISSION_TYPES, M.MAV_MISSION_TYPE_ALL):
+        # A type it does not keep is refused like its uploads and downloads: an ACCEPTED
+        # would tell the ground station that a fence it never had is now cleared.
+        if mission_type not in (*self.mission_types, M.MAV_MISSION_TYPE_ALL):
             self._ack(partner, M.MAV_MISSION_UNSUPPORTED, mission_type)
             return
         if self._clear_while_busy(partner, mission_type):
