@@ -54,12 +54,7 @@ def _load_and_plan(path: str, seed: int | None, algorithm: str | None, quality: 
     from mavplan.scenario import load_scenario
 
     scenario = load_scenario(path)
-    if quality is not None:
-        import dataclasses
-
-        planner = dataclasses.replace(scenario.planner, quality=quality)
-        scenario = dataclasses.replace(scenario, planner=planner)
-    planned = plan_mission(scenario, seed=seed, algorithm=algorithm)
+    planned = plan_mission(scenario, seed=seed, algorithm=algorithm, quality=quality)
     estimate = estimate_mission(scenario, planned.mission)
     require_within_battery(estimate, scenario.source)
     return scenario, planned, estimate

@@ -1229,15 +1229,22 @@ class PlannedMission:
 
 
 def plan_mission(
-    scenario: Scenario, *, seed: int | None = None, algorithm: str | None = None
+    scenario: Scenario,
+    *,
+    seed: int | None = None,
+    algorithm: str | None = None,
+    quality: str | None = None,
 ) -> PlannedMission:
     """Plan, build and check: the whole main job but the files.
+
+    ``seed``, ``algorithm`` and ``quality`` override the scenario's ``planner`` keys, as in
+    :func:`plan_path`.
 
     Raises:
         PlanningError: no path within the limits, too many items, or a built mission that
             fails the mission invariants (never handed out).
     """
-    plan = plan_path(scenario, seed=seed, algorithm=algorithm)
+    plan = plan_path(scenario, seed=seed, algorithm=algorithm, quality=quality)
     t0 = time.perf_counter()
     mission = mission_for_plan(scenario, plan)
     check = check_mission(scenario, mission, plan)

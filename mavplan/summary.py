@@ -153,9 +153,11 @@ class PlanSummary:
             for name in ("rrt", "astar", "bezier", "legs"):
                 s = self.stages.get(name)
                 if s is not None:
+                    searches = s.get("searches", 1)
                     lines.append(
                         f"  {name:7s} {s['waypoints']:4d} waypoints {s['length_m']:10.1f} m "
                         f"{s['time_s'] * 1000:8.2f} ms"
+                        + (f" ({searches} searches, the shortest kept)" if searches > 1 else "")
                     )
         lines.extend(f"  warning: {w}" for w in self.warnings)
         lines.extend(f"  wrote {f}" for f in self.files)

@@ -171,3 +171,12 @@ def test_a_landing_on_a_roof_is_not_reported_as_the_path_touching_it():
     # The mission lands on the Kunsthaus roof: its touchdown column touches the roof by design.
     assert nearest.name == "Kunsthaus"
     assert nearest.distance_m >= planned.plan.scenario.clearance_m - 1e-6
+
+
+def test_verbose_summary_says_how_many_searches_ran_and_fast_says_nothing():
+    scenario = load_scenario(MISSIONS / "urban-block.yaml")
+    planned = plan_mission(scenario, seed=1, quality="best")
+    runs = planned.plan.stages["rrt"].details["searches"]
+    assert runs > 1 and f"({runs} searches, the shortest kept)" in summarize(planned).text(True)
+    fast = summarize(plan_mission(scenario, seed=1, quality="fast")).text(verbose=True)
+    assert "searches" not in fast
