@@ -7,6 +7,8 @@ Prints, for this machine:
   common case), and one that passes close to an obstacle (exact kernels run);
 * batched ``segments_free`` of 1000 random segments against 1000 and 5000 random obstacles;
 * batched ``segments_clearance`` on the same worlds;
+* building a World (pieces, packed arrays and grid) of the bench's random fields of 1000 and
+  5000 obstacles (``tools/random_field.py``, seed 1), as a fresh ``mavplan plan`` does once;
 * the median time per ``multi_rrt`` iteration on the paper scenes 1 and 3 (seeds 1..20,
   clearance + 0.1 m, start (0, 0, 50), goal (4000, 4000, 4000), 200 m steps).
 """
@@ -21,10 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from mavplan.geometry import Bounds, Box, Cylinder, Prism, Sphere, World
+from mavplan.geometry.world import _SHARED
 from mavplan.planning.rrt import multi_rrt
-from mavplan.scenario import load_scenario
+from mavplan.scenario import load_scenario, parse_scenario
 
-MISSIONS = Path(__file__).resolve().parent.parent / "missions"
+TOOLS = Path(__file__).resolve().parent
+MISSIONS = TOOLS.parent / "missions"
 
 
 def random_obstacles(rng: np.random.Generator, n: int, size_m: float, extent_m: float) -> list:
@@ -94,6 +98,25 @@ def main() -> None:
         print(f"point_free (single), {n} obstacles: {t * 1e6:8.2f} us")
 
 
+def world_build_ms(n: int) -> float:
+    """Best milliseconds to build the World of the bench's random field of n obstacles."""
+    import sys
+
+    import yaml
+
+    sys.path.insert(0, str(TOOLS))
+    from random_field import random_field_scenario
+
+    scenario = parse_scenario(yaml.safe_dump(random_field_scenario(n, seed=1)), f"<field {n}>")
+    obstacles = scenario.planning_obstacles()
+
+    def build():
+        _SHARED.clear()  # nothing shared from the last build, as in a fresh process
+        World(scenario.bounds, obstacles, scenario.clearance_m)
+
+    return best_time_s(build, repeat=7) * 1e3
+
+
 def rrt_iteration_us(mission: str) -> tuple[float, float]:
     """(median microseconds per multi_rrt iteration, median iterations) over seeds 1..20."""
     world = load_scenario(MISSIONS / mission).world(extra_clearance_m=0.1)
@@ -112,6 +135,8 @@ def rrt_iteration_us(mission: str) -> tuple[float, float]:
 
 if __name__ == "__main__":
     main()
+    for n in (1000, 5000):
+        print(f"World build, random field of {n} obstacles: {world_build_ms(n):8.2f} ms")
     for name in ("paper-case-1.yaml", "paper-case-3.yaml"):
         us, its = rrt_iteration_us(name)
         print(f"multi_rrt on {name}: {us:8.1f} us per iteration (median {its:.0f} iterations)")
