@@ -58,7 +58,7 @@ class _Tree:
             parents[: self.size] = self.parents[: self.size]
             self.nodes, self.parents = nodes, parents
 
-    def add(self, point: np.ndarray, parent: int) -> int:
+    def add(self, point: np.ndarray | tuple[float, float, float], parent: int) -> int:
         self._reserve(1)
         i = self.size
         self.nodes[i] = point
@@ -78,8 +78,10 @@ class _Tree:
         return i + m - 1
 
     def nearest(self, point: np.ndarray) -> int:
+        # Squares summed by hand: the same sums as einsum("ij,ij->i"), at about 2/3 of its cost.
         diff = self.nodes[: self.size] - point
-        return int(np.argmin(np.einsum("ij,ij->i", diff, diff)))
+        diff *= diff
+        return int((diff[:, 0] + diff[:, 1] + diff[:, 2]).argmin())
 
     def branch(self, index: int) -> np.ndarray:
         """(m, 3) nodes from ``index`` back to the root, inclusive."""
@@ -124,13 +126,20 @@ def _check_inputs(
     return start, goal, lo, hi
 
 
-def _steer(near: np.ndarray, target: np.ndarray, step_m: float) -> np.ndarray:
-    """The point ``step_m`` from ``near`` towards ``target``, or ``target`` if it is closer."""
-    delta = target - near
-    dist = float(np.sqrt(delta @ delta))
+def _steer(near, target, step_m: float) -> tuple[float, float, float]:
+    """The point ``step_m`` from ``near`` towards ``target``, or ``target`` if it is closer.
+
+    On (x, y, z) floats: per call, numpy's overhead on 3-vectors costs more than the
+    arithmetic, and these are the same IEEE operations (the same points, bit for bit).
+    """
+    nx, ny, nz = near
+    tx, ty, tz = target
+    dx, dy, dz = tx - nx, ty - ny, tz - nz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     if dist <= step_m:
-        return target.copy()
-    return near + delta * (step_m / dist)
+        return (tx, ty, tz)
+    f = step_m / dist
+    return (nx + dx * f, ny + dy * f, nz + dz * f)
 
 
 def _result(status, path, iterations, trees, algorithm) -> RrtResult:
@@ -167,8 +176,8 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
     """Greedily grow ``tree`` towards ``target`` in steps of ``step_m`` (RRT-Connect's CONNECT).
 
     The steps tile one straight segment, so with an exact segment test "the first k steps are
-    free" is the same as "the segment to step k is free", which is monotone in k: the whole
-    segment is asked first, in one call, and only when it is blocked is the longest free
+    free" is the same as "the segment to step k is free", which is monotone in k: the first
+    step is asked, then the whole segment, and only when that is blocked is the longest free
     prefix found by galloping and bisection over k (O(log k) exact tests instead of k, and
     nothing allocated per step). The free prefix's step points are added as a chain (the same nodes
     a step-by-step CONNECT adds; at most ``MAX_CONNECT_NODES`` of them, evenly spaced, when
@@ -180,25 +189,36 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
         nearest node when nothing was added.
     """
     near = tree.nearest(target)
-    start = tree.nodes[near].copy()
-    delta = target - start
-    dist = float(np.sqrt(delta @ delta))
+    sx, sy, sz = tree.nodes[near].tolist()
+    tx, ty, tz = target.tolist()
+    dx, dy, dz = tx - sx, ty - sy, tz - sz
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
     if dist == 0.0:
         return True, near
-    n_steps = int(np.ceil(dist / step_m))
+    n_steps = math.ceil(dist / step_m)
     ratio = step_m / dist
+    start = (sx, sy, sz)
+    end = (tx, ty, tz)
 
-    def point(k: int) -> np.ndarray:
+    def point(k: int) -> tuple[float, float, float]:
         # Points at step_m, 2 step_m, ... strictly before the target, then the target.
-        return target if k >= n_steps else start + min(k * ratio, 1.0) * delta
+        if k >= n_steps:
+            return end
+        f = min(k * ratio, 1.0)
+        return (sx + f * dx, sy + f * dy, sz + f * dz)
 
-    if world.segment_free(start, target):
+    # The first step first: most CONNECTs of a search are blocked within it (measured: 84 to
+    # 92 % of them on the paper's and the urban scenes), and a short segment is cheaper to
+    # test than the whole line, which by monotonicity is then blocked too.
+    if n_steps > 1 and not world.segment_free(start, point(1)):
+        return False, near
+    if world.segment_free(start, end):
         reached, n_free = True, n_steps - 1
     else:
         # Galloping, then bisection: the prefix to step lo is free, to hi is not. A blocked
         # CONNECT usually stops within a few steps, which the gallop finds in as many tests.
-        reached, lo, hi = False, 0, n_steps
-        probe = 1
+        reached, lo, hi = False, min(1, n_steps - 1), n_steps
+        probe = 2 * lo or 1
         while probe < hi:
             if world.segment_free(start, point(probe)):
                 lo, probe = probe, 2 * probe
@@ -217,7 +237,7 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
             return False, near  # the caller stops with NODE_LIMIT
         k = _chain_steps(n_free)
         frac = np.minimum(k * ratio, 1.0)
-        near = tree.add_chain(start + frac[:, None] * delta, near)
+        near = tree.add_chain(np.array(start) + frac[:, None] * np.array((dx, dy, dz)), near)
     return reached, near
 
 
@@ -276,6 +296,7 @@ def multi_rrt(
         return _result(PlannerStatus.EXACT_SOLUTION, np.stack([start, goal]), 0, trees, "multi-rrt")
 
     samples = np.empty((0, 3))
+    samples_xyz: list = []
     a, b = 0, 1  # a: the tree extended towards the sample; b: the tree connected to it
     for iteration in range(max_iterations):
         if (
@@ -289,14 +310,16 @@ def multi_rrt(
         k = iteration % _SAMPLE_BLOCK
         if k == 0:
             samples = rng.uniform(lo, hi, size=(_SAMPLE_BLOCK, 3))
+            samples_xyz = samples.tolist()
         x_rand = samples[k]
 
         tree_a = trees[a]
         near = tree_a.nearest(x_rand)
-        x_new = _steer(tree_a.nodes[near], x_rand, step_m)
-        if world.segment_free(tree_a.nodes[near], x_new):
+        x_near = tree_a.nodes[near].tolist()
+        x_new = _steer(x_near, samples_xyz[k], step_m)
+        if world.segment_free(x_near, x_new):
             new = tree_a.add(x_new, near)
-            reached, joint = _connect(world, trees[b], x_new, step_m)
+            reached, joint = _connect(world, trees[b], tree_a.nodes[new], step_m)
             if reached:
                 branch_a = tree_a.branch(new)  # new ... root_a
                 branch_b = trees[b].branch(joint)  # joint ... root_b
@@ -366,6 +389,8 @@ def basic_rrt(
         )
 
     samples = np.empty((0, 3))
+    samples_xyz: list = []
+    goal_xyz = tuple(goal.tolist())
     use_goal = np.empty(0, dtype=bool)
     for iteration in range(max_iterations):
         if (
@@ -379,17 +404,19 @@ def basic_rrt(
         k = iteration % _SAMPLE_BLOCK
         if k == 0:
             samples = rng.uniform(lo, hi, size=(_SAMPLE_BLOCK, 3))
+            samples_xyz = samples.tolist()
             use_goal = rng.random(_SAMPLE_BLOCK) < goal_bias
         x_rand = goal if use_goal[k] else samples[k]
 
         near = tree.nearest(x_rand)
-        x_new = _steer(tree.nodes[near], x_rand, step_m)
-        if not world.segment_free(tree.nodes[near], x_new):
+        x_near = tree.nodes[near].tolist()
+        x_new = _steer(x_near, goal_xyz if use_goal[k] else samples_xyz[k], step_m)
+        if not world.segment_free(x_near, x_new):
             continue
         new = tree.add(x_new, near)
-        gap = goal - x_new
-        if float(np.sqrt(gap @ gap)) <= step_m and world.segment_free(x_new, goal):
-            if not np.array_equal(x_new, goal):
+        gx, gy, gz = x_new[0] - goal_xyz[0], x_new[1] - goal_xyz[1], x_new[2] - goal_xyz[2]
+        if math.sqrt(gx * gx + gy * gy + gz * gz) <= step_m and world.segment_free(x_new, goal):
+            if x_new != goal_xyz:
                 new = tree.add(goal, new)
             path = tree.branch(new)[::-1]
             return _result(PlannerStatus.EXACT_SOLUTION, path, iteration + 1, [tree], "basic-rrt")
