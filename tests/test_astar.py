@@ -182,6 +182,15 @@ def test_input_path_with_a_blocked_leg_is_a_planning_error_naming_the_leg():
         improved_astar(world, [(0, 0, 0), (1000, 0, 0)], 0.0, None)
 
 
+def test_two_waypoints_cost_their_leg_times_the_heading_factor():
+    # 3-4-5 triangle: bearing 36.87 deg off a north start heading, level (eq 2).
+    result = improved_astar(empty_world(), [(0, 0, 0), (300, 400, 0)], 0.0, 90.0)
+    assert result.indices.tolist() == [0, 1] and result.expansions == 2
+    assert result.cost == pytest.approx(500.0 * (1.0 + 0.6))
+    climbing = improved_astar(empty_world(), [(0, 0, 0), (0, 0, 500)], 45.0, None)
+    assert climbing.cost == pytest.approx(500.0 * 2.0)  # 90 deg climb, no bearing to turn to
+
+
 def test_single_waypoint_is_returned_unchanged():
     result = improved_astar(empty_world(), [(1, 2, 3)], 0.0, None)
     assert result.indices.tolist() == [0] and result.cost == 0.0
