@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mavplan.errors import PlanningError
 from mavplan.geometry import Bounds, Box, Sphere, World
@@ -170,6 +172,29 @@ def test_tightening_lowers_the_heading_cost_keeps_ends_and_free_legs():
 
     assert length(tight) < length(astar.path)
     assert np.array_equal(tight, tighten_path(world, astar.path, 90.0))  # deterministic
+
+
+@settings(max_examples=40, derandomize=True, deadline=None)
+@given(
+    spheres=st.lists(
+        st.tuples(st.tuples(*[st.floats(150.0, 850.0)] * 3), st.floats(40.0, 200.0)),
+        min_size=1,
+        max_size=8,
+    ),
+    seed=st.integers(1, 50),
+)
+def test_tightened_paths_among_random_spheres_keep_every_leg_free(spheres, seed):
+    # The slides along a leg test only the leg to the other neighbour (the moved point stays
+    # on the first): every leg of the result must still pass the world's exact test.
+    world = World(CUBE, [Sphere(c, r) for c, r in spheres], 10.0)
+    rrt = multi_rrt(world, START, GOAL, np.random.default_rng(seed), step_m=60, max_iterations=3000)
+    if not rrt.success:
+        return
+    astar = improved_astar(world, rrt.path, 90.0, None)
+    tight = tighten_path(world, astar.path, 90.0)
+    assert np.array_equal(tight[0], START) and np.array_equal(tight[-1], GOAL)
+    assert world.segments_free(tight[:-1], tight[1:]).all()
+    assert path_cost(tight.tolist(), 90.0) <= path_cost(astar.path.tolist(), 90.0)
 
 
 def test_astar_cost_and_path_cost_agree():

@@ -69,9 +69,15 @@ def path_cost(points: list, start_heading_deg: float | None) -> float:
 
 def _slide(free, a, v, b, target, steps: int):
     """The farthest point found from v towards target (bisection on the fraction moved) whose
-    legs to a and b are both free, or None."""
+    legs to a and b are both free, or None.
+
+    Sliding along a leg towards its end (target a or b) keeps the new point on that leg, so
+    its leg to that end is part of a free leg: only the other leg is tested (as a CONNECT's
+    chain of steps relies on one test of the whole run).
+    """
     lo, hi = 0.0, 1.0
     best = None
+    test_a, test_b = target is not a, target is not b
     for _ in range(steps):
         s = 0.5 * (lo + hi)
         w = (
@@ -79,7 +85,7 @@ def _slide(free, a, v, b, target, steps: int):
             v[1] + s * (target[1] - v[1]),
             v[2] + s * (target[2] - v[2]),
         )
-        if free(a, w) and free(w, b):
+        if (not test_a or free(a, w)) and (not test_b or free(w, b)):
             lo, best = s, w
         else:
             hi = s
