@@ -112,9 +112,15 @@ def drop_collinear_interior(points: np.ndarray) -> np.ndarray:
     make from the run's ends (a sub-segment of a free leg is free), so only the turning
     points and the ends are needed when there are too many waypoints.
     """
+    if len(points) == 2:
+        return np.array([0, 1])
     d_in = points[1:-1] - points[:-2]
     d_out = points[2:] - points[1:-1]
-    cross = np.linalg.norm(np.cross(d_in, d_out), axis=1)
+    # np.cross's formula, written out (np.cross costs more per call than the arithmetic).
+    (ax, ay, az), (bx, by, bz) = d_in.T, d_out.T
+    cross = np.linalg.norm(
+        np.stack((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), 1), axis=1
+    )
     forward = np.einsum("ij,ij->i", d_in, d_out) > 0.0
     scale = np.linalg.norm(d_in, axis=1) * np.linalg.norm(d_out, axis=1)
     straight = forward & (cross <= 1e-12 * np.maximum(scale, 1e-300))
