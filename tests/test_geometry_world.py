@@ -118,7 +118,9 @@ def prisms(draw):
     """Star-shaped (often non-convex) footprints, wound either way."""
     n = draw(st.integers(3, 9))
     cx, cy = draw(coord), draw(coord)
-    gaps = draw(st.lists(st.floats(0.2, 1.0), min_size=n, max_size=n))
+    # Gaps within 0.6-1.0 keep every turn around the centre under 180 degrees (at most
+    # 1 / 2.2 of a turn for n = 3): the footprint is then simple, as a Prism requires.
+    gaps = draw(st.lists(st.floats(0.6, 1.0), min_size=n, max_size=n))
     angles = np.cumsum(gaps) / sum(gaps) * 2 * math.pi
     radii = draw(st.lists(st.floats(1.0, 15.0), min_size=n, max_size=n))
     poly = [
