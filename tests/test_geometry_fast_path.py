@@ -384,3 +384,41 @@ def test_the_cells_of_a_box_hold_exactly_the_pieces_registered_there():
             assert set(found) == _reference_cells(grid, q_lo, q_hi)
         else:
             assert not found
+
+
+def _gridded_scene(seed: int, count: int) -> list:
+    rng = np.random.default_rng(seed)
+    scene = []
+    for k in range(count):
+        x, y = rng.uniform(-40, 40, 2)
+        size = rng.uniform(1, 6)
+        if k % 3 == 0:
+            scene.append(Box((x, y, -40), (x + size, y + size, rng.uniform(-30, 40))))
+        elif k % 3 == 1:
+            scene.append(Sphere((x, y, rng.uniform(-40, 40)), size))
+        else:
+            scene.append(Cylinder((x, y), size, -40, rng.uniform(-30, 40)))
+    return scene
+
+
+#: More than 48 pieces: the grid and its pure-Python cell walks.
+GRIDDED_SCENE = _gridded_scene(5, 90)
+
+
+@PROPS
+@given(
+    scene=st.one_of(st.lists(obstacles, min_size=0, max_size=6), st.just(GRIDDED_SCENE)),
+    seg=segments(),
+    clearance=st.floats(0.0, 8.0),
+    half_size=st.sampled_from([30.0, 45.0]),
+)
+def test_the_float_entry_answers_as_segment_free(scene, seg, clearance, half_size):
+    """segment_free_floats, the planners' entry without argument checks, gives segment_free's
+    answer, ends outside the bounds included (30 m bounds leave some of the drawn ends out)."""
+    a, b = seg
+    bounds = Bounds((-half_size,) * 3, (half_size,) * 3)
+    world = World(bounds, scene, clearance_m=clearance)
+    expected = world.segment_free(a, b)
+    assert world.segment_free_floats(tuple(a.tolist()), tuple(b.tolist())) is expected
+    assert world.segment_free_floats(a.tolist(), b.tolist()) is expected
+    assert expected == _vectorised_free(world, a, b)

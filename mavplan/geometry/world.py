@@ -414,15 +414,42 @@ class World:
         Returns:
             True when free.
         """
-        pa = _as_xyz("a", a)
-        pb = _as_xyz("b", b)
-        if not (self._inside_bounds(*pa) and self._inside_bounds(*pb)):
+        return self.segment_free_floats(_as_xyz("a", a), _as_xyz("b", b))
+
+    def segment_free_floats(
+        self, a: tuple[float, float, float], b: tuple[float, float, float]
+    ) -> bool:
+        """:meth:`segment_free` for ends that are already three Python floats each.
+
+        The same answer as :meth:`segment_free` (which converts its arguments and calls
+        this), bit for bit, without converting or checking the arguments: for the planners'
+        inner loops, whose points are float tuples or ``ndarray.tolist()`` lists, and where
+        the conversion cost about a third of a test in a sparse scene. The bounds are still
+        checked.
+
+        Args:
+            a, b: the ends as (x, y, z) tuples (or lists) of Python floats, metres.
+
+        Returns:
+            True when free.
+        """
+        ax, ay, az = a
+        bx, by, bz = b
+        lx, ly, lz, hx, hy, hz = self._b
+        if not (
+            lx <= ax <= hx
+            and ly <= ay <= hy
+            and lz <= az <= hz
+            and lx <= bx <= hx
+            and ly <= by <= hy
+            and lz <= bz <= hz
+        ):
             return False
         if self._shared.pieces.count == 0:
             return True
-        free = self._scalar_segment_free(pa, pb)
+        free = self._scalar_segment_free(a, b)
         if free is None:
-            return bool(self.segments_free(np.array([pa]), np.array([pb]))[0])
+            return bool(self.segments_free(np.array([a]), np.array([b]))[0])
         return free
 
     def _scalar_segment_free(self, pa, pb) -> bool | None:

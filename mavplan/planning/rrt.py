@@ -126,6 +126,16 @@ def _check_inputs(
     return start, goal, lo, hi
 
 
+def _float_segment_test(world) -> Callable[[tuple | list, tuple | list], bool]:
+    """``world.segment_free`` for ends that are already Python floats.
+
+    A :class:`mavplan.geometry.World` has ``segment_free_floats``, the same answer without
+    converting and checking the arguments (a third of a test in a sparse scene); any other
+    world is asked ``segment_free``.
+    """
+    return getattr(world, "segment_free_floats", None) or world.segment_free
+
+
 def _steer(near, target, step_m: float) -> tuple[float, float, float]:
     """The point ``step_m`` from ``near`` towards ``target``, or ``target`` if it is closer.
 
@@ -199,6 +209,7 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
     ratio = step_m / dist
     start = (sx, sy, sz)
     end = (tx, ty, tz)
+    free = _float_segment_test(world)
 
     def point(k: int) -> tuple[float, float, float]:
         # Points at step_m, 2 step_m, ... strictly before the target, then the target.
@@ -210,9 +221,9 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
     # The first step first: most CONNECTs of a search are blocked within it (measured: 84 to
     # 92 % of them on the paper's and the urban scenes), and a short segment is cheaper to
     # test than the whole line, which by monotonicity is then blocked too.
-    if n_steps > 1 and not world.segment_free(start, point(1)):
+    if n_steps > 1 and not free(start, point(1)):
         return False, near
-    if world.segment_free(start, end):
+    if free(start, end):
         reached, n_free = True, n_steps - 1
     else:
         # Galloping, then bisection: the prefix to step lo is free, to hi is not. A blocked
@@ -220,14 +231,14 @@ def _connect(world, tree: _Tree, target: np.ndarray, step_m: float) -> tuple[boo
         reached, lo, hi = False, min(1, n_steps - 1), n_steps
         probe = 2 * lo or 1
         while probe < hi:
-            if world.segment_free(start, point(probe)):
+            if free(start, point(probe)):
                 lo, probe = probe, 2 * probe
             else:
                 hi = probe
                 break
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if world.segment_free(start, point(mid)):
+            if free(start, point(mid)):
                 lo = mid
             else:
                 hi = mid
@@ -295,6 +306,7 @@ def multi_rrt(
     if world.segment_free(start, goal):
         return _result(PlannerStatus.EXACT_SOLUTION, np.stack([start, goal]), 0, trees, "multi-rrt")
 
+    free = _float_segment_test(world)
     samples = np.empty((0, 3))
     samples_xyz: list = []
     a, b = 0, 1  # a: the tree extended towards the sample; b: the tree connected to it
@@ -317,7 +329,7 @@ def multi_rrt(
         near = tree_a.nearest(x_rand)
         x_near = tree_a.nodes[near].tolist()
         x_new = _steer(x_near, samples_xyz[k], step_m)
-        if world.segment_free(x_near, x_new):
+        if free(x_near, x_new):
             new = tree_a.add(x_new, near)
             reached, joint = _connect(world, trees[b], tree_a.nodes[new], step_m)
             if reached:
@@ -388,6 +400,7 @@ def basic_rrt(
             PlannerStatus.EXACT_SOLUTION, np.stack([start, goal]), 0, [tree], "basic-rrt"
         )
 
+    free = _float_segment_test(world)
     samples = np.empty((0, 3))
     samples_xyz: list = []
     goal_xyz = tuple(goal.tolist())
@@ -411,11 +424,11 @@ def basic_rrt(
         near = tree.nearest(x_rand)
         x_near = tree.nodes[near].tolist()
         x_new = _steer(x_near, goal_xyz if use_goal[k] else samples_xyz[k], step_m)
-        if not world.segment_free(x_near, x_new):
+        if not free(x_near, x_new):
             continue
         new = tree.add(x_new, near)
         gx, gy, gz = x_new[0] - goal_xyz[0], x_new[1] - goal_xyz[1], x_new[2] - goal_xyz[2]
-        if math.sqrt(gx * gx + gy * gy + gz * gz) <= step_m and world.segment_free(x_new, goal):
+        if math.sqrt(gx * gx + gy * gy + gz * gz) <= step_m and free(x_new, goal_xyz):
             if x_new != goal_xyz:
                 new = tree.add(goal, new)
             path = tree.branch(new)[::-1]

@@ -121,7 +121,9 @@ def tighten_path(
     """
     pts = [tuple(map(float, p)) for p in np.asarray(waypoints_m, dtype=float)]
     cost = path_cost(pts, start_heading_deg)
-    free = world.segment_free
+    # The points are float tuples: a World's segment_free_floats answers as segment_free
+    # does, without converting them (a third of a test in a sparse scene).
+    free = getattr(world, "segment_free_floats", None) or world.segment_free
     # A waypoint's moves and their effect on G depend only on the waypoints within two of
     # it, so one that found no move stays unmoved until one of those changes: skipped.
     stuck: dict[tuple, tuple] = {}
