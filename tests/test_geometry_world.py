@@ -443,3 +443,67 @@ def test_worlds_built_on_many_threads_at_once_answer_as_one_built_alone():
     with ThreadPoolExecutor(max_workers=8) as pool:
         got = list(pool.map(clearance, range(240)))
     assert got == [expected[i % len(scenes)] for i in range(240)]
+
+
+def _same_answers(left: World, right: World, rng: np.random.Generator) -> None:
+    """Every query answers the same on both worlds, bit for bit."""
+    a = rng.uniform(-48, 48, (60, 3))
+    b = a + rng.normal(size=(60, 3)) * rng.choice([2.0, 30.0], size=(60, 1))
+    assert left.points_free(a).tolist() == right.points_free(a).tolist()
+    assert left.segments_free(a, b).tolist() == right.segments_free(a, b).tolist()
+    assert left.segments_clearance(a, b).tolist() == right.segments_clearance(a, b).tolist()
+    for p, q in zip(a[:20], b[:20], strict=True):
+        assert left.point_free(p) == right.point_free(p)
+        assert left.segment_free(p, q) == right.segment_free(p, q)
+        assert left.point_distances(p).tolist() == right.point_distances(p).tolist()
+        assert left.nearest_obstacle(p) == right.nearest_obstacle(p)
+
+
+@PROPS
+@given(
+    scene=st.lists(obstacles, min_size=1, max_size=6),
+    pick=st.integers(0, 5),
+    clearance=st.floats(0.0, 8.0),
+    seed=st.integers(0, 2**16),
+)
+def test_a_world_without_an_obstacle_answers_as_one_built_without_it(scene, pick, clearance, seed):
+    """The roof checks' World.without(i) reuses the packed pieces; it must answer exactly as
+    a World built from the other obstacles, in every clearance variant."""
+    i = pick % len(scene)
+    bounds = Bounds((-45, -45, -45), (45, 45, 45))
+    world = World(bounds, scene, clearance_m=clearance)
+    left = world.without(i)
+    right = World(bounds, scene[:i] + scene[i + 1 :], clearance_m=clearance)
+    assert left.obstacles == right.obstacles
+    rng = np.random.default_rng(seed)
+    _same_answers(left, right, rng)
+    _same_answers(left.with_clearance(clearance + 1.5), right.with_clearance(clearance + 1.5), rng)
+
+
+def test_a_gridded_world_without_an_obstacle_answers_as_one_built_without_it():
+    rng = np.random.default_rng(11)
+    scene: list = []
+    for k in range(120):
+        x, y = rng.uniform(-44, 40, 2)
+        size = rng.uniform(1, 5)
+        if k % 4 == 0:
+            scene.append(Box((x, y, -45), (x + size, y + size, rng.uniform(-30, 40))))
+        elif k % 4 == 1:
+            scene.append(Sphere((x, y, rng.uniform(-40, 40)), size))
+        elif k % 4 == 2:
+            scene.append(Cylinder((x, y), size, -45, rng.uniform(-30, 40)))
+        else:
+            tri = [(x, y), (x + size, y), (x + 0.5 * size, y + size)]
+            scene.append(Prism(tri, -45, rng.uniform(-30, 40)))
+    bounds = Bounds((-45, -45, -45), (45, 45, 45))
+    world = World(bounds, scene, clearance_m=2.0)
+    world.segments_free(rng.uniform(-40, 40, (5, 3)), rng.uniform(-40, 40, (5, 3)))
+    for i in (0, 1, 2, 3, 57, 119):
+        left = world.without(i)
+        right = World(bounds, scene[:i] + scene[i + 1 :], clearance_m=2.0)
+        assert left._shared.grid is not None
+        _same_answers(left, right, rng)
+    with pytest.raises(IndexError):
+        world.without(120)
+    with pytest.raises(IndexError):
+        world.without(-1)

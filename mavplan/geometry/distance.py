@@ -280,6 +280,28 @@ class PieceSet:
             at = np.flatnonzero(self.group == g)  # in local order: pieces were appended
             self.lo[at], self.hi[at] = packed.bounds()
 
+    def without_owner(self, index: int) -> PieceSet:
+        """These pieces but those of obstacle ``index``, as the PieceSet of the other obstacles.
+
+        Nothing is packed again: the packed groups and the typed pieces made so far are
+        shared, and only the per-piece index arrays are cut, so every kernel reads the same
+        numbers, and every answer is the one a PieceSet packed from the other obstacles
+        gives (its pieces in the same order, obstacles after ``index`` numbered one lower).
+        """
+        keep = np.flatnonzero(self.owner != index)
+        other = PieceSet.__new__(PieceSet)
+        other.count = len(keep)
+        owner = self.owner[keep]
+        other.owner = owner - (owner > index)
+        other.group = self.group[keep]
+        other.local = self.local[keep]
+        other._groups = self._groups
+        other._rows = self._rows
+        other.made = [self.made[k] for k in keep.tolist()]
+        other.lo = self.lo[keep]
+        other.hi = self.hi[keep]
+        return other
+
     def piece(self, i: int) -> ConvexPiece:
         """Piece ``i`` as a typed object (:mod:`mavplan.geometry.pieces`), made once."""
         found = self.made[i]

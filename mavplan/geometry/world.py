@@ -17,6 +17,7 @@ the segment misses (slab test), and runs the exact kernels on the rest.
 from __future__ import annotations
 
 import math
+import numbers
 import threading
 from collections.abc import Iterable
 from typing import Any
@@ -77,8 +78,8 @@ def _as_xyz(name: str, p: Any) -> tuple[float, float, float]:
 class _Shared:
     """What every clearance variant of a world shares: pieces and the spatial index."""
 
-    def __init__(self, obstacles: tuple[Obstacle, ...]):
-        self.pieces = PieceSet(obstacles)
+    def __init__(self, obstacles: tuple[Obstacle, ...], pieces: PieceSet | None = None):
+        self.pieces = PieceSet(obstacles) if pieces is None else pieces
         n = self.pieces.count
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
         self.boxes = np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
@@ -193,6 +194,33 @@ class World:
             if len(variants) >= 32:
                 variants.clear()
             variants[key] = other
+        return other
+
+    def without(self, index: int) -> World:
+        """The same bounds and clearance without ``obstacles[index]`` (the roof a landing
+        column stands on, in the scenario checks).
+
+        The answers of ``World(bounds, the other obstacles, clearance_m)``, bit for bit, but
+        the obstacles are not packed into pieces again: the other obstacles' packed pieces
+        are reused (:meth:`PieceSet.without_owner`) and only the spatial index is rebuilt.
+
+        Args:
+            index: 0 <= index < len(obstacles).
+
+        Returns:
+            A new World (this one is unchanged).
+
+        Raises:
+            IndexError: ``index`` is not the index of an obstacle.
+        """
+        n = len(self._obstacles)
+        if not (isinstance(index, numbers.Integral) and 0 <= index < n):
+            raise IndexError(f"obstacle index {index!r} is not in [0, {n})")
+        index = int(index)
+        rest = self._obstacles[:index] + self._obstacles[index + 1 :]
+        shared = _Shared(rest, self._shared.pieces.without_owner(index))
+        other = World.__new__(World)
+        other._init(self._bounds, rest, self._clearance_m, shared, {})
         return other
 
     def __repr__(self) -> str:

@@ -416,8 +416,9 @@ def without(world: geometry.World, i: int) -> geometry.World:
     """``world`` without ``world.obstacles[i]`` (the roof a landing column stands on)."""
     if i < 0:
         return world
-    rest = world.obstacles[:i] + world.obstacles[i + 1 :]
-    return geometry.World(world.bounds, rest, world.clearance_m)
+    # Reuses the packed pieces: packing a field of obstacles again per roof column checked
+    # cost more than the checks.
+    return world.without(i)
 
 
 def check_landing_approach(
