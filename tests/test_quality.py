@@ -17,10 +17,13 @@ from mavplan.pipeline import bearing_deg, default_step_m, plan_path, planning_wo
 from mavplan.planning import PLANNERS, Deadline, PlanningTimeout
 from mavplan.planning.anytime import (
     DEFAULT_QUALITY,
+    EXTRA_ITERATION_FACTOR,
+    MIN_EXTRA_ITERATIONS,
     NEAR_STRAIGHT_FRACTION,
     QUALITIES,
     SEARCHES,
     best_of_searches,
+    extra_step_factor,
 )
 from mavplan.scenario import load_scenario, parse_scenario
 
@@ -88,12 +91,13 @@ def test_a_scenario_without_quality_plans_at_the_default_level():
     assert np.array_equal(default.legs_m, given.legs_m)
 
 
+@pytest.mark.parametrize("quality", ["balanced", "best"])
 @pytest.mark.parametrize("name", ["paper-case-3", "urban-block", "rooftop-relay"])
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_best_is_never_longer_than_fast_and_its_first_search_is_fast(name, seed):
+def test_more_searches_are_never_longer_than_fast_and_the_first_is_fast(quality, name, seed):
     scenario = load_scenario(MISSIONS / f"{name}.yaml")
     fast = plan_path(scenario, seed=seed, quality="fast")
-    best = plan_path(scenario, seed=seed, quality="best")
+    best = plan_path(scenario, seed=seed, quality=quality)
     assert best.stages["shortcut"].length_m <= fast.stages["shortcut"].length_m + 1e-9
     # Leg by leg (a route with stops: every leg's first search is still the fast one).
     fast_legs = fast.leg_plans or (fast,)
@@ -102,8 +106,8 @@ def test_best_is_never_longer_than_fast_and_its_first_search_is_fast(name, seed)
         details = b.stages["rrt"].details
         lengths = details["search_lengths_m"]
         assert lengths[0] == round(f.stages["shortcut"].length_m, 3)
-        assert 1 <= details["searches"] == len(lengths) <= SEARCHES["best"]
-        assert details["searches"] + details["searches_skipped"] == SEARCHES["best"]
+        assert 1 <= details["searches"] == len(lengths) <= SEARCHES[quality]
+        assert details["searches"] + details["searches_skipped"] == SEARCHES[quality]
         kept = details["chosen_search"][0]
         assert lengths[kept - 1] == min(x for x in lengths if x is not None)
         assert lengths[kept - 1] == round(b.stages["shortcut"].length_m, 3)
@@ -157,15 +161,53 @@ def test_stage_times_add_up_over_every_search():
         **_search(),
     )
     assert len(choice.lengths_m) == 3 and choice.skipped == 0
-    alone = [
-        PLANNERS["multi-rrt"].run(world, START, GOAL, rng, **_search())
-        for rng in (np.random.default_rng(1), _extra(1), _extra(2))
+    first = PLANNERS["multi-rrt"].run(world, START, GOAL, np.random.default_rng(1), **_search())
+    cap = min(5000, max(MIN_EXTRA_ITERATIONS, EXTRA_ITERATION_FACTOR * first.iterations))
+    alone = [first] + [
+        PLANNERS["multi-rrt"].run(
+            world,
+            START,
+            GOAL,
+            _extra(k),
+            **_search(step_m=100.0 * extra_step_factor(k), max_iterations=cap),
+        )
+        for k in (1, 2)
     ]
-    # The same searches as run one by one (their own streams), the shortest kept.
+    # The same searches as run one by one (their own streams and steps), the shortest kept.
     lengths = [float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum()) for r in alone]
     assert choice.lengths_m == tuple(lengths)
     assert np.array_equal(choice.result.path, alone[int(np.argmin(lengths))].path)
     assert set(choice.result.stage_times_s) == {"rrt", "astar", "shortcut"}
+
+
+def test_later_searches_take_longer_steps_and_a_bounded_number_of_iterations():
+    # A longer step costs less per search (a smaller tree, fewer turning points for the A*);
+    # the cap keeps a step too long for a narrow way through from sampling until
+    # max_iterations. The first search is the fast one: its own step and limit.
+    world = World(CUBE, [WALL], 10.0)
+    calls = []
+
+    def recording(*args, **kwargs):
+        result = PLANNERS["multi-rrt"].run(*args, **kwargs)
+        calls.append((kwargs["step_m"], kwargs["max_iterations"], result.iterations))
+        return result
+
+    choice = best_of_searches(
+        recording,
+        world,
+        START,
+        GOAL,
+        np.random.default_rng(1),
+        _extra,
+        searches=SEARCHES["best"],
+        **_search(max_iterations=20000),
+    )
+    assert len(calls) == len(choice.lengths_m) == SEARCHES["best"]
+    assert calls[0][:2] == (100.0, 20000)
+    cap = min(20000, max(MIN_EXTRA_ITERATIONS, EXTRA_ITERATION_FACTOR * calls[0][2]))
+    assert [c[0] for c in calls[1:]] == [100.0 * extra_step_factor(k) for k in range(1, 6)]
+    assert {c[1] for c in calls[1:]} == {cap}
+    assert len({c[0] for c in calls}) > 1  # not all the same step
 
 
 class _Clock:

@@ -53,8 +53,12 @@ __all__ = [
     "NEAR_STRAIGHT_FRACTION",
     "QUALITIES",
     "SEARCHES",
+    "EXTRA_ITERATION_FACTOR",
+    "EXTRA_STEP_FACTORS",
+    "MIN_EXTRA_ITERATIONS",
     "SearchChoice",
     "best_of_searches",
+    "extra_step_factor",
 ]
 
 #: Independent searches per leg for each ``planner.quality`` (at most; see the early stop).
@@ -81,6 +85,31 @@ DEFAULT_QUALITY = "balanced"
 #: length on any bench scene.
 NEAR_STRAIGHT_FRACTION = 0.02
 
+#: The RRT step of search ``k`` > 1, in units of the first search's (the scenario's
+#: ``planner.step_m``, or a twentieth of the volume): search 2 takes the first factor,
+#: search 3 the second, and so on (cycling). A longer step finds a way round with a
+#: smaller tree and fewer turning points, so its A* (a visibility test of every pair) and
+#: tightening cost less: measured on paper-case-3, urban-block and the random urban field
+#: (seeds 1-10), one search costs 0.60x at twice the step, 0.46x at three times. And the classes it finds are no worse:
+#: ``balanced`` with steps (2, 3) kept refined paths 0.07 % shorter on average than with
+#: (1, 1), at 0.83x the search time (0.63-0.72x on paper-case-1/2/3, urban-block, the
+#: random urban field); ``best`` with (2, 3, 3, 1, 2) matched (1, 1, 1, 1, 1) (0.9961 against
+#: 0.9959 of ``balanced``'s (1, 1)) at 0.78x its time. The longer step loses a little in
+#: dense fields (field-5000: +0.4 %), where it fails to extend more often; one search at
+#: the first's step stays in ``best``. The first search keeps its step: it is ``fast``.
+EXTRA_STEP_FACTORS: tuple[float, ...] = (2.0, 3.0, 3.0, 1.0, 2.0)
+
+#: A search after the first stops (as one that found nothing) after this many times the
+#: first search's RRT iterations, and at least :data:`MIN_EXTRA_ITERATIONS`: a guard for a
+#: scene whose only way through is too narrow for a longer step, where the search would
+#: otherwise sample up to ``planner.max_iterations``. Counts, not time, so deterministic.
+#: On the bench's scenes (seeds 1-10) it stops only some of narrow-gap's later searches
+#: (up to 1761 iterations after a first search of 7), none of which was the shortest.
+EXTRA_ITERATION_FACTOR = 8
+
+#: The least iteration cap of a search after the first (see :data:`EXTRA_ITERATION_FACTOR`).
+MIN_EXTRA_ITERATIONS = 500
+
 
 @dataclass(frozen=True, eq=False)
 class SearchChoice:
@@ -106,6 +135,11 @@ class SearchChoice:
     def skipped(self) -> int:
         """Searches not run (the early stop)."""
         return self.planned - len(self.lengths_m)
+
+
+def extra_step_factor(k: int) -> float:
+    """Search ``k``'s RRT step in units of the first search's (``k`` >= 1)."""
+    return EXTRA_STEP_FACTORS[(k - 1) % len(EXTRA_STEP_FACTORS)]
 
 
 def _length_m(path: np.ndarray) -> float:
@@ -150,24 +184,27 @@ def best_of_searches(
     if searches < 1:
         raise ValueError(f"searches must be at least 1, got {searches}")
 
-    def search(generator: np.random.Generator) -> PlannerResult:
+    def search(generator: np.random.Generator, step: float, iterations: int) -> PlannerResult:
         return planner(
             world,
             start_m,
             goal_m,
             generator,
-            step_m=step_m,
-            max_iterations=max_iterations,
+            step_m=step,
+            max_iterations=iterations,
             start_heading_deg=start_heading_deg,
             goal_heading_deg=goal_heading_deg,
             deadline=deadline,
         )
 
-    first = search(rng)
+    first = search(rng, step_m, max_iterations)
     if not first.success or first.path is None:
         return SearchChoice(first, 0, (math.inf,), searches)
     straight_m = float(np.linalg.norm(np.subtract(goal_m, start_m)))
     enough_m = straight_m * (1.0 + NEAR_STRAIGHT_FRACTION)
+    extra_iterations = min(
+        max_iterations, max(MIN_EXTRA_ITERATIONS, EXTRA_ITERATION_FACTOR * first.iterations)
+    )
     results = [first]
     lengths = [_length_m(first.path)]
     # (length, G, index): the shortest refined path, ties to the lower G, then the earlier.
@@ -177,7 +214,7 @@ def best_of_searches(
             break
         if deadline.passed():
             raise _timeout(k, searches, what)
-        result = search(extra_rng(k))
+        result = search(extra_rng(k), step_m * extra_step_factor(k), extra_iterations)
         if deadline.passed():  # its RRT or tightening may have stopped short
             raise _timeout(k, searches, what)
         results.append(result)
