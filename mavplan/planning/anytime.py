@@ -90,14 +90,16 @@ NEAR_STRAIGHT_FRACTION = 0.02
 #: search 3 the second, and so on (cycling). A longer step finds a way round with a
 #: smaller tree and fewer turning points, so its A* (a visibility test of every pair) and
 #: tightening cost less: measured on paper-case-3, urban-block and the random urban field
-#: (seeds 1-10), one search costs 0.60x at twice the step, 0.46x at three times. And the classes it finds are no worse:
-#: ``balanced`` with steps (2, 3) kept refined paths 0.07 % shorter on average than with
-#: (1, 1), at 0.83x the search time (0.63-0.72x on paper-case-1/2/3, urban-block, the
-#: random urban field); ``best`` with (2, 3, 3, 1, 2) matched (1, 1, 1, 1, 1) (0.9961 against
-#: 0.9959 of ``balanced``'s (1, 1)) at 0.78x its time. The longer step loses a little in
-#: dense fields (field-5000: +0.4 %), where it fails to extend more often; one search at
-#: the first's step stays in ``best``. The first search keeps its step: it is ``fast``.
-EXTRA_STEP_FACTORS: tuple[float, ...] = (2.0, 3.0, 3.0, 1.0, 2.0)
+#: (seeds 1-10), one search costs 0.60x at twice the step, 0.46x at three times. And the
+#: ways round it finds are as short: over the bench's 14 scenes, seeds 1-10, ``balanced``
+#: with steps (2, 3) kept refined paths 0.07 % shorter on average than with (1, 1), at
+#: 0.83x the search time (0.63-0.72x on paper-case-1/2/3, urban-block and the random urban
+#: field); ``best`` with (2, 3, 1, 3, 1) 0.02 % shorter than with (1, 1, 1, 1, 1), at 0.86x
+#: (0.72-0.79x on those). Seed by seed it differs either way by up to 1.5 %; it loses a
+#: little in dense fields (field-5000: +0.4 %), where a long step fails to extend more
+#: often, hence searches at the first's step in ``best``. The first search keeps its step:
+#: it is the ``fast`` one.
+EXTRA_STEP_FACTORS: tuple[float, ...] = (2.0, 3.0, 1.0, 3.0, 1.0)
 
 #: A search after the first stops (as one that found nothing) after this many times the
 #: first search's RRT iterations, and at least :data:`MIN_EXTRA_ITERATIONS`: a guard for a
