@@ -486,3 +486,11 @@ def test_improved_astar_matches_the_general_search_exactly(
         if np.linalg.norm(np.array(waypoints) - c, axis=1).min() > r + 20.0
     ]
     assert_same_outcome(World(BIG, clear, clearance_m=10.0), waypoints, start_heading, goal_heading)
+
+
+def test_a_leg_too_short_to_square_costs_what_the_general_search_charges():
+    # Hypothesis found it: 2.45e-284 m squared underflows to 0, so the tables see a 0 m leg;
+    # the two-waypoint shortcut must not charge a (tiny) cost the general search does not.
+    assert_same_outcome(
+        World(BIG, [], clearance_m=10.0), [(0, 0, 0), (0, 0, 2.45e-284)], None, None
+    )

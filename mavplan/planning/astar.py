@@ -247,10 +247,12 @@ def _one_leg(
     deadline.check("improved A*")
     if not world.segment_free(points[0], points[1]):
         raise _no_chain_error(np.zeros((2, 2), dtype=bool))
-    length_m = math.dist(points[0], points[1])
+    dx, dy, dz = (points[1] - points[0]).tolist()
+    # As _leg_tables' norm computes it (not math.dist, which does not underflow): a leg of
+    # 1e-284 m is then 0 m here too, and the cost the same as the general search's.
+    length_m = math.sqrt(dx * dx + dy * dy + dz * dz)
     if length_m == 0.0:
         return AstarResult(points.copy(), np.array([0, 1]), 0.0, 2)
-    dx, dy, dz = (points[1] - points[0]).tolist()
     horizontal_m = math.hypot(dx, dy)
     climb_change = abs(math.degrees(math.atan2(dz, horizontal_m)))  # the vehicle starts level
     yaw_change = 0.0  # no start heading, or a vertical leg (no bearing): no yaw change
