@@ -422,3 +422,38 @@ def test_the_float_entry_answers_as_segment_free(scene, seg, clearance, half_siz
     assert world.segment_free_floats(tuple(a.tolist()), tuple(b.tolist())) is expected
     assert world.segment_free_floats(a.tolist(), b.tolist()) is expected
     assert expected == _vectorised_free(world, a, b)
+
+
+@PROPS
+@given(case=obstacle_and_segment(), clearance=st.floats(0.0, 8.0))
+def test_the_unrolled_prism_verdict_gives_the_general_prism_verdict(case, clearance):
+    """PrismPiece.segment_verdict (Cyrus-Beck unrolled, a separating edge first) answers as
+    the shared _VerticalPrism.segment_verdict it specialises; the one difference allowed is a
+    FREE where the general path is undecided and the segment is clearly clear."""
+    from mavplan.geometry.pieces import PrismPiece, _VerticalPrism
+
+    obstacle, a, b = case
+    if not isinstance(obstacle, Prism):
+        return
+    d = (b - a).tolist()
+    for vectorised, piece in _pairs(obstacle, a, b):
+        assert isinstance(piece, PrismPiece)
+        fast = piece.segment_verdict(*a.tolist(), *d, clearance)
+        general = _VerticalPrism.segment_verdict(piece, *a.tolist(), *d, clearance)
+        assert fast == general or (fast == FREE and general == UNSURE and vectorised > clearance)
+
+
+def test_a_prism_sliver_with_flipped_normals_is_not_separated_by_its_own_edges():
+    """The separating-edge bound measures beyond each edge's support over the vertices, so an
+    ear-clipped sliver (collinear vertices up to rounding, wound clockwise) is never called
+    FREE by it when a segment passes through or next to it."""
+    from mavplan.geometry.pieces import PrismPiece, _VerticalPrism
+
+    piece = PrismPiece(((0.0, 0.0), (5.0, 1e-13), (10.0, 0.0)), 0.0, 10.0)
+    rng = np.random.default_rng(41)
+    for clearance in (0.0, 0.5, 3.0):
+        for x in rng.uniform(-5.0, 15.0, 60).tolist():
+            for y0, y1 in ((-20.0, 20.0), (-20.0, -0.4), (0.4, 20.0), (-2.0, -1.0)):
+                args = (x, y0, 5.0, 0.0, y1 - y0, 0.0, clearance)
+                fast = piece.segment_verdict(*args)
+                assert fast == _VerticalPrism.segment_verdict(piece, *args), args

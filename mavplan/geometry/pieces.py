@@ -318,7 +318,7 @@ class _VerticalPrism(ConvexPiece):
         """Bounds and evaluated points first, then bisection."""
         c = clearance_m
         z0, z1 = self.z_min_m, self.z_max_m
-        c_lo, c_hi = c - BAND_M, c + BAND_M
+        c_hi = c + BAND_M
         t_plan, g_min, t_in, enters = self._plan(ax, ay, dx, dy)
         bz = az + dz
         z_lo, z_hi = (az, bz) if az <= bz else (bz, az)
@@ -330,6 +330,13 @@ class _VerticalPrism(ConvexPiece):
             z_in = _z_interval(az, dz, z0, z1)
             if z_in is not None and enters(z_in):
                 return BLOCKED  # the segment enters the solid
+        return self._near_verdict(ax, ay, az, dx, dy, dz, c, t_plan, h_min, z_lo, z_hi)
+
+    def _near_verdict(self, ax, ay, az, dx, dy, dz, c, t_plan, h_min, z_lo, z_hi) -> int:
+        """The rest of :meth:`segment_verdict` once the lower bound has not decided and the
+        segment does not enter the solid: evaluated points, then bisection."""
+        c_lo, c_hi = c - BAND_M, c + BAND_M
+        z0, z1 = self.z_min_m, self.z_max_m
         c_lo2 = c_lo * c_lo if c_lo > 0.0 else -1.0
         gap = self._gap
         for t in (t_plan, 0.0, 1.0):
@@ -415,6 +422,14 @@ class PrismPiece(_VerticalPrism):
     edges: tuple[tuple[float, float, float, float, float], ...] = field(
         default=(), compare=False, repr=False
     )
+    #: Per edge i: (vx, vy, nx, ny, support, length of the normal): the Cyrus-Beck clip
+    #: and the separating-edge bound of :meth:`segment_verdict` (derived). ``support`` is
+    #: the largest (v_j - v_i) . n_i over the vertices (0 for a counter-clockwise convex
+    #: polygon; a hair above for an ear-clipped sliver whose normals rounding flipped), so
+    #: that the bound never assumes the winding.
+    planes: tuple[tuple[float, float, float, float, float, float], ...] = field(
+        default=(), compare=False, repr=False
+    )
     kind: ClassVar[str] = "prism"
 
     def __post_init__(self) -> None:
@@ -432,6 +447,11 @@ class PrismPiece(_VerticalPrism):
             edges.append((vx, vy, ex, ey, ex * ex + ey * ey))
         object.__setattr__(self, "normals", tuple(normals))
         object.__setattr__(self, "edges", tuple(edges))
+        planes = []
+        for (vx, vy), (nx, ny) in zip(verts, normals, strict=True):
+            support = max((wx - vx) * nx + (wy - vy) * ny for wx, wy in verts)
+            planes.append((vx, vy, nx, ny, support, _sqrt(nx * nx + ny * ny)))
+        object.__setattr__(self, "planes", tuple(planes))
 
     @property
     def aabb_min_m(self) -> Vec3:
@@ -442,6 +462,70 @@ class PrismPiece(_VerticalPrism):
     def aabb_max_m(self) -> Vec3:
         xs, ys = zip(*self.vertices_xy_m, strict=True)
         return (max(xs), max(ys), self.z_max_m)
+
+    def segment_verdict(self, ax, ay, az, dx, dy, dz, clearance_m: float) -> int:
+        """:meth:`_VerticalPrism.segment_verdict` with :meth:`_plan` unrolled into it (the
+        same arithmetic and verdicts; a call, a closure and a tuple per test cost a third of
+        it), and a separating edge tried before the closest approach in plan: both ends at
+        least the clearance + 2 BAND_M outside one edge's line (beyond the polygon's support
+        there) put the whole segment that far from the prism, where the general path can
+        only answer FREE too (its plan distance is at least as large, and the 2 BAND_M leave
+        room for rounding at coordinates below ~1e9 m)."""
+        c = clearance_m
+        z0, z1 = self.z_min_m, self.z_max_m
+        c_hi = c + BAND_M
+        bz = az + dz
+        z_lo, z_hi = (az, bz) if az <= bz else (bz, az)
+        h_min = z0 - z_hi if z_hi < z0 else z_lo - z1 if z_lo > z1 else 0.0
+        enter, leave = 0.0, 1.0
+        planes = self.planes
+        for vx, vy, nx, ny, _, _ in planes:
+            # Inside this edge's half plane: num + t den <= 0 (Cyrus-Beck).
+            num = (ax - vx) * nx + (ay - vy) * ny
+            den = dx * nx + dy * ny
+            if den == 0.0:
+                if num > 0.0:
+                    enter, leave = 1.0, 0.0
+                    break
+            elif den > 0.0:
+                t = -num / den
+                if t < leave:
+                    leave = t
+            else:
+                t = -num / den
+                if t > enter:
+                    enter = t
+            if enter > leave:
+                break
+        if enter <= leave:
+            # _plan's plan distance is 0 here: the lower bound is h_min alone.
+            if h_min * h_min >= c_hi * c_hi:
+                return FREE
+            if c > BAND_M:
+                # _z_interval and _plan's enters(z_in), unrolled.
+                if dz == 0.0:
+                    z_in = z0 <= az <= z1
+                    za, zb = 0.0, 1.0
+                else:
+                    za, zb = (z0 - az) / dz, (z1 - az) / dz
+                    if za > zb:
+                        za, zb = zb, za
+                    za = za if za > 0.0 else 0.0
+                    zb = zb if zb < 1.0 else 1.0
+                    z_in = za <= zb
+                if z_in and max(za, enter) < min(zb, leave):
+                    return BLOCKED  # the segment enters the solid
+            return self._near_verdict(ax, ay, az, dx, dy, dz, c, enter, h_min, z_lo, z_hi)
+        reach = c + 2.0 * BAND_M
+        bx, by = ax + dx, ay + dy
+        for vx, vy, nx, ny, support, n_len in planes:
+            limit = support + reach * n_len
+            if (ax - vx) * nx + (ay - vy) * ny > limit and (bx - vx) * nx + (by - vy) * ny > limit:
+                return FREE
+        t_plan, g_min = self._plan_apart(ax, ay, dx, dy)
+        if g_min * g_min + h_min * h_min >= c_hi * c_hi:
+            return FREE
+        return self._near_verdict(ax, ay, az, dx, dy, dz, c, t_plan, h_min, z_lo, z_hi)
 
     def _gap(self, x, y, z):
         inside = True
@@ -489,6 +573,11 @@ class PrismPiece(_VerticalPrism):
                 return max(z_in[0], t_in[0]) < min(z_in[1], t_in[1])
 
             return enter, 0.0, t_in, enters
+        return (*self._plan_apart(ax, ay, dx, dy), None, None)
+
+    def _plan_apart(self, ax, ay, dx, dy) -> tuple[float, float]:
+        """:meth:`_plan`'s (t of the closest approach, plan distance) for a segment whose
+        plan misses the footprint."""
         best, best_t = math.inf, 0.0
         bx, by = ax + dx, ay + dy
         dd = dx * dx + dy * dy
@@ -519,4 +608,4 @@ class PrismPiece(_VerticalPrism):
             g2 = gx * gx + gy * gy
             if g2 < best:
                 best, best_t = g2, 1.0
-        return best_t, _sqrt(best), None, None
+        return best_t, _sqrt(best)

@@ -84,6 +84,13 @@ class _Shared:
         self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
         self.boxes = np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
         self.is_sphere = self.pieces.kind_mask(SpherePiece).tolist()
+        #: The scalar path's box rows of a gridded world (World._scalar_tables), on first use.
+        self.rows: list[tuple] | None = None
+
+
+def _box_rows(boxes: list, is_sphere: list) -> list[tuple]:
+    """(lx, ly, lz, hx, hy, hz, is sphere, index) per piece, for the scalar box loop."""
+    return [(*box, sphere, i) for i, (box, sphere) in enumerate(zip(boxes, is_sphere, strict=True))]
 
 
 #: The shared part of the last few worlds, by the identities of their obstacles: the
@@ -242,6 +249,26 @@ class World:
         if self._shared.grid is None:
             return self._inflated_boxes(), 0.0
         return self._shared.boxes, self._clearance_m
+
+    def _scalar_tables(self) -> tuple:
+        """What the scalar segment path reads, gathered on its first query.
+
+        (rows, pad, grid, made, make): per piece one tuple (lx, ly, lz, hx, hy, hz, is
+        sphere, index), so that the box loop unpacks one tuple per candidate and does pure
+        arithmetic (indexing a box, then a sphere flag, per candidate); ``pad`` as in
+        :meth:`_scalar_boxes`.
+        """
+        shared = self._shared
+        if shared.grid is None:
+            rows = _box_rows(self._inflated_boxes(), shared.is_sphere)
+            pad = 0.0
+        else:
+            # Uninflated and shared by every clearance (thousands of pieces: see
+            # _scalar_boxes).
+            if shared.rows is None:
+                shared.rows = _box_rows(shared.boxes, shared.is_sphere)
+            rows, pad = shared.rows, self._clearance_m
+        return rows, pad, shared.grid, shared.pieces.made, shared.pieces.piece
 
     def _inflated_boxes(self) -> list[tuple[float, ...]]:
         if self._inflated is None:
@@ -498,17 +525,10 @@ class World:
         c = self._clearance_m
         fast = self._fast
         if fast is None:
-            shared = self._shared
-            fast = self._fast = (
-                *self._scalar_boxes(),
-                shared.grid,
-                shared.is_sphere,
-                shared.pieces.made,
-                shared.pieces.piece,
-            )
-        boxes, pad, grid, spheres, made, make = fast
+            fast = self._fast = self._scalar_tables()
+        rows, pad, grid, made, make = fast
         if grid is None:
-            ids: Iterable[int] = range(len(boxes))
+            candidates: Iterable = rows
         else:
             found = grid.cells_of_box(
                 (x0 - c, y0 - c, z0 - c), (x1 + c, y1 + c, z1 + c), _PYTHON_MAX_CELLS
@@ -521,15 +541,16 @@ class World:
                     return None
             if len(found) > _PYTHON_MAX_CANDIDATES:
                 return None
-            ids = found
+            if not found:
+                return True
+            candidates = map(rows.__getitem__, found)
         hits = []
-        for i in ids:
-            lx, ly, lz, hx, hy, hz = boxes[i]
+        for lx, ly, lz, hx, hy, hz, sphere, i in candidates:
             if pad:
                 lx, ly, lz, hx, hy, hz = lx - pad, ly - pad, lz - pad, hx + pad, hy + pad, hz + pad
             if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
                 continue
-            if spheres[i]:
+            if sphere:
                 hits.append(i)  # its closed form costs no more than the slab test
                 continue
             # Slab test: mavplan.geometry.slab.slab_hit unrolled over x, y, z (a call here
