@@ -457,3 +457,33 @@ def test_a_prism_sliver_with_flipped_normals_is_not_separated_by_its_own_edges()
                 args = (x, y0, 5.0, 0.0, y1 - y0, 0.0, clearance)
                 fast = piece.segment_verdict(*args)
                 assert fast == _VerticalPrism.segment_verdict(piece, *args), args
+
+
+@PROPS
+@given(case=obstacle_and_segment(), clearance=st.floats(0.0, 8.0))
+def test_the_inlined_sphere_box_and_cylinder_verdicts_give_their_general_form(case, clearance):
+    """The verdicts with their helpers inlined answer as the helpers composed: the sphere's
+    _verdict(segment_distance), the box's slab_hit then end points, the cylinder's shared
+    _VerticalPrism.segment_verdict."""
+    from mavplan.geometry.pieces import (
+        BoxPiece,
+        CylinderPiece,
+        SpherePiece,
+        _verdict,
+        _VerticalPrism,
+    )
+    from mavplan.geometry.slab import slab_hit
+
+    obstacle, a, b = case
+    args = (*a.tolist(), *(b - a).tolist())
+    for piece in PieceSet([obstacle]).pieces:
+        fast = piece.segment_verdict(*args, clearance)
+        if isinstance(piece, SpherePiece):
+            assert fast == _verdict(piece.segment_distance(*args), clearance)
+        elif isinstance(piece, CylinderPiece):
+            assert fast == _VerticalPrism.segment_verdict(piece, *args, clearance)
+        elif isinstance(piece, BoxPiece):
+            if clearance > BAND_M and slab_hit(*args, *piece.min_m, *piece.max_m):
+                assert fast == BLOCKED
+            elif fast != BLOCKED:
+                assert fast == _verdict(piece.segment_distance(*args), clearance)

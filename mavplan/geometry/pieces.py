@@ -129,7 +129,20 @@ class SpherePiece(ConvexPiece):
         return gap if gap > 0.0 else 0.0
 
     def segment_verdict(self, ax, ay, az, dx, dy, dz, clearance_m: float) -> int:
-        return _verdict(self.segment_distance(ax, ay, az, dx, dy, dz), clearance_m)
+        # segment_distance and _verdict inlined (the same arithmetic): two calls cost as
+        # much as the closed form.
+        cx, cy, cz = self.center_m
+        dd = dx * dx + dy * dy + dz * dz
+        t = 0.0
+        if dd > 0.0:
+            t = ((cx - ax) * dx + (cy - ay) * dy + (cz - az) * dz) / dd
+            t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        gx, gy, gz = ax + t * dx - cx, ay + t * dy - cy, az + t * dz - cz
+        gap = _sqrt(gx * gx + gy * gy + gz * gz) - self.radius_m
+        if gap < 0.0:
+            gap = 0.0
+        c = clearance_m
+        return FREE if gap > c + BAND_M else BLOCKED if gap < c - BAND_M else UNSURE
 
 
 @dataclass(frozen=True, slots=True)
@@ -203,16 +216,35 @@ class BoxPiece(ConvexPiece):
         c = clearance_m
         lx, ly, lz = self.min_m
         hx, hy, hz = self.max_m
-        if c > BAND_M and slab_hit(ax, ay, az, dx, dy, dz, lx, ly, lz, hx, hy, hz):
-            return BLOCKED  # the segment enters the solid
-        # Closer than the clearance at an end: blocked without the full kernel.
-        c_lo2 = (c - BAND_M) ** 2 if c > BAND_M else -1.0
-        for x, y, z in ((ax, ay, az), (ax + dx, ay + dy, az + dz)):
-            gx = lx - x if x < lx else x - hx if x > hx else 0.0
-            gy = ly - y if y < ly else y - hy if y > hy else 0.0
-            gz = lz - z if z < lz else z - hz if z > hz else 0.0
-            if gx * gx + gy * gy + gz * gz < c_lo2:
-                return BLOCKED
+        if c > BAND_M:
+            # slab_hit inlined (the same arithmetic; the call cost as much as the test).
+            enter, leave = 0.0, 1.0
+            meets = True
+            for a, d, lo, hi in ((ax, dx, lx, hx), (ay, dy, ly, hy), (az, dz, lz, hz)):
+                if d == 0.0:
+                    if a < lo or a > hi:
+                        meets = False
+                        break
+                    continue
+                t1 = (lo - a) / d
+                t2 = (hi - a) / d
+                if t1 > t2:
+                    t1, t2 = t2, t1
+                if t1 > enter:
+                    enter = t1
+                if t2 < leave:
+                    leave = t2
+            if meets and enter <= leave:
+                return BLOCKED  # the segment enters the solid
+            # Closer than the clearance at an end: blocked without the full kernel.
+            c_lo2 = (c - BAND_M) ** 2
+            for x, y, z in ((ax, ay, az), (ax + dx, ay + dy, az + dz)):
+                gx = lx - x if x < lx else x - hx if x > hx else 0.0
+                gy = ly - y if y < ly else y - hy if y > hy else 0.0
+                gz = lz - z if z < lz else z - hz if z > hz else 0.0
+                if gx * gx + gy * gy + gz * gz < c_lo2:
+                    return BLOCKED
+        # (At c <= BAND_M no end is closer than c - BAND_M <= 0: nothing to test.)
         return _verdict(self.segment_distance(ax, ay, az, dx, dy, dz), c)
 
 
@@ -371,6 +403,48 @@ class CylinderPiece(_VerticalPrism):
     def aabb_max_m(self) -> Vec3:
         x, y = self.center_xy_m
         return (x + self.radius_m, y + self.radius_m, self.z_max_m)
+
+    def segment_verdict(self, ax, ay, az, dx, dy, dz, clearance_m: float) -> int:
+        """:meth:`_VerticalPrism.segment_verdict` with :meth:`_plan` and its ``enters``
+        inlined (the same arithmetic and verdicts, without a call and a closure per test)."""
+        c = clearance_m
+        z0, z1 = self.z_min_m, self.z_max_m
+        c_hi = c + BAND_M
+        cx, cy = self.center_xy_m
+        r = self.radius_m
+        vx, vy = ax - cx, ay - cy
+        ww = dx * dx + dy * dy
+        t = 0.0
+        if ww > 0.0:
+            t = -(vx * dx + vy * dy) / ww
+            t = 0.0 if t < 0.0 else 1.0 if t > 1.0 else t
+        qx, qy = vx + t * dx, vy + t * dy
+        rho = _sqrt(qx * qx + qy * qy)
+        g_min = rho - r if rho > r else 0.0
+        bz = az + dz
+        z_lo, z_hi = (az, bz) if az <= bz else (bz, az)
+        h_min = z0 - z_hi if z_hi < z0 else z_lo - z1 if z_lo > z1 else 0.0
+        # Lower bound: f(t) = g(t)^2 + h(t)^2 with each term at least its own minimum.
+        if g_min * g_min + h_min * h_min >= c_hi * c_hi:
+            return FREE
+        if rho <= r and c > BAND_M:
+            # _z_interval, then rho^2 (a convex quadratic in t) at its minimum over it.
+            if dz == 0.0:
+                z_in = z0 <= az <= z1
+                za, zb = 0.0, 1.0
+            else:
+                za, zb = (z0 - az) / dz, (z1 - az) / dz
+                if za > zb:
+                    za, zb = zb, za
+                za = za if za > 0.0 else 0.0
+                zb = zb if zb < 1.0 else 1.0
+                z_in = za <= zb
+            if z_in:
+                s = za if t < za else zb if t > zb else t
+                px, py = ax + s * dx - cx, ay + s * dy - cy
+                if px * px + py * py < r * r:
+                    return BLOCKED  # the segment enters the solid
+        return self._near_verdict(ax, ay, az, dx, dy, dz, c, t, h_min, z_lo, z_hi)
 
     def _gap(self, x, y, z):
         cx, cy = self.center_xy_m
