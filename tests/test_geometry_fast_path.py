@@ -486,4 +486,34 @@ def test_the_inlined_sphere_box_and_cylinder_verdicts_give_their_general_form(ca
             if clearance > BAND_M and slab_hit(*args, *piece.min_m, *piece.max_m):
                 assert fast == BLOCKED
             elif fast != BLOCKED:
-                assert fast == _verdict(piece.segment_distance(*args), clearance)
+                # The separating axes may say FREE where the kernel is undecided, only clear
+                # of the clearance.
+                general = _verdict(piece.segment_distance(*args), clearance)
+                assert fast == general or (
+                    fast == FREE and general == UNSURE and _pairs(obstacle, a, b)[0][0] > clearance
+                )
+
+
+def test_box_verdicts_of_long_segments_past_its_corners_agree_with_the_vectorised_distance():
+    """Long diagonal segments past a box's edges and corners (inside its inflated bounding box,
+    so the separating cross axes decide many of them) get verdicts the exact kernel confirms."""
+    rng = np.random.default_rng(43)
+    box = Box((10.0, -20.0, 0.0), (50.0, 30.0, 80.0))
+    (piece,) = PieceSet([box]).pieces
+    free_count = 0
+    for clearance in (0.0, 2.0, 15.0):
+        corner = rng.choice([10.0, 50.0], 800)[:, None] * [1, 0, 0] + rng.choice(
+            [-20.0, 30.0], 800
+        )[:, None] * [0, 1, 0]
+        mid = corner + rng.normal(size=(800, 3)) * clearance * 2 + [0, 0, 40]
+        d = rng.normal(size=(800, 3)) * 200.0
+        a = mid - 0.5 * d
+        exact = PieceSet([box]).segment_distances(a, d, np.zeros(800, dtype=np.int64))
+        for k in range(800):
+            verdict = segment_piece_verdict(piece, *a[k].tolist(), *d[k].tolist(), clearance)
+            if verdict == FREE:
+                free_count += 1
+                assert exact[k] > clearance
+            elif verdict == BLOCKED:
+                assert exact[k] < clearance
+    assert free_count > 100

@@ -245,6 +245,22 @@ class BoxPiece(ConvexPiece):
                 if gx * gx + gy * gy + gz * gz < c_lo2:
                     return BLOCKED
         # (At c <= BAND_M no end is closer than c - BAND_M <= 0: nothing to test.)
+        # Separating axes before the full kernel (its breakpoints cost ten times these): the
+        # segment's and the box's projections on the three cross axes d x e_k (the segment
+        # projects to one point there) more than c + 2 BAND_M apart put the whole segment
+        # that far from the box, where the kernel can only answer FREE too (2 BAND_M: room
+        # for rounding at coordinates below ~1e9 m). Long segments past a box's corner,
+        # which its bounding box test keeps, are decided here.
+        reach = c + 2.0 * BAND_M
+        px, py, pz = ax - 0.5 * (lx + hx), ay - 0.5 * (ly + hy), az - 0.5 * (lz + hz)
+        ex, ey, ez = 0.5 * (hx - lx), 0.5 * (hy - ly), 0.5 * (hz - lz)
+        adx, ady, adz = abs(dx), abs(dy), abs(dz)
+        if (
+            abs(py * dz - pz * dy) - (ey * adz + ez * ady) > reach * _sqrt(dy * dy + dz * dz)
+            or abs(pz * dx - px * dz) - (ex * adz + ez * adx) > reach * _sqrt(dx * dx + dz * dz)
+            or abs(px * dy - py * dx) - (ex * ady + ey * adx) > reach * _sqrt(dx * dx + dy * dy)
+        ):
+            return FREE
         return _verdict(self.segment_distance(ax, ay, az, dx, dy, dz), c)
 
 

@@ -547,8 +547,19 @@ class World:
         hits = []
         for lx, ly, lz, hx, hy, hz, sphere, i in candidates:
             if pad:
+                # Inflated only as far as the rejection needs (most candidates of a gridded
+                # world fail on x or y), then wholly for the slab test: the same values.
+                if (
+                    x1 < lx - pad
+                    or x0 > hx + pad
+                    or y1 < ly - pad
+                    or y0 > hy + pad
+                    or z1 < lz - pad
+                    or z0 > hz + pad
+                ):
+                    continue
                 lx, ly, lz, hx, hy, hz = lx - pad, ly - pad, lz - pad, hx + pad, hy + pad, hz + pad
-            if x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
+            elif x1 < lx or x0 > hx or y1 < ly or y0 > hy or z1 < lz or z0 > hz:
                 continue
             if sphere:
                 hits.append(i)  # its closed form costs no more than the slab test
