@@ -507,3 +507,20 @@ def test_a_gridded_world_without_an_obstacle_answers_as_one_built_without_it():
         world.without(120)
     with pytest.raises(IndexError):
         world.without(-1)
+
+
+def test_a_grid_without_some_pieces_holds_the_others_renumbered_cell_by_cell():
+    from mavplan.geometry.index import UniformGrid
+
+    rng = np.random.default_rng(17)
+    lo = rng.uniform(-450, 450, (300, 3))
+    hi = lo + rng.uniform(1, 60, (300, 3))
+    grid = UniformGrid(lo, hi)
+    keep = np.flatnonzero(rng.uniform(size=300) > 0.3)
+    new_of = {int(old): k for k, old in enumerate(keep)}
+    part = grid.without(keep)
+    assert part.count == len(keep)
+    for cell in range(len(grid.starts) - 1):
+        was = grid.items[grid.starts[cell] : grid.starts[cell + 1]].tolist()
+        now = part.items[part.starts[cell] : part.starts[cell + 1]].tolist()
+        assert now == [new_of[i] for i in was if i in new_of]

@@ -72,6 +72,37 @@ class UniformGrid:
         self._cell_py = tuple(self.cell_m.tolist())
         self._shape_py = tuple(self.shape.tolist())
 
+    def without(self, keep: np.ndarray) -> UniformGrid:
+        """This grid holding only the pieces ``keep`` (ascending indices), renumbered 0, 1, ...
+        in that order: the grid of a world without an obstacle (World.without).
+
+        Its cells are this grid's, not the ones a grid of the kept pieces alone would choose;
+        candidates stay conservative (a kept piece is in every cell it overlaps), so every
+        exact answer is the same, and the piece boxes are not binned again (the most of
+        World.without's time on a field of thousands of obstacles).
+
+        Args:
+            keep: (k,) int indices into this grid's pieces, ascending, k >= 1.
+        """
+        new_id = np.full(self.count, -1, dtype=np.int64)
+        new_id[keep] = np.arange(len(keep))
+        mapped = new_id[self.items]
+        kept = mapped >= 0
+        other = UniformGrid.__new__(UniformGrid)
+        other.count = len(keep)
+        other.origin, other.shape, other.cell_m = self.origin, self.shape, self.cell_m
+        # Within a cell the items stay in ascending order (the renumbering keeps order).
+        other.items = mapped[kept]
+        before = np.concatenate(([0], np.cumsum(kept)))
+        other.starts = before[self.starts]
+        other._python_cells = None
+        other._origin_py, other._cell_py, other._shape_py = (
+            self._origin_py,
+            self._cell_py,
+            self._shape_py,
+        )
+        return other
+
     def _cell_index(self, p: np.ndarray) -> np.ndarray:
         idx = np.floor((p - self.origin) / self.cell_m).astype(np.int64)
         return np.clip(idx, 0, self.shape - 1)

@@ -20,6 +20,7 @@ import math
 import numbers
 import threading
 from collections.abc import Iterable
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -78,14 +79,34 @@ def _as_xyz(name: str, p: Any) -> tuple[float, float, float]:
 class _Shared:
     """What every clearance variant of a world shares: pieces and the spatial index."""
 
-    def __init__(self, obstacles: tuple[Obstacle, ...], pieces: PieceSet | None = None):
+    def __init__(
+        self,
+        obstacles: tuple[Obstacle, ...],
+        pieces: PieceSet | None = None,
+        grid: UniformGrid | None = None,
+    ):
         self.pieces = PieceSet(obstacles) if pieces is None else pieces
         n = self.pieces.count
-        self.grid = UniformGrid(self.pieces.lo, self.pieces.hi) if n > _PYTHON_LOOP_PIECES else None
-        self.boxes = np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
-        self.is_sphere = self.pieces.kind_mask(SpherePiece).tolist()
+        if n <= _PYTHON_LOOP_PIECES:
+            grid = None
+        elif grid is None:
+            grid = UniformGrid(self.pieces.lo, self.pieces.hi)
+        self.grid = grid
         #: The scalar path's box rows of a gridded world (World._scalar_tables), on first use.
         self.rows: list[tuple] | None = None
+
+    # Made on first use: a world of World.without, for the vectorised clearance checks of a
+    # roof, may never need them, and listing thousands of boxes cost more than the rest of
+    # making it.
+    @cached_property
+    def boxes(self) -> list:
+        """(lx, ly, lz, hx, hy, hz) per piece, as Python floats (the scalar paths)."""
+        return np.hstack((self.pieces.lo, self.pieces.hi)).tolist()
+
+    @cached_property
+    def is_sphere(self) -> list[bool]:
+        """Whether each piece is a sphere (the scalar box loop skips its slab test)."""
+        return self.pieces.kind_mask(SpherePiece).tolist()
 
 
 def _box_rows(boxes: list, is_sphere: list) -> list[tuple]:
@@ -209,7 +230,8 @@ class World:
 
         The answers of ``World(bounds, the other obstacles, clearance_m)``, bit for bit, but
         the obstacles are not packed into pieces again: the other obstacles' packed pieces
-        are reused (:meth:`PieceSet.without_owner`) and only the spatial index is rebuilt.
+        are reused (:meth:`PieceSet.without_owner`), and so is the spatial index, with the
+        obstacle's pieces taken out (:meth:`UniformGrid.without`).
 
         Args:
             index: 0 <= index < len(obstacles).
@@ -225,7 +247,13 @@ class World:
             raise IndexError(f"obstacle index {index!r} is not in [0, {n})")
         index = int(index)
         rest = self._obstacles[:index] + self._obstacles[index + 1 :]
-        shared = _Shared(rest, self._shared.pieces.without_owner(index))
+        pieces = self._shared.pieces
+        grid = self._shared.grid
+        if grid is not None:
+            # The parent's grid with the obstacle's pieces taken out (binning thousands of
+            # piece boxes again was most of the time of a roof check on a field).
+            grid = grid.without(np.flatnonzero(pieces.owner != index))
+        shared = _Shared(rest, pieces.without_owner(index), grid)
         other = World.__new__(World)
         other._init(self._bounds, rest, self._clearance_m, shared, {})
         return other
