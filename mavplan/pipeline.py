@@ -21,7 +21,9 @@ millimetres outside still passes.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -752,9 +754,18 @@ def _plan_leg(
 
 
 def local_frame(scenario: Scenario) -> LocalFrame:
-    """The local frame at the scenario's origin (the home is the start, not the origin)."""
+    """The local frame at the scenario's origin (the home is the start, not the origin).
+
+    One frame per origin, shared: building its PROJ transformer costs more than converting a
+    whole mission, and the build, the fence and the check each need it (a frame is not
+    changed by its users, and pyproj's transformers are safe to share between threads)."""
     o = scenario.origin
-    return LocalFrame(o.lat_deg, o.lon_deg, o.alt_amsl_m)
+    return _frame_at(o.lat_deg, o.lon_deg, o.alt_amsl_m)
+
+
+@functools.lru_cache(maxsize=16)
+def _frame_at(lat_deg: float, lon_deg: float, alt_amsl_m: float) -> LocalFrame:
+    return LocalFrame(lat_deg, lon_deg, alt_amsl_m)
 
 
 def mission_for_plan(scenario: Scenario, plan: PlanResult) -> Mission:
@@ -800,7 +811,28 @@ def scene_airspace(scenario: Scenario) -> Airspace:
     for (:func:`rally_item_alt_rel_m`: PX4 the surface under the point, ArduPilot the point's
     z). Without ``geofence`` and ``no_fly`` there is
     no fence; with ``no_fly`` and no ``geofence``, only the exclusion zones.
+
+    The build and the check both ask for it; the last few scenarios' are kept (a scenario is
+    immutable, and each entry keeps its scenario alive, so its id cannot be reused meanwhile).
     """
+    with _AIRSPACES_LOCK:
+        hit = _AIRSPACES.get(id(scenario))
+    if hit is not None and hit[0] is scenario:
+        return hit[1]
+    airspace = _scene_airspace(scenario)
+    with _AIRSPACES_LOCK:
+        while len(_AIRSPACES) >= _AIRSPACES_KEPT:
+            _AIRSPACES.pop(next(iter(_AIRSPACES)))
+        _AIRSPACES[id(scenario)] = (scenario, airspace)
+    return airspace
+
+
+_AIRSPACES: dict[int, tuple[Scenario, Airspace]] = {}
+_AIRSPACES_KEPT = 4
+_AIRSPACES_LOCK = threading.Lock()
+
+
+def _scene_airspace(scenario: Scenario) -> Airspace:
     if not (scenario.no_fly or scenario.geofence or scenario.rally_m):
         return Airspace()
     frame = local_frame(scenario)
@@ -910,10 +942,21 @@ def _flown(scenario: Scenario, mission: Mission) -> tuple[np.ndarray, dict[int, 
     on_roof: dict[int, int] = {}
     landed_on = -1
     positioned = [i for i in mission.items if i.command in POSITION_COMMANDS and i.is_global]
+    # Every item in one conversion (PROJ converts each point on its own: the same numbers).
+    written_enu = (
+        frame.to_enu(
+            [item.lat_deg for item in positioned],
+            [item.lon_deg for item in positioned],
+            [
+                item.alt_m if item.frame == mavlink.MAV_FRAME_GLOBAL else home_alt + item.alt_m
+                for item in positioned
+            ],
+        )
+        if positioned
+        else np.empty((0, 3))
+    )
     for n, item in enumerate(positioned):
-        alt_amsl = item.alt_m if item.frame == mavlink.MAV_FRAME_GLOBAL else home_alt + item.alt_m
-        enu = frame.to_enu(np.array([item.lat_deg]), np.array([item.lon_deg]), np.array([alt_amsl]))
-        point = np.asarray(enu, dtype=float).reshape(3)
+        point = written_enu[n].copy()
         if item.command == mavlink.MAV_CMD_NAV_LAND:
             # Where it touches down is the first surface below, whatever altitude it carries.
             probe = (point[0], point[1], points[-1][2])
@@ -1163,9 +1206,20 @@ def legs_deviation_m(plan: PlanResult, samples: int = 100) -> float:
     a, b = legs[:-1], legs[1:]
     ab = b - a
     denom = np.maximum((ab * ab).sum(axis=1), 1e-12)
-    t = np.clip(((curve[:, None, :] - a[None]) * ab[None]).sum(axis=2) / denom[None], 0.0, 1.0)
-    nearest = a[None] + t[..., None] * ab[None]
-    return float(np.linalg.norm(curve[:, None, :] - nearest, axis=2).min(axis=1).max())
+    # (curve point, leg) arrays, one coordinate at a time and summed x, y, z in that order:
+    # the numbers of the (points, legs, 3) form, without its temporaries; the square root is
+    # taken of the result only (it is monotone).
+    rel = [curve[:, c, None] - a[None, :, c] for c in range(3)]
+    t = rel[0] * ab[None, :, 0]
+    t += rel[1] * ab[None, :, 1]
+    t += rel[2] * ab[None, :, 2]
+    t /= denom[None]
+    np.clip(t, 0.0, 1.0, out=t)
+    d2 = np.zeros_like(t)
+    for c in range(3):
+        off = curve[:, c, None] - (a[None, :, c] + t * ab[None, :, c])
+        d2 += off * off
+    return float(np.sqrt(d2.min(axis=1).max()))
 
 
 @dataclass(frozen=True)

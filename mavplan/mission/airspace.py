@@ -692,7 +692,8 @@ def fence_violations(
     Raises:
         ValueError: a non-finite or out-of-range point, or a negative margin.
     """
-    from shapely.geometry import LineString, Point
+    import shapely
+    from shapely.geometry import Point
     from shapely.geometry import Polygon as ShapelyPolygon
 
     margin = _finite_number(margin_m, "margin")
@@ -708,59 +709,68 @@ def fence_violations(
             ) from None
         points.append(_check_lat_lon(lat, lon, f"path point {i}"))
     legs = list(zip(points, points[1:], strict=False)) or [(p, p) for p in points[:1]]
-    out: list[FenceViolation] = []
-    for leg_index, (a, b) in enumerate(legs):
-        for i, polygon in enumerate(airspace.polygons):
-            lat0, lon0 = polygon.vertices_lat_lon_deg[0]
-            ring = ShapelyPolygon(_metres_about(lat0, lon0, polygon.vertices_lat_lon_deg))
-            pa, pb = _metres_about(lat0, lon0, (a, b))
-            leg = LineString([pa, pb]) if pa != pb else Point(pa)
-            if polygon.inclusion:
-                if not ring.covers(leg):
-                    problem = "leaves the inclusion polygon"
-                elif margin > 0 and leg.distance(ring.exterior) < margin:
-                    problem = f"comes {leg.distance(ring.exterior):.2f} m from the inclusion polygon's edge (margin {margin:g} m)"
-                else:
-                    continue
-            else:
-                distance = leg.distance(ring)
+    # Each zone's ring and the legs in its metres are built once, and GEOS answers for every
+    # leg in one call (the same predicates and distances as one leg at a time).
+    found: dict[tuple[int, int], str] = {}  # (leg, zone order) -> problem
+    zone_names: list[str] = []
+    for i, polygon in enumerate(airspace.polygons):
+        z = len(zone_names)
+        zone_names.append(f"polygons[{i}]")
+        lat0, lon0 = polygon.vertices_lat_lon_deg[0]
+        ring = ShapelyPolygon(_metres_about(lat0, lon0, polygon.vertices_lat_lon_deg))
+        ends = [_metres_about(lat0, lon0, leg) for leg in legs]
+        geoms = _leg_geometries(ends)
+        if polygon.inclusion:
+            covered = shapely.covers(ring, geoms)
+            edge_m = shapely.distance(geoms, ring.exterior) if margin > 0 else None
+            for k in range(len(legs)):
+                if not covered[k]:
+                    found[k, z] = "leaves the inclusion polygon"
+                elif edge_m is not None and edge_m[k] < margin:
+                    found[k, z] = (
+                        f"comes {edge_m[k]:.2f} m from the inclusion polygon's edge "
+                        f"(margin {margin:g} m)"
+                    )
+        else:
+            for k, distance in enumerate(shapely.distance(geoms, ring).tolist()):
                 if distance == 0.0:
-                    problem = "enters the exclusion polygon"
+                    found[k, z] = "enters the exclusion polygon"
                 elif distance < margin:
-                    problem = (
+                    found[k, z] = (
                         f"comes {distance:.2f} m from the exclusion polygon (margin {margin:g} m)"
                     )
-                else:
-                    continue
-            out.append(FenceViolation(leg_index, f"polygons[{i}]", problem))
-        for i, circle in enumerate(airspace.circles):
-            lat0, lon0 = circle.center_lat_lon_deg
-            pa, pb = _metres_about(lat0, lon0, (a, b))
-            leg = LineString([pa, pb]) if pa != pb else Point(pa)
-            radius = circle.radius_m
-            if circle.inclusion:
+    for i, circle in enumerate(airspace.circles):
+        z = len(zone_names)
+        zone_names.append(f"circles[{i}]")
+        lat0, lon0 = circle.center_lat_lon_deg
+        ends = [_metres_about(lat0, lon0, leg) for leg in legs]
+        radius = circle.radius_m
+        if circle.inclusion:
+            for k, (pa, pb) in enumerate(ends):
                 farthest = max(math.hypot(*pa), math.hypot(*pb))  # a disc is convex
                 if farthest > radius - margin:
-                    out.append(
-                        FenceViolation(
-                            leg_index,
-                            f"circles[{i}]",
-                            f"goes {farthest:.2f} m from the inclusion circle's centre "
-                            f"(radius {radius:g} m, margin {margin:g} m)",
-                        )
+                    found[k, z] = (
+                        f"goes {farthest:.2f} m from the inclusion circle's centre "
+                        f"(radius {radius:g} m, margin {margin:g} m)"
                     )
-            else:
-                nearest = leg.distance(Point(0.0, 0.0))
+        else:
+            nearest_m = shapely.distance(_leg_geometries(ends), Point(0.0, 0.0)).tolist()
+            for k, nearest in enumerate(nearest_m):
                 if nearest <= radius or nearest < radius + margin:
-                    out.append(
-                        FenceViolation(
-                            leg_index,
-                            f"circles[{i}]",
-                            f"comes {nearest:.2f} m from the exclusion circle's centre "
-                            f"(radius {radius:g} m, margin {margin:g} m)",
-                        )
+                    found[k, z] = (
+                        f"comes {nearest:.2f} m from the exclusion circle's centre "
+                        f"(radius {radius:g} m, margin {margin:g} m)"
                     )
-    return out
+    # In leg order, and for each leg in zone order (polygons, then circles).
+    return [FenceViolation(k, zone_names[z], found[k, z]) for k, z in sorted(found)]
+
+
+def _leg_geometries(ends: list) -> list:
+    """Shapely geometries of legs given as ((x, y), (x, y)) metres: a LineString, or a Point
+    for a leg whose ends coincide."""
+    from shapely.geometry import LineString, Point
+
+    return [LineString([pa, pb]) if pa != pb else Point(pa) for pa, pb in ends]
 
 
 # ---------------------------------------------------------------------- from a scene (local)

@@ -6,9 +6,7 @@ only turn strings into missions and back; this is the edge where files are opene
 
 from __future__ import annotations
 
-import contextlib
 import os
-import secrets
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,8 +79,9 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8, newlines untranslated) so that ``path`` is never half-written.
 
     The text goes to a temporary file in the same directory, is flushed and fsync'ed, then
-    ``os.replace``-d over ``path`` (atomic on POSIX and Windows). On any error the temporary
-    file is removed and ``path`` keeps its old content (or stays absent).
+    ``os.replace``-d over ``path`` (atomic on POSIX and Windows): one file of
+    :func:`mavplan.outputs.write_files_atomic`. On any error ``path`` keeps its old content
+    (or stays absent) and no temporary file is left.
 
     Args:
         path: the file to write; its directory must exist.
@@ -90,33 +89,14 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
     Raises:
         OSError: the directory is missing or not writable, the disk is full...
-        UnicodeEncodeError: ``text`` cannot be encoded as UTF-8 (e.g. a lone surrogate).
+        UnicodeEncodeError: ``text`` cannot be encoded as UTF-8 (e.g. a lone surrogate);
+            nothing is written.
     """
+    from mavplan.outputs import write_files_atomic
+
     target = Path(path)
-    temp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    # os.open with 0o666 lets the umask decide the mode, as a plain open() would (a
-    # NamedTemporaryFile would leave the mission file readable by its owner only).
-    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        if target.exists():
-            with contextlib.suppress(OSError):
-                os.chmod(temp, target.stat().st_mode & 0o7777)
-        os.replace(temp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(temp)
-        raise
-    # The rename is durable once the directory entry is; not every platform can fsync one.
-    with contextlib.suppress(OSError, AttributeError):
-        dir_fd = os.open(target.parent, os.O_RDONLY)
-        try:
-            os.fsync(dir_fd)
-        finally:
-            os.close(dir_fd)
+    content = text.encode("utf-8")
+    write_files_atomic(target.parent, {target.name: content}, make_directory=False)
 
 
 def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) -> list[Path]:

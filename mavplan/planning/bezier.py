@@ -53,6 +53,7 @@ __all__ = [
     "bezier_pieces",
     "bezier_points",
     "chord_parameters",
+    "chord_points",
     "curve_keeps_clearance",
     "derivative_nodes",
     "max_second_derivative_m",
@@ -73,6 +74,17 @@ _FIRST_CHORDS = 4
 #: with batches growing past 16 into the vectorised path, the same elsewhere).
 _MAX_CHORDS_PER_BATCH = 16
 _MANY_CHORDS = 1024
+#: The coarse certificates of :func:`curve_keeps_clearance`: each tests every ``k``-th sample's
+#: chord, first ``k = 8``, then ``k = 2``; only curves of more chords than ``k`` try one.
+_COARSE_STEPS = (8, 2)
+#: Added to a coarse certificate's clearance, metres: far above the rounding of the points and
+#: of the world's distances (1e-9 m), far below anything a mission notices.
+_COARSE_MARGIN_M = 1e-4
+#: Cached Bernstein matrices (``_uniform_basis``): at most this many, of at most this many
+#: chords (about 150 KB each for a degree 8 curve).
+_BASIS_CACHE: dict[tuple[int, int], np.ndarray] = {}
+_BASIS_CACHE_ENTRIES = 256
+_BASIS_CACHE_MAX_CHORDS = 2048
 
 
 # ---------------------------------------------------------------------------------------------
@@ -106,6 +118,55 @@ def _bernstein(degree: int, t: np.ndarray) -> np.ndarray:
     binom = np.array([math.comb(degree, k) for k in i], dtype=float)
     # 0 ** 0 == 1 in numpy, so the end points are reproduced exactly.
     return binom * t[:, None] ** i * (1.0 - t[:, None]) ** (degree - i)
+
+
+def _uniform_basis(degree: int, chords: int) -> np.ndarray:
+    """``_bernstein(degree, linspace(0, 1, chords + 1))``, read-only, cached.
+
+    The chords of :func:`chord_parameters` are uniform, so the alpha tries, the pieces and the
+    leg sampling ask for the same few matrices again and again; the powers cost more than the
+    product with the nodes. The values are those :func:`bezier_points` computes, bit for bit.
+    """
+    key = (degree, chords)
+    basis = _BASIS_CACHE.get(key)
+    if basis is None:
+        basis = _bernstein(degree, np.linspace(0.0, 1.0, chords + 1))
+        basis.flags.writeable = False
+        if chords <= _BASIS_CACHE_MAX_CHORDS:
+            if len(_BASIS_CACHE) >= _BASIS_CACHE_ENTRIES:
+                _BASIS_CACHE.clear()  # rare (many distinct chord counts); clear() is atomic
+            _BASIS_CACHE[key] = basis
+    return basis
+
+
+def _chord_points(nodes: np.ndarray, chords: int) -> np.ndarray:
+    """The curve at ``linspace(0, 1, chords + 1)``: :func:`bezier_points` of valid nodes, with
+    the cached basis."""
+    return _uniform_basis(nodes.shape[0] - 1, chords) @ nodes
+
+
+def chord_points(nodes_m: np.ndarray, max_chord_error_m: float) -> tuple[np.ndarray, float]:
+    """The curve at the parameters of :func:`chord_parameters`: the ends of its chords.
+
+    Args:
+        nodes_m: control nodes, shape ``(n + 1, 3)``, metres.
+        max_chord_error_m: wanted bound on the chord deviation, metres, ``> 0``.
+
+    Returns:
+        ``(points_m, error_m)``: ``bezier_points(nodes_m, t)`` for the ``t`` of
+        :func:`chord_parameters` (the same numbers), and its error bound.
+
+    Raises:
+        ValueError: as :func:`chord_parameters`.
+
+    >>> points, error = chord_points([[0, 0, 0], [1, 2, 0], [2, 0, 0]], 0.1)
+    >>> points.tolist(), error
+    ([[0.0, 0.0, 0.0], [0.5, 0.75, 0.0], [1.0, 1.0, 0.0], [1.5, 0.75, 0.0], [2.0, 0.0, 0.0]], 0.0625)
+    """
+    nodes = _check_nodes(nodes_m)
+    chords, m2 = _chord_count(nodes, max_chord_error_m)
+    dt = 1.0 / chords
+    return _chord_points(nodes, chords), m2 * dt * dt / 8.0
 
 
 def bezier_points(nodes_m: np.ndarray, t: np.ndarray | float) -> np.ndarray:
@@ -216,11 +277,21 @@ def chord_parameters(nodes_m: np.ndarray, max_chord_error_m: float) -> tuple[np.
             need more than ``MAX_CHORDS_PER_PIECE`` chords for it (the message gives the
             smallest bound accepted for this curve).
     """
+    n_seg, m2 = _chord_count(_check_nodes(nodes_m), max_chord_error_m)
+    dt = 1.0 / n_seg
+    return np.linspace(0.0, 1.0, n_seg + 1), m2 * dt * dt / 8.0
+
+
+def _chord_count(nodes: np.ndarray, max_chord_error_m: float) -> tuple[int, float]:
+    """(chords, ``max|C''|`` bound) of :func:`chord_parameters`, for valid nodes."""
     if not (max_chord_error_m > 0.0 and math.isfinite(max_chord_error_m)):
         raise ValueError(
             f"the chord error bound should be a positive number of metres, not {max_chord_error_m}"
         )
-    m2 = max_second_derivative_m(nodes_m)
+    n = nodes.shape[0] - 1
+    # derivative_nodes(nodes, 2) (eq 13) without its checks, in its order of operations.
+    second = (n - 1) * np.diff(n * np.diff(nodes, axis=0), axis=0) if n >= 2 else np.zeros((1, 3))
+    m2 = float(np.max(np.linalg.norm(second, axis=1)))
     wanted = math.sqrt(m2 / (8.0 * max_chord_error_m))
     if wanted > MAX_CHORDS_PER_PIECE:
         smallest = m2 / (8.0 * MAX_CHORDS_PER_PIECE**2)
@@ -228,9 +299,7 @@ def chord_parameters(nodes_m: np.ndarray, max_chord_error_m: float) -> tuple[np.
             f"a chord error of {max_chord_error_m:g} m needs {wanted:.3g} chords on this curve, "
             f"more than {MAX_CHORDS_PER_PIECE}; the smallest accepted here is {smallest:.3g} m"
         )
-    n_seg = max(1, math.ceil(wanted))
-    dt = 1.0 / n_seg
-    return np.linspace(0.0, 1.0, n_seg + 1), m2 * dt * dt / 8.0
+    return max(1, math.ceil(wanted)), m2
 
 
 # ---------------------------------------------------------------------------------------------
@@ -533,27 +602,101 @@ def curve_keeps_clearance(
     test stops at the first obstacle that decides it, so it is much cheaper than measuring
     the clearance when there are thousands of obstacles.
     """
-    t, err_m = chord_parameters(nodes_m, max_chord_error_m)
-    p = bezier_points(nodes_m, t)
+    nodes = _check_nodes(nodes_m)
+    return _keeps_clearance(world, nodes, required_clearance_m, max_chord_error_m, 0.5)[0]
+
+
+def _keeps_clearance(
+    world,
+    nodes: np.ndarray,
+    required_clearance_m: float,
+    max_chord_error_m: float,
+    hint: float,
+    corner_m: np.ndarray | None = None,
+) -> tuple[bool, float]:
+    """(:func:`curve_keeps_clearance`, the curve parameter of a chord that is not free, or
+    ``hint`` when all are).
+
+    The answer is that of testing every chord at once; only the order of the work differs.
+    The chords nearest ``hint`` go first (the middle of the curve, where it cuts inside the
+    corner, or where the previous alpha's curve failed), in growing batches, and the first
+    chord that is not free ends the test.
+
+    A curve that is free by a margin is certified by fewer, longer chords first (the samples
+    ``0, k, 2k, ...``; ``_COARSE_STEPS``): a long chord over ``k`` short ones stays within
+    ``e_k = max|C''| (k dt)^2 / 8`` of the curve there, so each short chord (its ends are curve
+    points, and the points within ``e_k`` of a segment form a convex set) lies within ``e_k``
+    of the long one. Long chords that keep ``required + e + e_k`` (plus ``_COARSE_MARGIN_M``
+    for rounding) therefore prove that every short chord keeps ``required + e``: the answer
+    True the full test would give.
+    """
+    n, m2 = _chord_count(nodes, max_chord_error_m)
+    dt = 1.0 / n
+    err_m = m2 * dt * dt / 8.0
+    p = _chord_points(nodes, n)
     inflated = world.with_clearance(required_clearance_m + err_m)
-    n = len(p) - 1
+    middles = (np.arange(n) + 0.5) * dt
+
+    def first_blocked(rows: np.ndarray) -> int:
+        free = np.asarray(inflated.segments_free(p[rows], p[rows + 1]), dtype=bool)
+        return -1 if free.all() else int(rows[int(np.argmin(free))])
+
     if n <= _FIRST_CHORDS:
-        return bool(np.all(inflated.segments_free(p[:-1], p[1:])))
-    # The same chords and clearance, in an order that rejects early: a piece fails mostly
-    # near its corner (the middle of the curve, where it cuts inside the corner), so the
-    # chords nearest the middle go first, in growing batches, and the first chord that is
-    # not free ends the test. The answer is that of testing every chord at once.
-    order = np.argsort(np.abs(np.arange(n) - 0.5 * (n - 1)), kind="stable")
-    done, size = 0, _FIRST_CHORDS
+        blocked = first_blocked(np.arange(n))
+        return blocked < 0, (hint if blocked < 0 else float(middles[blocked]))
+    if corner_m is not None:  # no hint yet: where the curve passes its corner
+        hint = float(middles[min(int(np.argmin(((p - corner_m) ** 2).sum(axis=1))), n - 1)])
+    order = np.argsort(np.abs(middles - hint), kind="stable")
+    # The chord at the hint alone (it decides most curves that fail), then its neighbours.
+    for rows in (order[:1], order[1:_FIRST_CHORDS]):
+        blocked = first_blocked(rows)
+        if blocked >= 0:
+            return False, float(middles[blocked])
+    # The long chords skip the short ones' ends: each end must be in the flight volume too.
+    if world.bounds.contains_points(p).all():
+        for k in _COARSE_STEPS:
+            if n <= k:
+                continue
+            certified, near = _coarse_certificate(world, p, k, m2 * (k * dt) ** 2 / 8.0, inflated)
+            if certified:
+                return True, hint
+            # The rest of the short chords nearest where a long one was not free first.
+            rest = order[_FIRST_CHORDS:]
+            order = np.r_[order[:_FIRST_CHORDS], rest[np.argsort(np.abs(middles[rest] - near))]]
+    done, size = _FIRST_CHORDS, _FIRST_CHORDS * 4
     # A curve of very many chords (a fine tolerance) goes in batches that grow without bound.
     most = _MAX_CHORDS_PER_BATCH if n <= _MANY_CHORDS else n
     while done < n:
-        rows = order[done : done + size]
-        if not np.all(inflated.segments_free(p[rows], p[rows + 1])):
-            return False
+        blocked = first_blocked(order[done : done + size])
+        if blocked >= 0:
+            return False, float(middles[blocked])
         done += size
         size = min(size * 4, most)
-    return True
+    return True, hint
+
+
+def _coarse_certificate(
+    world, p: np.ndarray, k: int, coarse_err_m: float, inflated
+) -> tuple[bool, float]:
+    """Whether the chords through every ``k``-th point of ``p`` (and its last) keep
+    ``inflated.clearance_m + coarse_err_m`` (rounded up) from the obstacles (see
+    :func:`_keeps_clearance`), and if not, the curve parameter of one that does not."""
+    rows = np.r_[np.arange(0, len(p) - 1, k), len(p) - 1]
+    # Rounded up to 1/1024 m: the same few worlds serve every piece (stricter is still sound).
+    clearance = math.ceil((inflated.clearance_m + coarse_err_m + _COARSE_MARGIN_M) * 1024) / 1024
+    coarse = world.with_clearance(clearance)
+    m = len(rows) - 1
+    order = np.argsort(np.abs(np.arange(m) - 0.5 * (m - 1)), kind="stable")
+    done, size = 0, _FIRST_CHORDS
+    while done < m:
+        chords = order[done : done + size]
+        free = np.asarray(coarse.segments_free(p[rows[chords]], p[rows[chords + 1]]), dtype=bool)
+        if not free.all():
+            c = int(chords[int(np.argmin(free))])
+            return False, 0.5 * (rows[c] + rows[c + 1]) / (len(p) - 1)
+        done += size
+        size = min(size * 4, _MAX_CHORDS_PER_BATCH)
+    return True, 0.5
 
 
 def _nodes_in_bounds(world, nodes_m: np.ndarray) -> bool:
@@ -652,6 +795,8 @@ def smooth_path(
         nodes = _build(w, np.full(n, schedule[0]), j)
         a = schedule[0]
         tries = 0
+        # Where the last alpha's curve was not free: the next one is tested there first.
+        hint = 0.5
         for a in schedule:
             deadline.check("Bezier smoothing")
             tries += 1
@@ -659,7 +804,15 @@ def smooth_path(
             nodes = _build(w, alphas, j)
             if not _nodes_in_bounds(world, nodes):
                 continue
-            if curve_keeps_clearance(world, nodes, required_clearance_m, max_chord_error_m):
+            keeps, hint = _keeps_clearance(
+                world,
+                nodes,
+                required_clearance_m,
+                max_chord_error_m,
+                hint,
+                corners[j][1] if tries == 1 else None,
+            )
+            if keeps:
                 # clearance_m records the guaranteed bound, not a measurement.
                 chosen = BezierPiece(
                     nodes, corners[j], a, False, float(required_clearance_m), tries

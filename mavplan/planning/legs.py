@@ -22,7 +22,7 @@ import math
 import numpy as np
 
 from mavplan.errors import PlanningError
-from mavplan.planning.bezier import SmoothPath, bezier_points, chord_parameters
+from mavplan.planning.bezier import SmoothPath, chord_points
 from mavplan.planning.budget import MAX_CHORDS_PER_PIECE, NO_DEADLINE, Deadline
 
 __all__ = ["dense_path_samples", "sample_legs"]
@@ -31,6 +31,9 @@ __all__ = ["dense_path_samples", "sample_legs"]
 #: along one curve are alike), and doubles while the farthest candidate is still acceptable.
 _MIN_WINDOW = 16
 _MAX_WINDOW = 512
+#: _OUTSIDE_SPAN[j, k]: sample k (local index) is not inside the span of leg j (k >= j).
+_OUTSIDE_SPAN = np.triu(np.ones((_MAX_WINDOW, _MAX_WINDOW - 1), dtype=bool))
+_OUTSIDE_SPAN.flags.writeable = False
 #: Most dense samples along a whole path (24 bytes each).
 _MAX_PATH_SAMPLES = 4 * MAX_CHORDS_PER_PIECE
 
@@ -65,15 +68,15 @@ def dense_path_samples(
             flags = np.zeros(len(c), dtype=bool)
             flags[:-1] = True  # the corner A (the end joint is an ordinary sample)
         else:
-            t, e = chord_parameters(piece.nodes_m, max_chord_error_m)
-            total += len(t)
+            c, e = chord_points(piece.nodes_m, max_chord_error_m)
+            total += len(c)
             if total > _MAX_PATH_SAMPLES:
                 raise ValueError(
                     f"a sample error of {max_chord_error_m:g} m needs more than "
                     f"{_MAX_PATH_SAMPLES} samples along this path; use a larger path tolerance"
                 )
             err_m = max(err_m, e)
-            c = bezier_points(piece.nodes_m, t[1:])
+            c = c[1:]
             flags = np.zeros(len(c), dtype=bool)
         points.append(c)
         mandatory.append(flags)
@@ -92,15 +95,28 @@ def _span_deviation(points: np.ndarray, i: int, hi: int) -> np.ndarray:
     ab = b - a
     ab2 = np.einsum("ij,ij->i", ab, ab)
     aq = q - a
-    # t[j, k]: projection parameter of sample k on leg j, clipped to the segment.
-    t = (ab @ aq.T) / np.where(ab2 > 0.0, ab2, 1.0)[:, None]
-    np.clip(t, 0.0, 1.0, out=t)
-    d = np.linalg.norm(aq[None, :, :] - t[:, :, None] * ab[:, None, :], axis=2)
-    # Only samples strictly inside the span of leg j count (k < j in local indices).
     w = b.shape[0]
-    inside = np.arange(w - 1)[None, :] < np.arange(w)[:, None]
-    d = np.where(inside, d, 0.0)
-    return d.max(axis=1) if d.shape[1] else np.zeros(w)
+    if w == 1:
+        return np.zeros(1)
+    # t[j, k]: projection parameter of sample k on leg j, clipped to the segment. The products
+    # are summed one coordinate at a time: a BLAS product with an inner dimension of 3 gains
+    # nothing, and its threads cost milliseconds on a busy machine.
+    t = ab[:, 0, None] * aq[None, :, 0]
+    t += ab[:, 1, None] * aq[None, :, 1]
+    t += ab[:, 2, None] * aq[None, :, 2]
+    t /= np.where(ab2 > 0.0, ab2, 1.0)[:, None]
+    np.clip(t, 0.0, 1.0, out=t)
+    # The squared distance |aq_k - t ab_j|^2, one coordinate at a time (no (w, w - 1, 3)
+    # temporaries); the square root (monotone) is taken of each row's largest only.
+    d2 = np.zeros_like(t)
+    for c in range(3):
+        diff = t * ab[:, c, None]
+        np.subtract(aq[None, :, c], diff, out=diff)
+        diff *= diff
+        d2 += diff
+    # Only samples strictly inside the span of leg j count (k < j in local indices).
+    np.copyto(d2, 0.0, where=_OUTSIDE_SPAN[:w, : w - 1])
+    return np.sqrt(d2.max(axis=1))
 
 
 def sample_legs(
