@@ -995,10 +995,15 @@ def check_mission(
     flown, on_roof = _flown(scenario, mission)
     problems: list[str] = []
     starts, ends = flown[:-1], flown[1:]
-    clearances = world.segments_clearance(starts, ends)
-    for k, i in on_roof.items():
+    clearances = np.empty(len(starts))
+    elsewhere = np.setdiff1d(np.arange(len(starts)), list(on_roof))
+    clearances[elsewhere] = world.segments_clearance(starts[elsewhere], ends[elsewhere])
+    for i in set(on_roof.values()):
         # A column onto (or up from) a roof keeps the clearance from every other obstacle.
-        clearances[k] = geometry_checks.without(world, i).segment_clearance(starts[k], ends[k])
+        column = [k for k, roof in on_roof.items() if roof == i]
+        clearances[column] = geometry_checks.without(world, i).segments_clearance(
+            starts[column], ends[column]
+        )
     min_clearance = float(np.min(clearances)) if len(clearances) else math.inf
     # World's free-space rule for the obstacles; for the bounds, the written numbers may lie
     # QUANTISATION_M outside a face the planned point was on (the volume is a box, so a leg

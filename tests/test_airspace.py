@@ -873,3 +873,34 @@ def test_a_written_mission_is_checked_against_the_scene_fence(dialect):
     assert {v.zone for v in fence_violations(airspace, written_path(through))} == {"circles[0]"}
     assert fence_violations(airspace, written_path(around), margin_m=5) == []
     assert {v.zone for v in fence_violations(airspace, written_path(outside))} == {"polygons[0]"}
+
+
+def test_a_path_is_checked_against_the_fence_as_each_of_its_legs_alone():
+    # One GEOS call per zone for all legs: the same violations as one leg at a time.
+    from mavplan.mission.airspace import Airspace, fence_violations
+    from mavplan.mission.fence import FenceCircle, FencePolygon
+
+    square = ((47.3700, 8.5400), (47.3700, 8.5440), (47.3670, 8.5440), (47.3670, 8.5400))
+    inner = ((47.3690, 8.5415), (47.3690, 8.5425), (47.3680, 8.5425), (47.3680, 8.5415))
+    airspace = Airspace(
+        (FencePolygon(square, True), FencePolygon(inner, False)),
+        (FenceCircle((47.3675, 8.5405), 30.0, False),),
+    )
+    path = [
+        (47.3695, 8.5405),
+        (47.3685, 8.5430),  # across the exclusion polygon
+        (47.3685, 8.5430),  # a leg of no length
+        (47.3675, 8.5402),  # into the exclusion circle
+        (47.3660, 8.5420),  # out of the inclusion polygon
+    ]
+    for margin in (0.0, 5.0):
+        whole = [
+            (v.leg, v.zone, v.problem) for v in fence_violations(airspace, path, margin_m=margin)
+        ]
+        legwise = [
+            (k, v.zone, v.problem)
+            for k in range(len(path) - 1)
+            for v in fence_violations(airspace, path[k : k + 2], margin_m=margin)
+        ]
+        assert whole == legwise
+        assert {zone for _, zone, _ in whole} == {"polygons[0]", "polygons[1]", "circles[0]"}

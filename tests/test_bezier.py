@@ -373,3 +373,103 @@ def test_curve_keeps_clearance_answers_by_the_exact_distance_within_the_chord_bo
     true_clearance = float(np.min(np.linalg.norm(dense - [500, 0, 50], axis=1))) - 50
     assert curve_keeps_clearance(world, nodes, true_clearance - 1.0, max_chord_error_m=0.5)
     assert not curve_keeps_clearance(world, nodes, true_clearance + 0.01, max_chord_error_m=0.5)
+
+
+# ------------------------------------------------------- the clearance test's shortcuts
+
+
+def _every_chord_keeps(world, nodes, required_m, max_chord_error_m=0.5) -> bool:
+    """The definition: every chord of chord_parameters keeps required + its bound."""
+    t, err_m = bezier.chord_parameters(nodes, max_chord_error_m)
+    p = bezier_points(nodes, t)
+    return bool(np.all(world.with_clearance(required_m + err_m).segments_free(p[:-1], p[1:])))
+
+
+@st.composite
+def _curve_near_obstacles(draw):
+    """A degree 4..8 curve of a few hundred metres and spheres around it, some near it."""
+    degree = draw(st.integers(4, 8))
+    start = np.array(draw(st.tuples(*[st.floats(500.0, 3500.0)] * 3)))
+    steps = draw(
+        st.lists(st.tuples(*[st.floats(-150.0, 150.0)] * 3), min_size=degree, max_size=degree)
+    )
+    nodes = np.vstack([start, start + np.cumsum(steps, axis=0)])
+    spheres = []
+    for _ in range(draw(st.integers(1, 4))):
+        at = draw(st.floats(0.0, 1.0))
+        offset = np.array(draw(st.tuples(*[st.floats(-120.0, 120.0)] * 3)))
+        centre = bezier_points(nodes, at)[0] + offset
+        spheres.append(Sphere(tuple(centre), draw(st.floats(5.0, 60.0))))
+    required = draw(st.floats(0.0, 80.0))
+    return nodes, spheres, required
+
+
+@settings(max_examples=150, deadline=None)
+@given(_curve_near_obstacles(), st.floats(0.0, 1.0))
+def test_the_clearance_test_answers_as_testing_every_chord_at_once(case, hint):
+    # Its order (around a hint), the chord alone first, and the long-chord certificates only
+    # change how soon it knows, never what it answers.
+    nodes, spheres, required = case
+    world = World(CUBE, spheres, clearance_m=0.0)
+    expected = _every_chord_keeps(world, nodes, required)
+    assert bezier.curve_keeps_clearance(world, nodes, required, 0.5) == expected
+    assert bezier._keeps_clearance(world, nodes, required, 0.5, hint)[0] == expected
+    corner = nodes[len(nodes) // 2]
+    assert bezier._keeps_clearance(world, nodes, required, 0.5, hint, corner)[0] == expected
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.lists(st.floats(3980.0, 4010.0), min_size=9, max_size=9),
+    st.floats(0.0, 1.0),
+)
+def test_a_curve_grazing_the_ceiling_is_answered_as_by_every_chord(heights, hint):
+    # Near the top face the samples the long chords join can be inside the volume while
+    # others between them are not; only the short chords' ends decide then.
+    nodes = np.column_stack([np.linspace(100.0, 3900.0, 9), np.full(9, 2000.0), heights])
+    world = World(CUBE, [Sphere((2000.0, 2000.0, 3000.0), 100.0)], clearance_m=0.0)
+    expected = _every_chord_keeps(world, nodes, 0.0)
+    assert bezier._keeps_clearance(world, nodes, 0.0, 0.5, hint)[0] == expected
+
+
+def _reference_alphas(world, w, required_m):
+    """smooth_path's alpha tuning (section 4.1.3) with the definition of the test."""
+    out = []
+    schedule = bezier._alpha_schedule(0.5, 0.1, 6)
+    n = bezier._n_pieces(len(w))
+    for j in range(n):
+        chosen = None
+        for a in schedule:
+            nodes = bezier._build(w, np.full(n, a), j)
+            if bezier._nodes_in_bounds(world, nodes) and _every_chord_keeps(
+                world, nodes, required_m
+            ):
+                chosen = a
+                break
+        out.append(chosen)
+    return out
+
+
+@pytest.mark.parametrize("with_corner_obstacle", [False, True])
+def test_smoothing_picks_the_alphas_the_definition_picks(with_corner_obstacle):
+    world, w, _ = _five_waypoint_scene(with_corner_obstacle)
+    sp = smooth_path(world, w, required_clearance_m=35.0)
+    expected = _reference_alphas(world, w, 35.0)
+    assert [None if p.fell_back else p.alpha for p in sp.pieces] == expected
+
+
+def test_chord_points_are_the_curve_at_the_chord_parameters():
+    nodes = bezier_pieces(WAYPOINTS_FOR_CHORDS, 0.5)[1]
+    t, err_m = bezier.chord_parameters(nodes, 0.2)
+    points, chord_err_m = bezier.chord_points(nodes, 0.2)
+    assert np.array_equal(points, bezier_points(nodes, t))  # the same numbers, bit for bit
+    assert chord_err_m == err_m
+    again, _ = bezier.chord_points(nodes, 0.2)  # from the cached basis
+    assert np.array_equal(again, points)
+    with pytest.raises(ValueError, match="positive number of metres"):
+        bezier.chord_points(nodes, 0.0)
+
+
+WAYPOINTS_FOR_CHORDS = np.array(
+    [[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0], [1000.0, 1000.0, 200.0], [2000.0, 1000.0, 500.0]]
+)

@@ -160,3 +160,22 @@ def test_bad_tolerances_are_rejected(kwargs, message):
     sp = smooth_path(world, WAYPOINTS_5, required_clearance_m=35.0)
     with pytest.raises(ValueError, match=message):
         sample_legs(world, sp, **kwargs)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 40),
+    st.lists(st.tuples(*[st.floats(-50.0, 50.0)] * 3), min_size=45, max_size=45),
+)
+def test_span_deviation_is_the_largest_distance_of_the_inner_samples_to_each_leg(w, steps):
+    from mavplan.planning.legs import _span_deviation
+
+    points = 1000.0 + np.cumsum(np.array(steps), axis=0)
+    got = _span_deviation(points, 2, 2 + w)
+    for j in range(1, w + 1):
+        inner = points[3 : 2 + j]  # samples strictly inside the span of leg 2 -> 2 + j
+        a, b = points[2], points[2 + j]
+        want = _seg_dist(inner, a, b).max() if len(inner) and np.any(b != a) else 0.0
+        if np.all(b == a) and len(inner):
+            want = np.linalg.norm(inner - a, axis=1).max()
+        assert got[j - 1] == pytest.approx(want, abs=1e-9)

@@ -619,3 +619,20 @@ def test_an_rtl_with_rally_points_clear_of_the_zones_plans_and_checks_every_retu
     result = plan_mission(parse_scenario_data(data, "s.yaml"))
     assert len(result.mission.airspace.rally_points) == 2
     assert not check_mission(parse_scenario_data(data, "s.yaml"), result.mission).problems
+
+
+def test_the_fence_of_a_changed_scenario_is_its_own():
+    # scene_airspace keeps the last few scenarios' fences: a scenario that differs (a copy
+    # with another zone) gets its own, never the one kept for the first.
+    first = parse_scenario_data(
+        scene(no_fly=[{"type": "circle", "center": [400, 0], "radius": 50}]), "a.yaml"
+    )
+    assert scene_airspace(first) is scene_airspace(first)
+    moved = dataclasses.replace(
+        first, no_fly=(dataclasses.replace(first.no_fly[0], center_xy_m=(400.0, 60.0)),)
+    )
+    assert scene_airspace(moved) != scene_airspace(first)
+    fresh = parse_scenario_data(
+        scene(no_fly=[{"type": "circle", "center": [400, 60], "radius": 50}]), "b.yaml"
+    )
+    assert scene_airspace(moved) == scene_airspace(fresh)

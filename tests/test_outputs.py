@@ -53,3 +53,34 @@ def test_write_files_atomic_refuses_a_path_as_a_name(tmp_path):
     with pytest.raises(ValueError, match="plain file name"):
         write_files_atomic(tmp_path, {"../escape.plan": b"x"})
     assert os.listdir(tmp_path) == []
+
+
+def test_write_files_atomic_changes_nothing_when_the_first_rename_fails(tmp_path, monkeypatch):
+    (tmp_path / "a.plan").write_bytes(b"old plan")
+    real_replace = os.replace
+
+    def failing_first_commit(src, dst):
+        if str(dst).endswith("a.plan") and str(src).endswith(".tmp"):
+            raise OSError(30, "Read-only file system")
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", failing_first_commit)
+    with pytest.raises(OSError, match="Read-only"):
+        write_files_atomic(tmp_path, {"a.plan": b"new plan", "a.waypoints": b"new waypoints"})
+    assert sorted(os.listdir(tmp_path)) == ["a.plan"]  # no temporary or kept-aside file
+    assert (tmp_path / "a.plan").read_bytes() == b"old plan"
+
+
+def test_write_files_atomic_replaces_old_files_and_leaves_nothing_else(tmp_path):
+    write_files_atomic(tmp_path, {"a.plan": b"1", "a.waypoints": b"2"})
+    write_files_atomic(tmp_path, {"a.plan": b"3", "a.waypoints": b"4"})
+    assert sorted(os.listdir(tmp_path)) == ["a.plan", "a.waypoints"]
+    assert (tmp_path / "a.plan").read_bytes() + (tmp_path / "a.waypoints").read_bytes() == b"34"
+
+
+def test_write_text_atomic_needs_the_directory_to_exist(tmp_path):
+    from mavplan.mission.files import write_text_atomic
+
+    with pytest.raises(FileNotFoundError):
+        write_text_atomic(tmp_path / "absent" / "m.plan", "x")
+    assert os.listdir(tmp_path) == []

@@ -305,3 +305,17 @@ def test_absurd_ratios_are_refused_as_input_naming_the_key(old, new, key):
         return
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         plan_path(sc)
+
+
+def test_one_local_frame_serves_every_scenario_at_an_origin():
+    from mavplan.pipeline import local_frame
+
+    scenario = parse_scenario(WALL, "wall.yaml")
+    frame = local_frame(scenario)
+    assert local_frame(parse_scenario(WALL, "again.yaml")) is frame
+    elsewhere = parse_scenario(WALL.replace("lat: 24.12", "lat: 24.13"), "moved.yaml")
+    assert local_frame(elsewhere).lat_deg == 24.13
+    point = frame.to_enu(24.1205, 120.6705, 81.0)
+    assert np.allclose(
+        point, LocalFrame(24.12, 120.67, 80.0).to_enu(24.1205, 120.6705, 81.0), rtol=0, atol=0
+    )
