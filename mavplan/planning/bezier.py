@@ -289,9 +289,14 @@ def _chord_count(nodes: np.ndarray, max_chord_error_m: float) -> tuple[int, floa
             f"the chord error bound should be a positive number of metres, not {max_chord_error_m}"
         )
     n = nodes.shape[0] - 1
-    # derivative_nodes(nodes, 2) (eq 13) without its checks, in its order of operations.
-    second = (n - 1) * np.diff(n * np.diff(nodes, axis=0), axis=0) if n >= 2 else np.zeros((1, 3))
-    m2 = float(np.max(np.linalg.norm(second, axis=1)))
+    m2 = 0.0
+    if n >= 2:
+        # max_second_derivative_m: derivative_nodes(nodes, 2) (eq 13) without its checks, in
+        # its order of operations; the root of the largest square (sqrt is monotone).
+        first = n * (nodes[1:] - nodes[:-1])
+        second = (n - 1) * (first[1:] - first[:-1])
+        square = second * second
+        m2 = math.sqrt(float((square[:, 0] + square[:, 1] + square[:, 2]).max()))
     wanted = math.sqrt(m2 / (8.0 * max_chord_error_m))
     if wanted > MAX_CHORDS_PER_PIECE:
         smallest = m2 / (8.0 * MAX_CHORDS_PER_PIECE**2)
@@ -638,6 +643,9 @@ def _keeps_clearance(
     middles = (np.arange(n) + 0.5) * dt
 
     def first_blocked(rows: np.ndarray) -> int:
+        if len(rows) == 1:  # the same answer, without the arrays
+            k = int(rows[0])
+            return -1 if inflated.segment_free(p[k], p[k + 1]) else k
         free = np.asarray(inflated.segments_free(p[rows], p[rows + 1]), dtype=bool)
         return -1 if free.all() else int(rows[int(np.argmin(free))])
 
