@@ -81,10 +81,10 @@ _COARSE_STEPS = (8, 2)
 #: of the world's distances (1e-9 m), far below anything a mission notices.
 _COARSE_MARGIN_M = 1e-4
 #: Cached Bernstein matrices (``_uniform_basis``): at most this many, of at most this many
-#: chords (about 150 KB each for a degree 8 curve).
+#: chords (at most 74 KB each, for a degree 8 curve: 9.4 MB in all).
 _BASIS_CACHE: dict[tuple[int, int], np.ndarray] = {}
-_BASIS_CACHE_ENTRIES = 256
-_BASIS_CACHE_MAX_CHORDS = 2048
+_BASIS_CACHE_ENTRIES = 128
+_BASIS_CACHE_MAX_CHORDS = 1024
 
 
 # ---------------------------------------------------------------------------------------------
