@@ -118,7 +118,9 @@ def prisms(draw):
     """Star-shaped (often non-convex) footprints, wound either way."""
     n = draw(st.integers(3, 9))
     cx, cy = draw(coord), draw(coord)
-    gaps = draw(st.lists(st.floats(0.2, 1.0), min_size=n, max_size=n))
+    # Gaps within 0.6-1.0 keep every turn around the centre under 180 degrees (at most
+    # 1 / 2.2 of a turn for n = 3): the footprint is then simple, as a Prism requires.
+    gaps = draw(st.lists(st.floats(0.6, 1.0), min_size=n, max_size=n))
     angles = np.cumsum(gaps) / sum(gaps) * 2 * math.pi
     radii = draw(st.lists(st.floats(1.0, 15.0), min_size=n, max_size=n))
     poly = [
@@ -389,6 +391,36 @@ def test_packed_piece_boxes_are_the_pieces_own_bounding_boxes(scene):
     pieces = PieceSet(scene)
     assert pieces.lo.tolist() == [list(p.aabb_min_m) for p in pieces.pieces]
     assert pieces.hi.tolist() == [list(p.aabb_max_m) for p in pieces.pieces]
+
+
+class _OnlyPieces:
+    """An obstacle known to PieceSet only through convex_pieces() (its general path)."""
+
+    def __init__(self, obstacle):
+        self._pieces = obstacle.convex_pieces()
+
+    def convex_pieces(self):
+        return self._pieces
+
+
+@PROPS
+@given(scene=st.lists(obstacles, min_size=1, max_size=8))
+def test_packing_from_the_shapes_fields_equals_packing_their_piece_objects(scene):
+    from mavplan.geometry.distance import PieceSet
+
+    direct = PieceSet(scene)
+    via_pieces = PieceSet([_OnlyPieces(o) for o in scene])
+    assert direct.pieces == via_pieces.pieces == [p for o in scene for p in o.convex_pieces()]
+    for name in ("owner", "group", "local", "lo", "hi"):
+        assert np.array_equal(getattr(direct, name), getattr(via_pieces, name))
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-60, 60, (50, 3))
+    d = rng.uniform(-40, 40, (50, 3))
+    ids = rng.integers(0, direct.count, 50)
+    assert np.array_equal(
+        direct.segment_distances(a, d, ids), via_pieces.segment_distances(a, d, ids)
+    )
+    assert np.array_equal(direct.point_distances(a, ids), via_pieces.point_distances(a, ids))
 
 
 def test_worlds_built_on_many_threads_at_once_answer_as_one_built_alone():
