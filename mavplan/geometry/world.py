@@ -109,11 +109,6 @@ class _Shared:
         return self.pieces.kind_mask(SpherePiece).tolist()
 
 
-def _box_rows(boxes: list, is_sphere: list) -> list[tuple]:
-    """(lx, ly, lz, hx, hy, hz, is sphere, index) per piece, for the scalar box loop."""
-    return [(*box, sphere, i) for i, (box, sphere) in enumerate(zip(boxes, is_sphere, strict=True))]
-
-
 #: The shared part of the last few worlds, by the identities of their obstacles: the
 #: scenario's validation, the planner's world (with its margin) and the mission check's
 #: (without) are built from the same obstacle objects, and packing thousands of obstacles
@@ -288,13 +283,30 @@ class World:
         """
         shared = self._shared
         if shared.grid is None:
-            rows = _box_rows(self._inflated_boxes(), shared.is_sphere)
+            # Inflated once per clearance (as _inflated_boxes, the same arithmetic).
+            c = self._clearance_m
+            rows = [
+                (lx - c, ly - c, lz - c, hx + c, hy + c, hz + c, sphere, i)
+                for i, ((lx, ly, lz, hx, hy, hz), sphere) in enumerate(
+                    zip(shared.boxes, shared.is_sphere, strict=True)
+                )
+            ]
             pad = 0.0
         else:
             # Uninflated and shared by every clearance (thousands of pieces: see
-            # _scalar_boxes).
+            # _scalar_boxes), zipped from the arrays' columns (a tuple per piece built in
+            # Python cost half a millisecond on a field of a thousand obstacles).
             if shared.rows is None:
-                shared.rows = _box_rows(shared.boxes, shared.is_sphere)
+                pieces = shared.pieces
+                shared.rows = list(
+                    zip(
+                        *pieces.lo.T.tolist(),
+                        *pieces.hi.T.tolist(),
+                        shared.is_sphere,
+                        range(pieces.count),
+                        strict=True,
+                    )
+                )
             rows, pad = shared.rows, self._clearance_m
         return rows, pad, shared.grid, shared.pieces.made, shared.pieces.piece
 
