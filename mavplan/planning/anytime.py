@@ -63,8 +63,9 @@ __all__ = [
 
 #: Independent searches per leg for each ``planner.quality`` (at most; see the early stop).
 #: Measured with ``python tools/bench.py --runs 5 --no-ompl --quality LEVEL`` (the table is
-#: in docs/scenario-format.md): each extra search costs one search's time (8-11 ms on the
-#: paper's scenes, 25 ms on the random urban field). On urban-random-60 (seeds 1-5) the mean
+#: in docs/scenario-format.md), every search at the first's step: each extra search then
+#: cost one search's time (8-11 ms on the paper's scenes, 25 ms on the random urban field;
+#: the longer steps of :data:`EXTRA_STEP_FACTORS` cut that to about half). On urban-random-60 (seeds 1-5) the mean
 #: flown length is 1.08x the reference with one search, 1.05x with three, 1.01x with six;
 #: offline over seeds 1-8, four searches still left a seed at 1.10x, six at most 1.05x and
 #: eight gained nothing more. Over all 14 bench scenes: 1.016x, 1.007x, 1.004x on average.
@@ -75,7 +76,8 @@ QUALITIES: tuple[str, ...] = tuple(SEARCHES)
 
 #: ``planner.quality`` when the scenario gives none: the least effort that met the path
 #: targets on the bench (every scene <= 1.05x the reference, 1.03x on average; ``fast``
-#: flies 1.08x on the random urban field), at 1-2.2x ``fast``'s time.
+#: flies 1.08x on the random urban field), at 1.0-1.5x ``fast``'s whole-plan time
+#: (``python tools/bench_quality.py``; table in docs/scenario-format.md).
 DEFAULT_QUALITY = "balanced"
 
 #: No further search starts once the best refined path is within this fraction of the
