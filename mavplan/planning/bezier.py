@@ -164,9 +164,8 @@ def chord_points(nodes_m: np.ndarray, max_chord_error_m: float) -> tuple[np.ndar
     ([[0.0, 0.0, 0.0], [0.5, 0.75, 0.0], [1.0, 1.0, 0.0], [1.5, 0.75, 0.0], [2.0, 0.0, 0.0]], 0.0625)
     """
     nodes = _check_nodes(nodes_m)
-    chords, m2 = _chord_count(nodes, max_chord_error_m)
-    dt = 1.0 / chords
-    return _chord_points(nodes, chords), m2 * dt * dt / 8.0
+    chords, _, error_m = _chord_count(nodes, max_chord_error_m)
+    return _chord_points(nodes, chords), error_m
 
 
 def bezier_points(nodes_m: np.ndarray, t: np.ndarray | float) -> np.ndarray:
@@ -254,8 +253,20 @@ def max_second_derivative_m(nodes_m: np.ndarray) -> float:
     Returns:
         The bound in metres per unit parameter squared.
     """
-    e = derivative_nodes(nodes_m, 2)
-    return float(np.max(np.linalg.norm(e, axis=1)))
+    return _max_second_derivative(_check_nodes(nodes_m))
+
+
+def _max_second_derivative(nodes: np.ndarray) -> float:
+    """:func:`max_second_derivative_m` of valid nodes: ``derivative_nodes(nodes, 2)`` (eq 13)
+    without its checks, in its order of operations, and the root of the largest square (the
+    same number as the largest norm: sqrt is monotone and correctly rounded)."""
+    n = nodes.shape[0] - 1
+    if n < 2:
+        return 0.0  # the second derivative vanishes
+    first = n * (nodes[1:] - nodes[:-1])
+    second = (n - 1) * (first[1:] - first[:-1])
+    square = second * second
+    return math.sqrt(float((square[:, 0] + square[:, 1] + square[:, 2]).max()))
 
 
 def chord_parameters(nodes_m: np.ndarray, max_chord_error_m: float) -> tuple[np.ndarray, float]:
@@ -277,26 +288,18 @@ def chord_parameters(nodes_m: np.ndarray, max_chord_error_m: float) -> tuple[np.
             need more than ``MAX_CHORDS_PER_PIECE`` chords for it (the message gives the
             smallest bound accepted for this curve).
     """
-    n_seg, m2 = _chord_count(_check_nodes(nodes_m), max_chord_error_m)
-    dt = 1.0 / n_seg
-    return np.linspace(0.0, 1.0, n_seg + 1), m2 * dt * dt / 8.0
+    n_seg, _, error_m = _chord_count(_check_nodes(nodes_m), max_chord_error_m)
+    return np.linspace(0.0, 1.0, n_seg + 1), error_m
 
 
-def _chord_count(nodes: np.ndarray, max_chord_error_m: float) -> tuple[int, float]:
-    """(chords, ``max|C''|`` bound) of :func:`chord_parameters`, for valid nodes."""
+def _chord_count(nodes: np.ndarray, max_chord_error_m: float) -> tuple[int, float, float]:
+    """(chords, ``max|C''|`` bound, the chords' error bound) of :func:`chord_parameters`, for
+    valid nodes."""
     if not (max_chord_error_m > 0.0 and math.isfinite(max_chord_error_m)):
         raise ValueError(
             f"the chord error bound should be a positive number of metres, not {max_chord_error_m}"
         )
-    n = nodes.shape[0] - 1
-    m2 = 0.0
-    if n >= 2:
-        # max_second_derivative_m: derivative_nodes(nodes, 2) (eq 13) without its checks, in
-        # its order of operations; the root of the largest square (sqrt is monotone).
-        first = n * (nodes[1:] - nodes[:-1])
-        second = (n - 1) * (first[1:] - first[:-1])
-        square = second * second
-        m2 = math.sqrt(float((square[:, 0] + square[:, 1] + square[:, 2]).max()))
+    m2 = _max_second_derivative(nodes)
     wanted = math.sqrt(m2 / (8.0 * max_chord_error_m))
     if wanted > MAX_CHORDS_PER_PIECE:
         smallest = m2 / (8.0 * MAX_CHORDS_PER_PIECE**2)
@@ -304,7 +307,9 @@ def _chord_count(nodes: np.ndarray, max_chord_error_m: float) -> tuple[int, floa
             f"a chord error of {max_chord_error_m:g} m needs {wanted:.3g} chords on this curve, "
             f"more than {MAX_CHORDS_PER_PIECE}; the smallest accepted here is {smallest:.3g} m"
         )
-    return max(1, math.ceil(wanted)), m2
+    chords = max(1, math.ceil(wanted))
+    dt = 1.0 / chords
+    return chords, m2, m2 * dt * dt / 8.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -635,9 +640,8 @@ def _keeps_clearance(
     for rounding) therefore prove that every short chord keeps ``required + e``: the answer
     True the full test would give.
     """
-    n, m2 = _chord_count(nodes, max_chord_error_m)
+    n, m2, err_m = _chord_count(nodes, max_chord_error_m)
     dt = 1.0 / n
-    err_m = m2 * dt * dt / 8.0
     p = _chord_points(nodes, n)
     inflated = world.with_clearance(required_clearance_m + err_m)
     middles = (np.arange(n) + 0.5) * dt
