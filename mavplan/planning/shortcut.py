@@ -24,6 +24,7 @@ import numpy as np
 
 from mavplan.planning.astar import _scalar_factor
 from mavplan.planning.budget import NO_DEADLINE, Deadline
+from mavplan.planning.rrt import _float_segment_test
 
 __all__ = ["path_cost", "tighten_path"]
 
@@ -121,9 +122,7 @@ def tighten_path(
     """
     pts = [tuple(map(float, p)) for p in np.asarray(waypoints_m, dtype=float)]
     cost = path_cost(pts, start_heading_deg)
-    # The points are float tuples: a World's segment_free_floats answers as segment_free
-    # does, without converting them (a third of a test in a sparse scene).
-    free = getattr(world, "segment_free_floats", None) or world.segment_free
+    free = _float_segment_test(world)  # the points are float tuples
     # A waypoint's moves and their effect on G depend only on the waypoints within two of
     # it, so one that found no move stays unmoved until one of those changes: skipped.
     stuck: dict[tuple, tuple] = {}
