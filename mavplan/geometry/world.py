@@ -283,12 +283,11 @@ class World:
         """
         shared = self._shared
         if shared.grid is None:
-            # Inflated once per clearance (as _inflated_boxes, the same arithmetic).
-            c = self._clearance_m
+            # The boxes inflated once per clearance (at most _PYTHON_LOOP_PIECES of them).
             rows = [
-                (lx - c, ly - c, lz - c, hx + c, hy + c, hz + c, sphere, i)
-                for i, ((lx, ly, lz, hx, hy, hz), sphere) in enumerate(
-                    zip(shared.boxes, shared.is_sphere, strict=True)
+                (*box, sphere, i)
+                for i, (box, sphere) in enumerate(
+                    zip(self._inflated_boxes(), shared.is_sphere, strict=True)
                 )
             ]
             pad = 0.0
