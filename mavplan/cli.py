@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import json
 import logging
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from mavplan import __version__
@@ -759,26 +761,20 @@ def cmd_batch(args: argparse.Namespace) -> dict:
 # ---------------------------------------------------------------- parser
 
 
-def _algorithm_name(value: str) -> str:
-    """``--algorithm``: one of :data:`mavplan.pipeline.ALGORITHMS`, checked when given (so that
-    ``--help`` does not import the planner to list them)."""
-    from mavplan.pipeline import ALGORITHMS
+def _lazy_choice(module: str, table: str) -> Callable[[str], str]:
+    """An argparse ``type`` accepting the names of ``module.table``, imported when a value is
+    given (so that ``--help`` does not import the planner to list them): ``--algorithm``
+    (:data:`mavplan.pipeline.ALGORITHMS`), ``--quality``
+    (:data:`mavplan.planning.anytime.QUALITIES`)."""
 
-    if value not in ALGORITHMS:
-        names = ", ".join(repr(name) for name in ALGORITHMS)
-        raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {names})")
-    return value
+    def check(value: str) -> str:
+        names = getattr(importlib.import_module(module), table)
+        if value not in names:
+            listed = ", ".join(repr(name) for name in names)
+            raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {listed})")
+        return value
 
-
-def _quality_name(value: str) -> str:
-    """``--quality``: one of :data:`mavplan.planning.anytime.QUALITIES`, checked when given
-    (so that ``--help`` does not import the planner)."""
-    from mavplan.planning.anytime import QUALITIES
-
-    if value not in QUALITIES:
-        names = ", ".join(repr(name) for name in QUALITIES)
-        raise argparse.ArgumentTypeError(f"invalid choice: {value!r} (choose from {names})")
-    return value
+    return check
 
 
 class _LazyArgumentsParser(argparse.ArgumentParser):
@@ -918,14 +914,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="RRT seed (overrides planner.seed)")
     p.add_argument(
         "--algorithm",
-        type=_algorithm_name,
+        type=_lazy_choice("mavplan.pipeline", "ALGORITHMS"),
         metavar="NAME",
         help="search algorithm, e.g. multi-rrt (the paper's), rrt, rrt-dijkstra "
         "(default: planner.algorithm)",
     )
     p.add_argument(
         "--quality",
-        type=_quality_name,
+        type=_lazy_choice("mavplan.planning.anytime", "QUALITIES"),
         metavar="LEVEL",
         help="fast (one search), balanced or best (more searches, the shortest path kept; "
         "slower) (default: planner.quality)",
