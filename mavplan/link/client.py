@@ -898,9 +898,10 @@ class VehicleLink:
         from mavplan.mission.airspace import airspace_from_items
 
         warnings: list[str] = []
-        parts: dict[str, tuple[MissionItem, ...] | None] = {}
+        parts: dict[str, tuple[MissionItem, ...]] = {}
+        fence_unanswered = False
         for name in ("fence", "rally"):
-            if name == "rally" and parts.get("fence") is None:
+            if name == "rally" and fence_unanswered:
                 # The fence list request went unanswered: firmware that predates the fence
                 # mission type predates the rally type too (both came with the same MAVLink
                 # mission protocol change), so asking again would only add its retries.
@@ -930,13 +931,14 @@ class VehicleLink:
                     f"though its heartbeat went on (a vehicle that keeps the mission only?): "
                     f"the file has no {_WHAT_PART_HOLDS[name]}"
                 )
-                parts[name] = None  # not answered (not the same as an empty fence)
+                parts[name] = ()
+                fence_unanswered = name == "fence"
                 continue
             self._raise_for(result)
             parts[name] = tuple(result.items)
         try:
             airspace = airspace_from_items(
-                parts["fence"] or (), parts["rally"] or (), source=self.connection.url
+                parts["fence"], parts["rally"], source=self.connection.url
             )
         except InputError as exc:
             # As an impossible mission item: what the vehicle sent cannot be a fence (exit 4).
