@@ -9,6 +9,7 @@ False
 10.0
 """
 
+from mavplan.geometry.heightfield import HeightField
 from mavplan.geometry.kernels import TOLERANCE_M
 from mavplan.geometry.obstacles import Bounds, Box, Cylinder, Obstacle, Prism, Sphere
 from mavplan.geometry.pieces import ConvexPiece
@@ -20,6 +21,7 @@ __all__ = [
     "Box",
     "ConvexPiece",
     "Cylinder",
+    "HeightField",
     "Obstacle",
     "Prism",
     "Sphere",

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from mavplan.geometry.distance import PieceSet
+from mavplan.geometry.heightfield import HeightField
 from mavplan.geometry.index import UniformGrid
 from mavplan.geometry.kernels import segment_box
 from mavplan.geometry.obstacles import Bounds, Obstacle
@@ -142,13 +143,23 @@ class World:
         bounds: the flight volume.
         obstacles: the obstacles (any iterable of :class:`Obstacle`).
         clearance_m: distance to keep from every obstacle surface, metres, finite and >= 0.
+        ground: the terrain (:class:`HeightField`: the solid below it is one more obstacle,
+            kept at ``clearance_m`` like the others), or None (no ground but the obstacles).
 
     Raises:
         ValueError: ``bounds`` is not a :class:`Bounds`, an obstacle is not an
             :class:`Obstacle`, or the clearance is negative or not finite.
     """
 
-    def __init__(self, bounds: Bounds, obstacles: Iterable[Obstacle], clearance_m: float):
+    def __init__(
+        self,
+        bounds: Bounds,
+        obstacles: Iterable[Obstacle],
+        clearance_m: float,
+        ground: HeightField | None = None,
+    ):
+        if ground is not None and not isinstance(ground, HeightField):
+            raise ValueError(f"ground must be a HeightField or None, got {type(ground).__name__}")
         if not isinstance(bounds, Bounds):
             raise ValueError(f"bounds must be a Bounds, got {type(bounds).__name__}")
         obstacles = tuple(obstacles)
@@ -158,9 +169,11 @@ class World:
                     f"obstacles[{i}] must be a Box, Cylinder, Sphere or Prism, "
                     f"got {type(obstacle).__name__}"
                 )
-        self._init(bounds, obstacles, clearance_m, _shared_for(obstacles), {})
+        self._init(bounds, obstacles, clearance_m, _shared_for(obstacles), {}, ground)
 
-    def _init(self, bounds, obstacles, clearance_m, shared: _Shared, variants: dict) -> None:
+    def _init(
+        self, bounds, obstacles, clearance_m, shared: _Shared, variants: dict, ground=None
+    ) -> None:
         try:
             c = float(clearance_m)
         except (TypeError, ValueError):
@@ -168,6 +181,7 @@ class World:
         if not math.isfinite(c) or c < 0.0:
             raise ValueError(f"clearance_m must be a finite number >= 0, got {clearance_m!r}")
         self._bounds = bounds
+        self._ground: HeightField | None = ground
         self._obstacles = obstacles
         self._clearance_m = c
         self._shared = shared
@@ -188,6 +202,20 @@ class World:
     def obstacles(self) -> tuple[Obstacle, ...]:
         """The obstacles, in the order given."""
         return self._obstacles
+
+    @property
+    def ground(self) -> HeightField | None:
+        """The terrain kept at the clearance as an obstacle, or None."""
+        return self._ground
+
+    def without_ground(self) -> World:
+        """The same bounds, obstacles (and their index) and clearance, without the ground (a
+        takeoff or landing column stands on it)."""
+        if self._ground is None:
+            return self
+        other = World.__new__(World)
+        other._init(self._bounds, self._obstacles, self._clearance_m, self._shared, {})
+        return other
 
     @property
     def clearance_m(self) -> float:
@@ -212,7 +240,9 @@ class World:
         if key is not None and key in variants:
             return variants[key]
         other = World.__new__(World)
-        other._init(self._bounds, self._obstacles, clearance_m, self._shared, variants)
+        other._init(
+            self._bounds, self._obstacles, clearance_m, self._shared, variants, self._ground
+        )
         if key is not None:
             if len(variants) >= 32:
                 variants.clear()
@@ -250,13 +280,15 @@ class World:
             grid = grid.without(np.flatnonzero(pieces.owner != index))
         shared = _Shared(rest, pieces.without_owner(index), grid)
         other = World.__new__(World)
-        other._init(self._bounds, rest, self._clearance_m, shared, {})
+        other._init(self._bounds, rest, self._clearance_m, shared, {}, self._ground)
         return other
 
     def __repr__(self) -> str:
         return (
             f"World(bounds={self._bounds!r}, obstacles=<{len(self._obstacles)}>, "
-            f"clearance_m={self._clearance_m!r})"
+            f"clearance_m={self._clearance_m!r}"
+            + ("" if self._ground is None else f", ground={self._ground!r}")
+            + ")"
         )
 
     # ------------------------------------------------------------------ helpers
@@ -386,6 +418,15 @@ class World:
             np.minimum.at(upper, seg[rest], dist)
         return upper
 
+    def _ground_free(self, a, b) -> bool:
+        """Whether the segment a-b (float triples) keeps the clearance from the ground."""
+        ground = self._ground
+        assert ground is not None
+        verdict = ground.segment_verdict(a, b, self._clearance_m)
+        if verdict is None:
+            verdict = bool(ground.segments_free(np.array([a]), np.array([b]), self._clearance_m)[0])
+        return verdict
+
     def _inside_bounds(self, x: float, y: float, z: float) -> bool:
         b = self._b
         return b[0] <= x <= b[3] and b[1] <= y <= b[4] and b[2] <= z <= b[5]
@@ -403,6 +444,8 @@ class World:
         """
         x, y, z = _as_xyz("p", p)
         if not self._inside_bounds(x, y, z):
+            return False
+        if self._ground is not None and not self._ground_free((x, y, z), (x, y, z)):
             return False
         if self._shared.pieces.count == 0:
             return True
@@ -445,6 +488,9 @@ class World:
         """
         pts = _as_points("points", points)
         free = self._bounds.contains_points(pts)
+        if self._ground is not None and free.any():
+            rows = np.flatnonzero(free)
+            free[rows] = self._ground.segments_free(pts[rows], pts[rows], self._clearance_m)
         pieces = self._shared.pieces
         if pieces.count == 0 or not free.any():
             return free
@@ -538,6 +584,8 @@ class World:
             and ly <= by <= hy
             and lz <= bz <= hz
         ):
+            return False
+        if self._ground is not None and not self._ground_free(a, b):
             return False
         if self._shared.pieces.count == 0:
             return True
@@ -674,6 +722,15 @@ class World:
         b = _as_points("ends", ends)
         if a.shape != b.shape:
             raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
+        if self._ground is not None:
+            free = self._bounds.contains_points(a) & self._bounds.contains_points(b)
+            rows = np.flatnonzero(free)
+            if len(rows):
+                free[rows] = self._ground.segments_free(a[rows], b[rows], self._clearance_m)
+            rows = np.flatnonzero(free)
+            if len(rows) and self._shared.pieces.count:
+                free[rows] = self.without_ground().segments_free(a[rows], b[rows])
+            return free
         n_pieces = self._shared.pieces.count
         if (
             n_pieces
@@ -753,6 +810,9 @@ class World:
         b = _as_points("ends", ends)
         if a.shape != b.shape:
             raise ValueError(f"starts and ends differ in shape: {a.shape} and {b.shape}")
+        if self._ground is not None:
+            ground = self._ground.segments_distance(a, b - a)
+            return np.minimum(ground, self.without_ground().segments_clearance(a, b))
         d = b - a
         out = np.full(len(a), np.inf)
         pieces = self._shared.pieces
