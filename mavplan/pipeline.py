@@ -212,6 +212,7 @@ def landing_at_m(scenario: Scenario, point) -> geometry_checks.Landing:
         scenario.obstacles,
         scenario.clearance_m,
         scenario.mission.landing_approach_m,
+        ground=scenario.ground,
     )
 
 
@@ -228,6 +229,7 @@ def final_landing(scenario: Scenario) -> geometry_checks.Landing | None:
             scenario.clearance_m,
             scenario.mission.landing_approach_m,
             at_point=True,
+            ground=scenario.ground,
         )
     return None
 
@@ -291,7 +293,9 @@ def rally_surface_m(scenario: Scenario, point_m) -> tuple[float, int]:
     of ``planning_obstacles()[i]`` under the point, or ``(z, -1)`` for the ground
     (``geometry_checks.landing_surface``). Both autopilots land there: PX4 at the end of
     Return mode, ArduCopter with ``RTL_ALT_FINAL`` 0, its default (``docs/airspace.md``)."""
-    return geometry_checks.landing_surface(point_m, scenario.bounds, scenario.planning_obstacles())
+    return geometry_checks.landing_surface(
+        point_m, scenario.bounds, scenario.planning_obstacles(), scenario.ground
+    )
 
 
 def rally_item_alt_rel_m(scenario: Scenario, point_m) -> float:
@@ -635,7 +639,7 @@ def planning_world(scenario: Scenario) -> geometry.World:
     lo[:2] += inset
     hi[:2] -= inset
     bounds = geometry.Bounds(tuple(lo.tolist()), tuple(hi.tolist()))
-    return geometry.World(bounds, world.obstacles, world.clearance_m)
+    return world.with_bounds(bounds)
 
 
 def _leg_end_name(scenario: Scenario, leg: RouteLeg) -> str:
@@ -1005,22 +1009,33 @@ def _flown(scenario: Scenario, mission: Mission) -> tuple[np.ndarray, dict[int, 
         if positioned
         else np.empty((0, 3))
     )
+    ground = scenario.ground
+    if ground is not None:
+        # Terrain-frame altitudes are above the ground under the item (contract section 12).
+        terrain_frames = (
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+        )
+        for n, item in enumerate(positioned):
+            if item.frame in terrain_frames:
+                x, y = written_enu[n, 0], written_enu[n, 1]
+                written_enu[n, 2] = ground.height_at(x, y) + item.alt_m
     for n, item in enumerate(positioned):
         point = written_enu[n].copy()
         if item.command == mavlink.MAV_CMD_NAV_LAND:
             # Where it touches down is the first surface below, whatever altitude it carries.
             probe = (point[0], point[1], points[-1][2])
             point[2], landed_on = geometry_checks.landing_surface(
-                probe, scenario.bounds, scenario.obstacles
+                probe, scenario.bounds, scenario.obstacles, ground
             )
             # The column down: every vertical segment that ends here.
             k = len(points) - 1
             while k >= 1 and np.allclose(points[k][:2], point[:2], rtol=0, atol=1e-6):
                 k -= 1
-            if landed_on >= 0:
+            if landed_on >= 0 or ground is not None:  # -1: onto the terrain
                 on_roof.update({j: landed_on for j in range(k, len(points))})
-        elif item.command == mavlink.MAV_CMD_NAV_TAKEOFF and landed_on >= 0:
-            on_roof[len(points) - 1] = landed_on  # the column up from the roof
+        elif item.command == mavlink.MAV_CMD_NAV_TAKEOFF and (landed_on >= 0 or ground is not None):
+            on_roof[len(points) - 1] = landed_on  # the column up from the roof (or terrain)
             landed_on = -1
         points.append(point)
         if item.command == mavlink.MAV_CMD_NAV_LAND and n == len(positioned) - 1:
@@ -1068,6 +1083,18 @@ def check_mission(
             problems.append(f"{leg} leaves the bounds")
             continue
         roof = on_roof.get(k, -1)
+        if world.ground is not None and k not in on_roof:
+            ground_m = float(
+                world.ground.segments_distance(
+                    starts[k : k + 1], ends[k : k + 1] - starts[k : k + 1]
+                )[0]
+            )
+            if ground_m <= clearances[k]:
+                problems.append(
+                    f"{leg} is {clearances[k]:.3f} m from the ground (terrain) "
+                    f"(clearance {scenario.clearance_m:g} m)"
+                )
+                continue
         i, _ = geometry_checks.nearest_obstacle_to_segment(
             geometry_checks.without(world, roof), starts[k], ends[k]
         )

@@ -159,6 +159,20 @@ class HeightField:
                 np.maximum.reduce([m[0::2, 0::2], m[0::2, 1::2], m[1::2, 0::2], m[1::2, 1::2]])
             )
         self._levels = levels
+        cell_min = np.minimum(
+            np.minimum(h[:-1, :-1], h[:-1, 1:]), np.minimum(h[1:, :-1], h[1:, 1:])
+        )
+        lows = [cell_min]
+        while max(lows[-1].shape) > _TOP_BLOCKS:
+            m = lows[-1]
+            ry, rx = -m.shape[0] % 2, -m.shape[1] % 2
+            if ry or rx:
+                m = np.pad(m, ((0, ry), (0, rx)), constant_values=np.inf)
+            lows.append(
+                np.minimum.reduce([m[0::2, 0::2], m[0::2, 1::2], m[1::2, 0::2], m[1::2, 1::2]])
+            )
+        self._lows = lows
+        self._low_lists: dict[int, list[list[float]]] = {}
         self._lists: dict[int, list[list[float]]] = {}
         self.min_m = float(h.min())
         self.max_m = float(h.max())
@@ -243,6 +257,83 @@ class HeightField:
         if got is None:
             got = self._lists[k] = self._levels[k].tolist()
         return got
+
+    def min_near(self, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> float:
+        """A lower bound of the ground z over a box of (x, y) (inf when off the grid)."""
+        k, i0, i1, j0, j1 = self._blocks_of(x_lo, y_lo, x_hi, y_hi)
+        if k < 0:
+            return math.inf
+        grid = self._low_lists.get(k)
+        if grid is None:
+            grid = self._low_lists[k] = self._lows[k].tolist()
+        return min(min(grid[j][i0 : i1 + 1]) for j in range(j0, j1 + 1))
+
+    def _blocks_of(self, x_lo: float, y_lo: float, x_hi: float, y_hi: float):
+        """(level, i0, i1, j0, j1): the pyramid blocks meeting a box, at the first level
+        where they are at most 4 x 4; level -1 when the box is off the grid."""
+        if x_hi < self.x0_m or x_lo > self.x1_m or y_hi < self.y0_m or y_lo > self.y1_m:
+            return -1, 0, 0, 0, 0
+        s = self.cell_m
+        n_levels = len(self._levels)
+        span = max(x_hi - x_lo, y_hi - y_lo) / s
+        k = 0
+        while k < n_levels - 1 and span > 3 * (1 << k):
+            k += 1
+        size = s * (1 << k)
+        ny, nx = self._levels[k].shape
+        i0 = max(0, int((x_lo - self.x0_m) // size))
+        i1 = min(nx - 1, int((x_hi - self.x0_m) // size))
+        j0 = max(0, int((y_lo - self.y0_m) // size))
+        j1 = min(ny - 1, int((y_hi - self.y0_m) // size))
+        return k, i0, i1, j0, j1
+
+    def agl_range_along(self, a: Sequence[float], b: Sequence[float]) -> tuple[float, float]:
+        """(lowest, highest) height above the ground along the segment a-b, exact: z minus
+        the ground is piecewise linear along it, with breaks where the segment's footprint
+        crosses a cell edge or a cell's diagonal, so both extremes are at the ends or at those
+        crossings. NaN when the footprint leaves the grid."""
+        t = self._breaks(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+        pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        p = pa + t[:, None] * (pb - pa)
+        agl = p[:, 2] - self.heights_at(p[:, 0], p[:, 1])
+        if not np.isfinite(agl).all():
+            return math.nan, math.nan
+        return float(agl.min()), float(agl.max())
+
+    def _breaks(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """The sorted parameters t in [0, 1] where the ground under a + t (b - a) changes
+        slope (cell edges, diagonals), with 0 and 1."""
+        s = self.cell_m
+        d = b - a
+        ts = [np.array([0.0, 1.0])]
+        for axis, origin in ((0, self.x0_m), (1, self.y0_m)):
+            if d[axis] != 0.0:
+                u0 = (a[axis] - origin) / s
+                u1 = (b[axis] - origin) / s
+                lines = np.arange(math.ceil(min(u0, u1)), math.floor(max(u0, u1)) + 1)
+                ts.append((origin + lines * s - a[axis]) / d[axis])
+        t = np.unique(np.clip(np.concatenate(ts), 0.0, 1.0))
+        if len(t) < 2:
+            return t
+        # In each interval the footprint stays in one cell; its diagonal may cut it once.
+        t0, t1 = t[:-1], t[1:]
+        mid = a + (0.5 * (t0 + t1))[:, None] * d
+        ny, nx = self.heights_m.shape
+        i = np.clip(np.floor((mid[:, 0] - self.x0_m) / s).astype(np.int64), 0, nx - 2)
+        j = np.clip(np.floor((mid[:, 1] - self.y0_m) / s).astype(np.int64), 0, ny - 2)
+        diag = self._diag[j, i]
+
+        def f(tt: np.ndarray) -> np.ndarray:
+            q = a + tt[:, None] * d
+            u = (q[:, 0] - self.x0_m) / s - i
+            v = (q[:, 1] - self.y0_m) / s - j
+            return np.where(diag, u - v, u + v - 1.0)
+
+        f0, f1 = f(t0), f(t1)
+        cut = (f0 * f1) < 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tc = t0 + f0 / (f0 - f1) * (t1 - t0)
+        return np.unique(np.concatenate((t, tc[cut])))
 
     def max_near(self, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> float:
         """An upper bound of the ground z over a box of (x, y) (-inf when off the grid): the

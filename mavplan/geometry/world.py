@@ -145,6 +145,8 @@ class World:
         clearance_m: distance to keep from every obstacle surface, metres, finite and >= 0.
         ground: the terrain (:class:`HeightField`: the solid below it is one more obstacle,
             kept at ``clearance_m`` like the others), or None (no ground but the obstacles).
+        ceiling_agl_m: with ``ground``, the most a free point may be above the ground under
+            it (a limit like the bounds: reaching it is allowed), or None.
 
     Raises:
         ValueError: ``bounds`` is not a :class:`Bounds`, an obstacle is not an
@@ -157,9 +159,12 @@ class World:
         obstacles: Iterable[Obstacle],
         clearance_m: float,
         ground: HeightField | None = None,
+        ceiling_agl_m: float | None = None,
     ):
         if ground is not None and not isinstance(ground, HeightField):
             raise ValueError(f"ground must be a HeightField or None, got {type(ground).__name__}")
+        if ceiling_agl_m is not None and (ground is None or not ceiling_agl_m > 0):
+            raise ValueError(f"ceiling_agl_m needs a ground and must be > 0, got {ceiling_agl_m!r}")
         if not isinstance(bounds, Bounds):
             raise ValueError(f"bounds must be a Bounds, got {type(bounds).__name__}")
         obstacles = tuple(obstacles)
@@ -169,10 +174,19 @@ class World:
                     f"obstacles[{i}] must be a Box, Cylinder, Sphere or Prism, "
                     f"got {type(obstacle).__name__}"
                 )
-        self._init(bounds, obstacles, clearance_m, _shared_for(obstacles), {}, ground)
+        self._init(
+            bounds, obstacles, clearance_m, _shared_for(obstacles), {}, ground, ceiling_agl_m
+        )
 
     def _init(
-        self, bounds, obstacles, clearance_m, shared: _Shared, variants: dict, ground=None
+        self,
+        bounds,
+        obstacles,
+        clearance_m,
+        shared: _Shared,
+        variants: dict,
+        ground=None,
+        ceiling_agl_m=None,
     ) -> None:
         try:
             c = float(clearance_m)
@@ -182,6 +196,7 @@ class World:
             raise ValueError(f"clearance_m must be a finite number >= 0, got {clearance_m!r}")
         self._bounds = bounds
         self._ground: HeightField | None = ground
+        self._ceiling: float | None = None if ceiling_agl_m is None else float(ceiling_agl_m)
         self._obstacles = obstacles
         self._clearance_m = c
         self._shared = shared
@@ -208,13 +223,32 @@ class World:
         """The terrain kept at the clearance as an obstacle, or None."""
         return self._ground
 
+    @property
+    def ceiling_agl_m(self) -> float | None:
+        """The most a free point may be above the ground, or None."""
+        return self._ceiling
+
     def without_ground(self) -> World:
         """The same bounds, obstacles (and their index) and clearance, without the ground (a
-        takeoff or landing column stands on it)."""
+        takeoff or landing column stands on it) and its ceiling."""
         if self._ground is None:
             return self
         other = World.__new__(World)
         other._init(self._bounds, self._obstacles, self._clearance_m, self._shared, {})
+        return other
+
+    def with_bounds(self, bounds: Bounds) -> World:
+        """The same obstacles (and index), ground and clearance inside other bounds."""
+        other = World.__new__(World)
+        other._init(
+            bounds,
+            self._obstacles,
+            self._clearance_m,
+            self._shared,
+            {},
+            self._ground,
+            self._ceiling,
+        )
         return other
 
     @property
@@ -241,7 +275,13 @@ class World:
             return variants[key]
         other = World.__new__(World)
         other._init(
-            self._bounds, self._obstacles, clearance_m, self._shared, variants, self._ground
+            self._bounds,
+            self._obstacles,
+            clearance_m,
+            self._shared,
+            variants,
+            self._ground,
+            self._ceiling,
         )
         if key is not None:
             if len(variants) >= 32:
@@ -280,7 +320,7 @@ class World:
             grid = grid.without(np.flatnonzero(pieces.owner != index))
         shared = _Shared(rest, pieces.without_owner(index), grid)
         other = World.__new__(World)
-        other._init(self._bounds, rest, self._clearance_m, shared, {}, self._ground)
+        other._init(self._bounds, rest, self._clearance_m, shared, {}, self._ground, self._ceiling)
         return other
 
     def __repr__(self) -> str:
@@ -419,13 +459,27 @@ class World:
         return upper
 
     def _ground_free(self, a, b) -> bool:
-        """Whether the segment a-b (float triples) keeps the clearance from the ground."""
+        """Whether the segment a-b (float triples) keeps the clearance from the ground (and
+        stays under the ceiling above it)."""
         ground = self._ground
         assert ground is not None
+        if self._ceiling is not None and not self._under_ceiling(a, b):
+            return False
         verdict = ground.segment_verdict(a, b, self._clearance_m)
         if verdict is None:
             verdict = bool(ground.segments_free(np.array([a]), np.array([b]), self._clearance_m)[0])
         return verdict
+
+    def _under_ceiling(self, a, b) -> bool:
+        ground = self._ground
+        ceiling = self._ceiling
+        assert ground is not None and ceiling is not None
+        top = max(a[2], b[2])
+        low = ground.min_near(min(a[0], b[0]), min(a[1], b[1]), max(a[0], b[0]), max(a[1], b[1]))
+        if top - low <= ceiling:
+            return True
+        highest = ground.agl_range_along(a, b)[1]
+        return not (highest > ceiling)  # NaN (off the grid): no ground, no ceiling there
 
     def _inside_bounds(self, x: float, y: float, z: float) -> bool:
         b = self._b
@@ -491,6 +545,9 @@ class World:
         if self._ground is not None and free.any():
             rows = np.flatnonzero(free)
             free[rows] = self._ground.segments_free(pts[rows], pts[rows], self._clearance_m)
+            if self._ceiling is not None:
+                agl = pts[:, 2] - self._ground.heights_at(pts[:, 0], pts[:, 1])
+                free &= ~(agl > self._ceiling)
         pieces = self._shared.pieces
         if pieces.count == 0 or not free.any():
             return free
@@ -727,6 +784,9 @@ class World:
             rows = np.flatnonzero(free)
             if len(rows):
                 free[rows] = self._ground.segments_free(a[rows], b[rows], self._clearance_m)
+            if self._ceiling is not None:
+                for k in np.flatnonzero(free).tolist():
+                    free[k] = self._under_ceiling(a[k].tolist(), b[k].tolist())
             rows = np.flatnonzero(free)
             if len(rows) and self._shared.pieces.count:
                 free[rows] = self.without_ground().segments_free(a[rows], b[rows])

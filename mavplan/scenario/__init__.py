@@ -115,8 +115,9 @@ class _Points:
     WGS84); ``alt`` is z, metres above the origin (``docs/scenario-format.md``, "Coordinates").
     """
 
-    def __init__(self, origin: Any):
+    def __init__(self, origin: Any, terrain: Any = None):
         self._origin = origin
+        self._terrain = terrain  # a Terrain, None, or BAD (its problem is reported)
         self._frame: Any = None
         self._geo: set[str] = set()
 
@@ -126,7 +127,8 @@ class _Points:
             from mavplan.geodesy import LocalFrame  # noqa: PLC0415 - pyproj only when needed
 
             o = self._origin
-            self._frame = LocalFrame(o["lat"], o["lon"], o["alt"])
+            alt = o["alt"] if o["alt"] is not None else 0.0  # xy do not depend on it
+            self._frame = LocalFrame(o["lat"], o["lon"], alt)
         return self._frame
 
     def path(self, key: str) -> str:
@@ -159,6 +161,8 @@ class _Points:
         kind, values = form
         if kind == "enu":
             return values
+        if kind in ("enu_agl", "geo_agl"):
+            return self._above_ground(c, kind, values, key)
         self._geo.add(key)
         if not ok(self._origin) or not ok(*self._origin.values()):
             return BAD  # the origin's own problem is reported
@@ -170,6 +174,60 @@ class _Points:
             return BAD
         # z is alt itself (metres above the origin), not a difference of altitudes.
         return (x, y, float(alt))
+
+
+    def _above_ground(self, c: Collector, kind: str, values: Any, key: str) -> Any:
+        """A point given with ``agl``: (x, y, the ground's z there + agl), or BAD."""
+        where = f"{key}.agl"
+        if self._terrain is None:
+            c.add(where, "needs terrain (a height above the ground needs the ground); give z/alt")
+            return BAD
+        if self._terrain is BAD:
+            return BAD
+        if kind == "geo_agl":
+            lat, lon, agl = values
+            xy = self.xy(c, [(lat, lon)], key)
+            if xy is BAD:
+                return BAD
+            x, y = xy[0]
+        else:
+            x, y, agl = values
+        if not self._terrain.has_data_at(x, y):
+            c.add(
+                where,
+                f"the terrain {self._terrain.file} has no data under this point (x {fmt(x)}, "
+                f"y {fmt(y)} m)",
+            )
+            return BAD
+        return (float(x), float(y), self._terrain.ground_z_at(x, y) + float(agl))
+
+
+def _load_terrain(
+    c: Collector, top: dict, o: Any, b: Any, source: str, base_dir: Path | None
+) -> Any:
+    """The scenario's :class:`~mavplan.scenario.terrain.Terrain`, None without ``terrain``,
+    or BAD (a problem is recorded). Fills ``origin.alt`` from the ground when not given."""
+    if top["terrain"] is None:
+        if top.get("ceiling_agl") is not None:
+            c.add("ceiling_agl", "needs terrain (a height above the ground needs the ground)")
+        if ok(o) and o["alt"] is None:
+            c.add("origin.alt", "is required (or give terrain: the origin's altitude is the ground's)")
+        return None
+    spec = schema.section(c, top["terrain"], "terrain", schema.TERRAIN_KEYS)
+    clearance = top["clearance"]
+    if c.problems or not ok(spec, o, b, clearance) or not ok(*o.values(), b["min"], b["max"]):
+        return BAD  # read once the file is otherwise right (the region needs the bounds)
+    from mavplan.geodesy import LocalFrame  # noqa: PLC0415
+    from mavplan.scenario.terrain import load_terrain  # noqa: PLC0415 - rasterio
+
+    frame = LocalFrame(o["lat"], o["lon"], o["alt"] if o["alt"] is not None else 0.0)
+    pad = clearance + 1.0  # the ground the planner can come near, and a little more
+    (x0, y0, _), (x1, y1, z1) = b["min"], b["max"]
+    region = (x0 - pad, y0 - pad, x1 + pad, y1 + pad)
+    terrain = load_terrain(spec, source, base_dir, frame, region, z1, o["alt"])
+    if o["alt"] is None:
+        o["alt"] = terrain.origin_ground_amsl_m
+    return terrain
 
 
 def _checked_stops(source, fields, xyz, points, world, labels, m) -> tuple[Stop, ...]:
@@ -287,6 +345,32 @@ def _cross_checks(c: Collector, top: dict, v: dict, b: dict, p: dict, m: dict) -
                 )
 
 
+def _check_terrain_points(source, terrain, points, start, goal, stops, rally) -> None:
+    """Every point of the route over ground the DEM knows."""
+    named = [("start", start), ("goal", goal)]
+    named += [(f"stops[{i}]", q) for i, q in enumerate(stops)]
+    named += [(f"rally[{i}]", q) for i, q in enumerate(rally)]
+    for key, q in named:
+        terrain.check_known(source, points.path(key), q)
+
+
+def _check_ceiling(source, world, points, start, goal, stops) -> None:
+    """``ceiling_agl``: the goal and the stops are not higher than that above the ground."""
+    ceiling = world.ceiling_agl_m
+    if ceiling is None:
+        return
+    named = [("goal", goal)] + [(f"stops[{i}]", q) for i, q in enumerate(stops)]
+    for key, q in named:
+        agl = float(q[2]) - world.ground.height_at(float(q[0]), float(q[1]))
+        if agl > ceiling:
+            raise ScenarioError(
+                source,
+                points.path(key),
+                f"is {fmt(round(agl, 3))} m above the ground, higher than ceiling_agl "
+                f"({fmt(ceiling)} m)",
+            )
+
+
 def parse_scenario_data(
     data: Mapping[str, Any],
     source: str = "<data>",
@@ -330,7 +414,8 @@ def parse_scenario_data(
     p = schema.section(c, top["planner"], "planner", schema.PLANNER_KEYS)
     m = schema.section(c, top["mission"], "mission", schema.MISSION_KEYS)
     _cross_checks(c, top, v, b, p, m)
-    points = _Points(o)
+    terrain = _load_terrain(c, top, o, b, source, base_dir)
+    points = _Points(o, terrain)
     start_xyz = points.resolve(c, start, "start")
     goal_xyz = points.resolve(c, goal, "goal")
     stop_fields = schema.stops(c, top["stops"])
@@ -410,8 +495,17 @@ def parse_scenario_data(
     label_list.extend(zone.label(i) for i, zone in enumerate(zones))
     labels = tuple(label_list)
     # Every check below keeps the clearance from the no-fly zones too (they are obstacles).
-    world = geometry.World(bounds, tuple(built), top["clearance"])
-    geometry_checks.check_pose(source, "start", start_xyz, world, labels, points.path("start"))
+    ground = None if terrain is None else terrain.field
+    ceiling = top["ceiling_agl"]
+    world = geometry.World(bounds, tuple(built), top["clearance"], ground, ceiling)
+    if terrain is not None:
+        _check_terrain_points(source, terrain, points, start_xyz, goal_xyz, stop_xyz, rally_xyz)
+    # The start stands on the ground (it takes off from there): not kept from it.
+    geometry_checks.check_pose(
+        source, "start", start_xyz, world.without_ground(), labels, points.path("start")
+    )
+    geometry_checks.check_above_ground(source, points.path("start"), start_xyz, ground)
+    _check_ceiling(source, world, points, start_xyz, goal_xyz, stop_xyz)
     if m["end"] == "land":
         geometry_checks.check_landing_point(
             source, "goal", goal_xyz, world, labels, points.path("goal")
@@ -495,6 +589,8 @@ def parse_scenario_data(
         no_fly=scene.no_fly,
         geofence=fence,
         rally_m=scene.rally_m,
+        terrain=terrain,
+        ceiling_agl_m=ceiling,
     )
     if zone_obstacles and scenario.no_fly_z_range_m() == scene.no_fly_z_range_m():
         object.__setattr__(scenario, "_no_fly_obstacles", zone_obstacles)  # built once

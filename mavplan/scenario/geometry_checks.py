@@ -16,6 +16,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from mavplan import geometry
 from mavplan.errors import ScenarioError
 from mavplan.validation import PLANNING_MARGIN_M, fmt, fmt_below
@@ -80,6 +82,12 @@ def check_pose(
     if labels:
         i, d = world.nearest_obstacle(p)
         problem = _too_close(float(d), world.clearance_m, labels[i])
+        if problem:
+            raise ScenarioError(source, path, problem)
+    if world.ground is not None:
+        check_above_ground(source, path, p, world.ground)
+        d = float(world.ground.segments_distance(np.array([p], dtype=float), np.zeros((1, 3)))[0])
+        problem = _too_close(d, world.clearance_m, "the ground (terrain)")
         if problem:
             raise ScenarioError(source, path, problem)
     if not world.with_clearance(world.clearance_m + PLANNING_MARGIN_M).point_free(p):
@@ -288,9 +296,47 @@ def check_takeoff(
         "the takeoff column above the start",
         (x, y, z),
         (x, y, takeoff_altitude_m),
-        world,
+        world.without_ground(),  # it stands on the terrain
         labels,
     )
+    check_column_top(source, path, "the takeoff", (x, y, takeoff_altitude_m), world)
+
+
+def check_column_top(
+    source: str, path: str, what: str, top: tuple[float, float, float], world: geometry.World
+) -> None:
+    """With terrain, the top of a column standing on it (where a leg starts) keeps the
+    clearance (plus the planner's margin) from the ground."""
+    ground = world.ground
+    if ground is None:
+        return
+    d = float(ground.segments_distance(np.array([top]), np.zeros((1, 3)))[0])
+    reach_m = world.clearance_m + PLANNING_MARGIN_M
+    if d < reach_m:
+        raise ScenarioError(
+            source,
+            path,
+            f"{what} climbs to z {fmt(top[2])}, {fmt(round(d, 3))} m from the ground (the "
+            f"terrain): within the clearance ({fmt(world.clearance_m)} m) plus the planner's "
+            f"{fmt(PLANNING_MARGIN_M)} m margin, so no leg could start there; raise "
+            "mission.takeoff_altitude",
+        )
+
+
+def check_above_ground(
+    source: str, path: str, p: Sequence[float], ground: geometry.HeightField | None
+) -> None:
+    """With terrain, a point is not below the ground under it."""
+    if ground is None:
+        return
+    g = ground.height_at(float(p[0]), float(p[1]))
+    if math.isfinite(g) and float(p[2]) < g - 1e-6:
+        raise ScenarioError(
+            source,
+            path,
+            f"is below the ground: z {fmt(float(p[2]))} m, the terrain under it is at z "
+            f"{fmt(round(g, 3))} m (give agl: metres above the ground, or a higher z)",
+        )
 
 
 #: The approach height above the landing surface when ``mission.landing_approach`` is not
@@ -330,17 +376,26 @@ def _in_polygon(vertices: Sequence[tuple[float, float]], x: float, y: float) -> 
 
 
 def landing_surface(
-    point: Sequence[float], bounds: geometry.Bounds, obstacles: Sequence[geometry.Obstacle] = ()
+    point: Sequence[float],
+    bounds: geometry.Bounds,
+    obstacles: Sequence[geometry.Obstacle] = (),
+    ground: geometry.HeightField | None = None,
 ) -> tuple[float, int]:
     """The first surface under ``point`` that a landing there touches down on.
 
     Returns:
         ``(z, i)``: the top face of ``obstacles[i]`` below the point (the highest one at or
-        below its z), or ``(z, -1)`` for the ground: z = 0 (the origin's level), or the floor of
-        the flight volume when that is higher, never above the point.
+        below its z), or ``(z, -1)`` for the ground: with terrain (``ground``) the terrain's
+        z under the point, else z = 0 (the origin's level), or the floor of the flight volume
+        when that is higher; never above the point.
     """
     x, y, z = (float(v) for v in point)
-    best_z, best_i = min(z, max(0.0, float(bounds.min_m[2]))), -1
+    floor_z = max(0.0, float(bounds.min_m[2]))
+    if ground is not None:
+        ground_z = ground.height_at(x, y)
+        if math.isfinite(ground_z):
+            floor_z = ground_z
+    best_z, best_i = min(z, floor_z), -1
     for i, obstacle in enumerate(obstacles):
         lo, hi = obstacle.aabb_min_m, obstacle.aabb_max_m
         if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]) or hi[2] > z + _ON_FACE_M:
@@ -392,13 +447,14 @@ def landing_at(
     clearance_m: float,
     approach_given_m: float | None,
     at_point: bool = False,
+    ground: geometry.HeightField | None = None,
 ) -> Landing:
     """The :class:`Landing` at ``point`` (no checks: see :func:`check_landing`).
 
     ``at_point``: land at the point's own z when nothing higher is below it (``end: return``
     lands where the vehicle took off: the start)."""
     p = tuple(float(v) for v in point)
-    surface_z, on = landing_surface(p, bounds, obstacles)
+    surface_z, on = landing_surface(p, bounds, obstacles, ground)
     if at_point and surface_z < p[2]:
         surface_z, on = p[2], -1
     approach_z = surface_z + landing_approach_height_m(approach_given_m, clearance_m)
@@ -413,9 +469,10 @@ def on_ground(landing: Landing) -> bool:
 
 
 def without(world: geometry.World, i: int) -> geometry.World:
-    """``world`` without ``world.obstacles[i]`` (the roof a landing column stands on)."""
+    """``world`` without ``world.obstacles[i]`` (the roof a landing column stands on), or for
+    ``i`` -1 without the ground (the terrain a column stands on, when there is one)."""
     if i < 0:
-        return world
+        return world.without_ground()
     # Reuses the packed pieces: packing a field of obstacles again per roof column checked
     # cost more than the checks.
     return world.without(i)
@@ -435,7 +492,7 @@ def check_landing_approach(
     Returns:
         The approach point's z.
     """
-    surface_z = landing_surface(goal, world.bounds, world.obstacles)[0]
+    surface_z = landing_surface(goal, world.bounds, world.obstacles, world.ground)[0]
     approach_z = surface_z + landing_approach_height_m(given_m, world.clearance_m)
     goal_z = float(goal[2])
     ceiling_z = float(world.bounds.max_m[2])
@@ -482,7 +539,13 @@ def check_landing(
     if not at_point:
         check_landing_approach(source, goal, landing_approach_m, world)
     landing = landing_at(
-        goal, world.bounds, world.obstacles, world.clearance_m, landing_approach_m, at_point
+        goal,
+        world.bounds,
+        world.obstacles,
+        world.clearance_m,
+        landing_approach_m,
+        at_point,
+        world.ground,
     )
     if landing.top_z_m > float(world.bounds.max_m[2]) and on_ground(landing):
         raise ScenarioError(
@@ -515,8 +578,12 @@ def check_landing_point(
     """A point landed on (the goal with ``end: land``, a ``land: true`` stop) may stand on an
     obstacle's top face, within ``clearance`` above it; it keeps the clearance from the others
     and is inside ``bounds`` (:func:`check_pose`)."""
-    surface_z, on = landing_surface(p, world.bounds, world.obstacles)
-    if on < 0 or p[2] - surface_z > world.clearance_m + PLANNING_MARGIN_M:
+    surface_z, on = landing_surface(p, world.bounds, world.obstacles, world.ground)
+    near = p[2] - surface_z <= world.clearance_m + PLANNING_MARGIN_M
+    if on < 0 and near and world.ground is not None:
+        check_pose(source, key, p, world.without_ground(), labels, path)  # on the terrain
+        return
+    if on < 0 or not near:
         check_pose(source, key, p, world, labels, path)
         return
     others = [label for k, label in enumerate(labels) if k != on]
@@ -536,7 +603,7 @@ def check_rally(
     the other obstacles as a landing stop's column (``docs/airspace.md``,
     section 9)."""
     check_pose(source, path.removesuffix(".position"), p, world, labels, path)
-    surface_z, on = landing_surface(p, world.bounds, world.obstacles)
+    surface_z, on = landing_surface(p, world.bounds, world.obstacles, world.ground)
     foot, top = (p[0], p[1], surface_z), (p[0], p[1], p[2])
     _check_landing_column(source, path, "the rally point", foot, top, on, world, labels)
 
@@ -572,6 +639,8 @@ def check_stop_takeoff(
     _check_column(
         source, path, "the takeoff column above the stop", foot, top, without(world, on), others
     )
+    if on < 0:
+        check_column_top(source, path, "the takeoff from the stop", top, world)
     if on >= 0 and top[2] - landing.surface_z_m < world.clearance_m + PLANNING_MARGIN_M:
         raise ScenarioError(
             source,

@@ -36,7 +36,7 @@ from mavplan.validation import (
 from mavplan.vehicles import AUTOPILOTS, FRAMES
 
 OBSTACLE_TYPES = ("box", "cylinder", "sphere", "prism", "geojson")
-ALTITUDE_FRAMES = ("relative", "amsl")
+ALTITUDE_FRAMES = ("relative", "amsl", "terrain")
 MISSION_ENDS = ("none", "land", "rtl", "loiter", "return")
 
 # Origin altitudes outside this are almost surely a unit mistake (feet, centimetres): the lowest
@@ -160,6 +160,13 @@ def vector(value: Any, axes: Sequence[int], what: str) -> tuple[float, ...]:
 
 def vec3(value: Any) -> tuple[float, float, float]:
     return vector(value, (0, 1, 2), "[x, y, z] (ENU metres)")  # type: ignore[return-value]
+
+
+def _position(value: Any) -> tuple[float, ...]:
+    """A point's ``position``: [x, y, z], or [x, y] with ``agl`` (point_form checks which)."""
+    if isinstance(value, list | tuple) and len(value) == 2:
+        return vector(value, (0, 1), "[x, y] (ENU metres, with agl)")
+    return vec3(value)
 
 
 def vec2(value: Any) -> tuple[float, float]:
@@ -337,15 +344,18 @@ VEHICLE_KEYS = {
 ORIGIN_KEYS = {
     "lat": Key(lambda v: in_range(v, -90.0, 90.0, "degrees"), required=True),
     "lon": Key(lambda v: in_range(v, -180.0, 180.0, "degrees"), required=True),
-    "alt": Key(lambda v: in_range(v, *ALT_AMSL_RANGE_M, "metres AMSL"), required=True),
+    # Without it the origin's altitude is the ground's there (terrain only: see parse).
+    "alt": Key(_optional(lambda v: in_range(v, *ALT_AMSL_RANGE_M, "metres AMSL"))),
 }
 #: A point is ``position: [x, y, z]`` or ``lat``, ``lon`` (degrees) and ``alt`` (metres above
 #: the origin, i.e. z); :func:`point_form` says which, or what is wrong.
 POINT_KEYS = {
-    "position": Key(_optional(vec3)),
+    "position": Key(_optional(_position)),
     "lat": Key(_optional(lambda v: in_range(v, -90.0, 90.0, "degrees"))),
     "lon": Key(_optional(lambda v: in_range(v, -180.0, 180.0, "degrees"))),
     "alt": Key(_optional(lambda v: coordinate(v, 2))),
+    # Metres above the ground under the point (terrain: contract section 12), instead of z.
+    "agl": Key(_optional(lambda v: number(v, ge=0.0, le=MAX_VERTICAL_M))),
 }
 POSE_KEYS = {**POINT_KEYS, "heading": Key(heading)}
 #: Stops in one scenario, and the longest hold (seconds).
@@ -654,7 +664,11 @@ TOP_KEYS = {
     "no_fly": Key(lambda v: v),
     "geofence": Key(lambda v: v),
     "rally": Key(lambda v: v),
+    "terrain": Key(lambda v: v),
+    "ceiling_agl": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
 }
+#: ``terrain: {file: dem.tif}`` (mavplan.scenario.terrain).
+TERRAIN_KEYS = {"file": Key(_file_name, required=True)}
 
 
 def point_form(c: Collector, fields: Any, path: str) -> Any:
@@ -664,6 +678,9 @@ def point_form(c: Collector, fields: Any, path: str) -> Any:
     """
     if fields is BAD:
         return BAD
+    agl = fields.get("agl")
+    if agl is not None:
+        return _agl_form(c, fields, path, agl)
     given = {k for k in ("position", "lat", "lon", "alt") if fields[k] is not None}
     geo = given & {"lat", "lon", "alt"}
     if "position" in given and geo:
@@ -676,6 +693,12 @@ def point_form(c: Collector, fields: Any, path: str) -> Any:
         c.add(key_at(path, "position"), "is required (or lat, lon and alt)")
         return BAD
     if "position" in given:
+        if fields["position"] is not BAD and len(fields["position"]) == 2:
+            c.add(
+                key_at(path, "position"),
+                "[x, y] goes with agl (metres above the ground); give [x, y, z]",
+            )
+            return BAD
         return BAD if fields["position"] is BAD else ("enu", fields["position"])
     for key, other in (("lat", "lon"), ("lon", "lat")):
         if key in geo and other not in geo:
@@ -689,6 +712,30 @@ def point_form(c: Collector, fields: Any, path: str) -> Any:
         return BAD
     values = (fields["lat"], fields["lon"], fields["alt"])
     return BAD if not ok(*values) else ("geo", values)
+
+
+def _agl_form(c: Collector, fields: Any, path: str, agl: Any) -> Any:
+    """A point given by its height above the ground: ``("enu_agl", (x, y, agl))`` from
+    ``position: [x, y]`` or ``("geo_agl", (lat, lon, agl))``, or BAD."""
+    if agl is BAD:
+        return BAD
+    if fields["alt"] is not None:
+        c.add(key_at(path, "agl"), "give either alt or agl (height above the ground), not both")
+        return BAD
+    position = fields["position"]
+    if position is not None:
+        if fields["lat"] is not None or fields["lon"] is not None:
+            c.add(key_at(path, "lat"), "give either position [x, y] or lat and lon, not both")
+            return BAD
+        if position is BAD:
+            return BAD
+        return ("enu_agl", (position[0], position[1], agl))
+    if fields["lat"] is None or fields["lon"] is None:
+        c.add(key_at(path, "lat" if fields["lat"] is None else "lon"), "is required with agl")
+        return BAD
+    if not ok(fields["lat"], fields["lon"]):
+        return BAD
+    return ("geo_agl", (fields["lat"], fields["lon"], agl))
 
 
 def stops(c: Collector, value: Any, path: str = "stops") -> list[Any]:

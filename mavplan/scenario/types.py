@@ -249,6 +249,13 @@ class Scenario:
     no_fly: tuple[NoFlyZone, ...] = ()
     geofence: GeofenceSettings | None = None
     rally_m: tuple[tuple[float, float, float], ...] = ()
+    terrain: Any = field(default=None, compare=False)
+    ceiling_agl_m: float | None = None
+
+    @property
+    def ground(self) -> geometry.HeightField | None:
+        """The terrain's ground (:class:`mavplan.geometry.HeightField`), or None."""
+        return None if self.terrain is None else self.terrain.field
 
     def no_fly_z_range_m(self) -> tuple[float, float]:
         """The z range of the planner's no-fly obstacles: "unlimited height" made finite.
@@ -266,6 +273,9 @@ class Scenario:
 
         lo_z = [float(self.bounds.min_m[2]), 0.0, float(self.start.position_m[2])]
         hi_z = [float(self.bounds.max_m[2]), float(self.start.position_m[2])]
+        if self.ground is not None:
+            lo_z.append(self.ground.min_m)
+            hi_z.append(self.ground.max_m)
         rtl = self.mission.rtl_altitude_m
         if rtl is None:
             rtl = autopilot_dialect(self.vehicle.autopilot).rtl_altitude_m
@@ -275,7 +285,7 @@ class Scenario:
             lo_z.append(float(p[2]))
             hi_z.append(float(p[2]))
             if rtl is not None:  # PX4 returns RTL_RETURN_ALT above the surface under the point
-                surface_z = landing_surface(p, self.bounds, self.obstacles)[0]
+                surface_z = landing_surface(p, self.bounds, self.obstacles, self.ground)[0]
                 hi_z.append(surface_z + float(rtl))
         return min(lo_z) - NO_FLY_Z_PAD_M, max(hi_z) + NO_FLY_Z_PAD_M
 
@@ -326,5 +336,9 @@ class Scenario:
         if not math.isfinite(extra_clearance_m) or extra_clearance_m < 0:
             raise ValueError(f"extra_clearance_m must be finite and >= 0, got {extra_clearance_m}")
         return geometry.World(
-            self.bounds, self.planning_obstacles(), self.clearance_m + extra_clearance_m
+            self.bounds,
+            self.planning_obstacles(),
+            self.clearance_m + extra_clearance_m,
+            ground=self.ground,
+            ceiling_agl_m=self.ceiling_agl_m,
         )

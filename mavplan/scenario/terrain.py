@@ -1,0 +1,319 @@
+"""``terrain: {file: dem.tif}``: a digital elevation model -> the ground in local metres.
+
+The DEM (a GeoTIFF in any CRS with its georeference, or an SRTM ``.hgt`` tile; heights in
+metres above mean sea level) is read with rasterio, imported here only, when a scenario has
+terrain. Only the window around the bounds is read: the bounds' footprint widened by the
+clearance (the ground the planner can come near) is laid out as a regular grid of local
+metres at the DEM's own resolution, its nodes are taken to longitude/latitude with the
+scenario's :class:`~mavplan.geodesy.LocalFrame` and to the raster's CRS with pyproj, and the
+raster is sampled there bilinearly between pixel centres. The result is a
+:class:`mavplan.geometry.HeightField` (z above the origin), which the planner and the checks
+keep the clearance from (its module doc says what the surface between nodes is).
+
+Pixels without data (the raster's nodata, or a mask) cannot be flown over: their nodes are
+raised above the flight volume, so the ground there is a wall the planner goes round, and a
+point the scenario puts over it is refused (:meth:`Terrain.check_known`).
+"""
+
+from __future__ import annotations
+
+import math
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mavplan.errors import ScenarioError
+from mavplan.geometry import HeightField
+from mavplan.validation import fmt
+
+__all__ = ["Terrain", "load_terrain", "MAX_TERRAIN_NODES"]
+
+#: Nodes of the local grid at most (4 M: a 2 km x 2 km window at 1 m); a larger window is
+#: sampled at a coarser spacing than the DEM's.
+MAX_TERRAIN_NODES = 4_000_000
+#: Nodes transformed exactly (pyproj) every this many along each axis; those between are
+#: interpolated linearly (the projections are smooth: millimetres over this span at 1 m).
+_EXACT_EVERY = 16
+#: Metres a node without data is raised above the top of the flight volume.
+_NODATA_WALL_M = 100.0
+_METRES_PER_DEGREE = 111_320.0
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """The ground of a scenario.
+
+    Attributes:
+        file: the ``terrain.file`` as given.
+        path: the file read.
+        field: the ground as a :class:`HeightField`, z metres above the origin.
+        origin_ground_amsl_m: the ground's altitude at the origin, metres AMSL.
+        resolution_m: the local grid's node spacing, metres.
+        nodata_fraction: the share of the grid's nodes without data (walls).
+    """
+
+    file: str
+    path: str
+    field: HeightField = dataclasses.field(repr=False)
+    origin_ground_amsl_m: float
+    resolution_m: float
+    nodata_fraction: float = 0.0
+    known: Any = dataclasses.field(default=None, repr=False, compare=False)  # (ny, nx) bool
+
+    def ground_z(self, x_m: Any, y_m: Any) -> np.ndarray:
+        """Ground z (above the origin) under local points; NaN off the grid."""
+        return self.field.heights_at(x_m, y_m)
+
+    def ground_z_at(self, x_m: float, y_m: float) -> float:
+        return float(self.field.height_at(x_m, y_m))
+
+    def ground_range_under(self, polygon_xy_m: Any) -> tuple[float, float]:
+        """(lowest, highest) ground z under a footprint (a map obstacle's base and top are
+        measured from them: contract section 12)."""
+        return self.field.range_under(polygon_xy_m)
+
+    def has_data_at(self, x_m: float, y_m: float) -> bool:
+        """Whether the DEM has data around (x, y) (False off the grid)."""
+        f = self.field
+        if self.known is None:
+            return f.covers(x_m, y_m)
+        if not f.covers(x_m, y_m):
+            return False
+        ny, nx = self.known.shape
+        i = min(int((x_m - f.x0_m) / f.cell_m), nx - 2)
+        j = min(int((y_m - f.y0_m) / f.cell_m), ny - 2)
+        return bool(self.known[j : j + 2, i : i + 2].all())
+
+    def check_known(self, source: str, key: str, point: Any) -> None:
+        """Refuse a point over no data (exit 2 naming the file and the point)."""
+        x, y = float(point[0]), float(point[1])
+        if not self.has_data_at(x, y):
+            raise ScenarioError(
+                source,
+                key,
+                f"the terrain {self.file} has no data under this point "
+                f"(x {fmt(x)}, y {fmt(y)} m): the ground there is unknown",
+            )
+
+
+def _resolve(file: str, scenario_source: str, base_dir: Path | None) -> Path:
+    path = Path(file)
+    if path.is_absolute():
+        return path
+    if base_dir is None:
+        base_dir = Path(".") if scenario_source.startswith("<") else Path(scenario_source).parent
+    return base_dir / path
+
+
+def _coarse_to_fine(n: int, every: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Indices of the exactly transformed nodes along an axis of n nodes, and for each node
+    the coarse interval it lies in and its fraction there."""
+    coarse = np.unique(np.r_[np.arange(0, n, every), n - 1])
+    k = np.clip(np.searchsorted(coarse, np.arange(n), side="right") - 1, 0, max(len(coarse) - 2, 0))
+    if len(coarse) == 1:
+        return coarse, np.zeros(n, dtype=np.int64), np.zeros(n)
+    frac = (np.arange(n) - coarse[k]) / (coarse[k + 1] - coarse[k])
+    return coarse, k, frac
+
+
+def _interpolate(values: np.ndarray, ky, fy, kx, fx) -> np.ndarray:
+    """Bilinear interpolation of a coarse (cy, cx) array onto the fine nodes."""
+    if values.shape[0] == 1 or values.shape[1] == 1:
+        return np.broadcast_to(values, (len(ky), len(kx))).copy()
+    v00 = values[np.ix_(ky, kx)]
+    v10 = values[np.ix_(ky, kx + 1)]
+    v01 = values[np.ix_(ky + 1, kx)]
+    v11 = values[np.ix_(ky + 1, kx + 1)]
+    fx = fx[None, :]
+    fy = fy[:, None]
+    return (v00 * (1 - fx) + v10 * fx) * (1 - fy) + (v01 * (1 - fx) + v11 * fx) * fy
+
+
+def _resolution_m(ds: Any, lat_deg: float) -> float:
+    rx, ry = abs(ds.transform.a), abs(ds.transform.e)
+    if ds.crs.is_geographic:
+        return min(
+            ry * _METRES_PER_DEGREE, rx * _METRES_PER_DEGREE * math.cos(math.radians(lat_deg))
+        )
+    factor = ds.crs.linear_units_factor[1] if ds.crs.linear_units_factor else 1.0
+    return min(rx, ry) * float(factor)
+
+
+def _fail(source: str, problem: str) -> ScenarioError:
+    return ScenarioError(source, "terrain.file", problem)
+
+
+def load_terrain(
+    spec: dict[str, Any],
+    scenario_source: str,
+    base_dir: Path | None,
+    frame: Any,
+    region_xy_m: tuple[float, float, float, float],
+    top_z_m: float,
+    origin_alt_amsl_m: float | None,
+) -> Terrain:
+    """Read the DEM of ``terrain`` over a region of local metres.
+
+    Args:
+        spec: the checked ``terrain`` keys (``file``).
+        scenario_source: the scenario (a relative ``file`` starts at its folder).
+        base_dir: overrides that folder.
+        frame: the scenario's :class:`~mavplan.geodesy.LocalFrame` (its altitude is unused).
+        region_xy_m: (x_min, y_min, x_max, y_max) the ground is needed over (the bounds'
+            footprint widened by the clearance).
+        top_z_m: the top of the flight volume (z): nodes without data are raised above it.
+        origin_alt_amsl_m: ``origin.alt``, or None: the ground's altitude there.
+
+    Raises:
+        ScenarioError: the file cannot be read, has no georeference, does not cover the
+            region (the message says which side is missing) or has no data at the origin
+            when ``origin.alt`` is not given. Exit 2.
+    """
+    try:
+        import rasterio  # noqa: PLC0415 - only for scenarios with terrain
+        from rasterio.errors import RasterioIOError  # noqa: PLC0415
+        from rasterio.windows import Window  # noqa: PLC0415
+    except ImportError:  # pragma: no cover - the extra is not installed
+        raise ScenarioError(
+            scenario_source,
+            "terrain",
+            "reading a DEM needs rasterio: pip install 'mavplan[terrain]'",
+        ) from None
+    import pyproj  # noqa: PLC0415
+
+    path = _resolve(spec["file"], scenario_source, base_dir)
+    shown = str(path)
+    try:
+        ds = rasterio.open(path)
+    except (RasterioIOError, OSError) as exc:
+        raise _fail(scenario_source, f"cannot read {shown}: {exc}") from None
+    with ds:
+        if ds.count < 1:
+            raise _fail(scenario_source, f"{shown} has no raster band")
+        if ds.crs is None or ds.transform.is_identity:
+            raise _fail(
+                scenario_source,
+                f"{shown} has no georeference (no coordinate reference system or geotransform)"
+                ": mavplan cannot tell where its heights are",
+            )
+        cell = _resolution_m(ds, frame.lat_deg)
+        x_lo, y_lo, x_hi, y_hi = region_xy_m
+        nx = max(2, int(math.ceil((x_hi - x_lo) / cell)) + 1)
+        ny = max(2, int(math.ceil((y_hi - y_lo) / cell)) + 1)
+        if nx * ny > MAX_TERRAIN_NODES:
+            cell *= math.sqrt(nx * ny / MAX_TERRAIN_NODES)
+            nx = max(2, int(math.ceil((x_hi - x_lo) / cell)) + 1)
+            ny = max(2, int(math.ceil((y_hi - y_lo) / cell)) + 1)
+        # The exactly transformed nodes, then the rest interpolated (see _EXACT_EVERY).
+        cxi, kx, fx = _coarse_to_fine(nx, _EXACT_EVERY)
+        cyi, ky, fy = _coarse_to_fine(ny, _EXACT_EVERY)
+        gx, gy = np.meshgrid(x_lo + cxi * cell, y_lo + cyi * cell)
+        pts = np.column_stack((gx.ravel(), gy.ravel(), np.zeros(gx.size)))
+        lat, lon, _ = frame.to_geodetic(pts)
+        to_raster = pyproj.Transformer.from_crs("EPSG:4326", ds.crs.to_wkt(), always_xy=True)
+        rx, ry = to_raster.transform(lon, lat)
+        inverse = ~ds.transform
+        col, row = inverse * (np.asarray(rx), np.asarray(ry))
+        # Fractional pixel indices of the nodes (pixel centres at integer + 0.5).
+        fcol = _interpolate(np.asarray(col).reshape(gx.shape) - 0.5, ky, fy, kx, fx)
+        frow = _interpolate(np.asarray(row).reshape(gx.shape) - 0.5, ky, fy, kx, fx)
+        _check_cover(ds, scenario_source, shown, frame, region_xy_m, fcol, frow)
+        c0 = int(np.floor(fcol.min()))
+        r0 = int(np.floor(frow.min()))
+        c1 = min(int(np.floor(fcol.max())) + 1, ds.width - 1)
+        r1 = min(int(np.floor(frow.max())) + 1, ds.height - 1)
+        try:
+            band = ds.read(1, window=Window(c0, r0, c1 - c0 + 1, r1 - r0 + 1), masked=True)
+        except Exception as exc:  # noqa: BLE001 - GDAL's many read errors, all "unreadable"
+            raise _fail(scenario_source, f"cannot read {shown}: {exc}") from None
+        values = np.ma.filled(band.astype(float), np.nan)
+        values[~np.isfinite(values)] = np.nan
+        origin_ground = float(_bilinear(values, *_pixel_of(ds, to_raster, frame), c0, r0)[0])
+    amsl = _bilinear(values, fcol, frow, c0, r0)
+    known = np.isfinite(amsl)
+    if origin_alt_amsl_m is None:
+        if not math.isfinite(origin_ground):
+            raise _fail(
+                scenario_source,
+                f"{shown} has no data at the origin, and origin.alt is not given (the "
+                "origin's altitude is the ground's there)",
+            )
+        origin_alt_amsl_m = float(origin_ground)
+    z = amsl - origin_alt_amsl_m
+    wall = float(top_z_m) + _NODATA_WALL_M
+    z[~known] = wall
+    nodata = 1.0 - float(known.mean())
+    return Terrain(
+        file=spec["file"],
+        path=shown,
+        field=HeightField(x_lo, y_lo, cell, z),
+        origin_ground_amsl_m=float(origin_ground) if math.isfinite(origin_ground) else math.nan,
+        resolution_m=cell,
+        nodata_fraction=nodata,
+        known=known if nodata else None,
+    )
+
+
+def _pixel_of(ds: Any, to_raster: Any, frame: Any) -> tuple[np.ndarray, np.ndarray]:
+    rx, ry = to_raster.transform(np.array([frame.lon_deg]), np.array([frame.lat_deg]))
+    col, row = ~ds.transform * (np.asarray(rx), np.asarray(ry))
+    return np.asarray(col) - 0.5, np.asarray(row) - 0.5
+
+
+def _bilinear(values: np.ndarray, fcol: Any, frow: Any, c0: int, r0: int) -> Any:
+    """Bilinear interpolation of a window's pixels at fractional (column, row) pixel-centre
+    indices of the whole raster; NaN where a pixel used is NaN or outside the window."""
+    fc = np.asarray(fcol, dtype=float) - c0
+    fr = np.asarray(frow, dtype=float) - r0
+    h, w = values.shape
+    i = np.floor(fc).astype(np.int64)
+    j = np.floor(fr).astype(np.int64)
+    outside = (i < 0) | (j < 0) | (i > w - 1) | (j > h - 1)
+    i = np.clip(i, 0, w - 1)
+    j = np.clip(j, 0, h - 1)
+    i1 = np.minimum(i + 1, w - 1)
+    j1 = np.minimum(j + 1, h - 1)
+    tx = fc - i
+    ty = fr - j
+    v = (values[j, i] * (1 - tx) + values[j, i1] * tx) * (1 - ty) + (
+        values[j1, i] * (1 - tx) + values[j1, i1] * tx
+    ) * ty
+    return np.where(outside, np.nan, v)
+
+
+def _check_cover(ds, source, shown, frame, region_xy_m, fcol, frow) -> None:
+    """Every node between pixel centres of the raster, else say which side is missing."""
+    w, h = ds.width, ds.height
+    missing = []
+    # Which edges of the region fall outside, in the raster's own pixel directions mapped
+    # back to compass sides through the region's edges (rows: y, columns: x).
+    sides = {
+        "south": (frow[0, :], fcol[0, :]),
+        "north": (frow[-1, :], fcol[-1, :]),
+        "west": (frow[:, 0], fcol[:, 0]),
+        "east": (frow[:, -1], fcol[:, -1]),
+    }
+    for side, (r, c) in sides.items():
+        if np.any((c < 0) | (c > w - 1) | (r < 0) | (r > h - 1)):
+            missing.append(side)
+    inside = (fcol >= 0) & (fcol <= w - 1) & (frow >= 0) & (frow <= h - 1)
+    if inside.all():
+        return
+    if not missing:  # a hole in the middle cannot happen for a raster; be safe
+        missing = ["inside"]
+    x_lo, y_lo, x_hi, y_hi = region_xy_m
+    lat, lon, _ = frame.to_geodetic(np.array([[x_lo, y_lo, 0.0], [x_hi, y_hi, 0.0]]))
+    from rasterio.warp import transform_bounds  # noqa: PLC0415
+
+    west, south, east, north = transform_bounds(ds.crs, "EPSG:4326", *ds.bounds)
+    covered = "none of it" if not inside.any() else f"{100 * inside.mean():.0f}% of it"
+    raise _fail(
+        source,
+        f"{shown} does not cover the bounds (widened by the clearance): the "
+        f"{', '.join(missing)} side{'s' if len(missing) > 1 else ''} missing ({covered} "
+        f"covered; the bounds need lat {lat[0]:.5f}..{lat[1]:.5f}, lon {lon[0]:.5f}.."
+        f"{lon[1]:.5f}; the DEM holds lat {south:.5f}..{north:.5f}, lon {west:.5f}..{east:.5f})",
+    )
