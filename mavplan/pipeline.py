@@ -845,6 +845,7 @@ def mission_for_plan(scenario: Scenario, plan: PlanResult) -> Mission:
         max_items=m.max_items,
         landing_enu_m=_landing_point_pair_m(scenario),
         stops=_stop_items(scenario, plan),
+        ground_z_m=None if scenario.ground is None else scenario.ground.heights_at,
     )
     airspace = scene_airspace(scenario)
     try:  # what the autopilot takes (ArduPilot: at most 255 vertices a polygon, ...)

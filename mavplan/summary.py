@@ -84,6 +84,8 @@ class PlanSummary:
         fence_items: the fence items the vehicle gets (``MAV_MISSION_TYPE_FENCE``: a vertex
             per polygon vertex, one per circle), 0 without a fence.
         rally_points: the rally points written.
+        agl_range_m: with terrain, (lowest, highest) height above the ground along the route
+            (the takeoff and landing columns left out); None without terrain.
     """
 
     name: str
@@ -107,6 +109,7 @@ class PlanSummary:
     stages: dict = field(default_factory=dict)
     fence_items: int = 0
     rally_points: int = 0
+    agl_range_m: tuple[float, float] | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -137,6 +140,9 @@ class PlanSummary:
             f"  battery           {e.energy_wh:.1f} Wh of {e.battery_wh:g} Wh "
             f"({e.battery_fraction:.0%}), {verdict}"
         )
+        if self.agl_range_m is not None:
+            lo, hi = self.agl_range_m
+            lines.append(f"  above the ground  {lo:.1f} to {hi:.1f} m along the route (terrain)")
         if self.fence_items or self.rally_points:
             lines.append(
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
@@ -165,6 +171,13 @@ class PlanSummary:
 
     def as_json(self) -> dict:
         """The ``--json`` object: the contract's keys, then the pilot's."""
+        out = self._as_json()
+        if self.agl_range_m is not None:
+            lo, hi = self.agl_range_m
+            out["height_above_ground_m"] = {"lowest": round(lo, 3), "highest": round(hi, 3)}
+        return out
+
+    def _as_json(self) -> dict:
         clearance = self.min_clearance_m
         return {
             "status": "ok",
@@ -445,7 +458,26 @@ def summarize(
         stages={name: report.as_json() for name, report in plan.stages.items()},
         fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
         rally_points=len(mission.airspace.rally_points),
+        agl_range_m=agl_range_m(scenario.ground, check.flown_m),
     )
+
+
+def agl_range_m(ground, flown_m: np.ndarray) -> tuple[float, float] | None:
+    """(lowest, highest) height above the ground along the flown legs, exact on the ground
+    surface (:meth:`mavplan.geometry.HeightField.agl_range_along`); the vertical columns
+    (takeoff, landings) left out. None without terrain."""
+    if ground is None or len(flown_m) < 2:
+        return None
+    lows, highs = [], []
+    for a, b in zip(flown_m[:-1], flown_m[1:], strict=True):
+        if np.allclose(a[:2], b[:2], rtol=0.0, atol=1e-6):
+            continue  # a column
+        lo, hi = ground.agl_range_along(a, b)
+        lows.append(lo)
+        highs.append(hi)
+    if not lows:
+        return None
+    return float(np.nanmin(lows)), float(np.nanmax(highs))
 
 
 def _fence_item_count(airspace, autopilot: str) -> int:

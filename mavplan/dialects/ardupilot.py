@@ -223,6 +223,11 @@ class ArduPilot(Dialect):
     timers = VehicleTimers(1.0, 8.0)
     requests_with_int = False  # ArduCopter 4.7 asks with the legacy MISSION_REQUEST
     param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)
+    # libraries/AP_Mission/AP_Mission.cpp (mavlink_int_to_mission_cmd): frames 10/11 become a
+    # Location ABOVE_TERRAIN, flown with the terrain database of libraries/AP_Terrain
+    # (AP_Terrain.cpp: parameter TERRAIN_ENABLE; without it such an item cannot be flown).
+    flies_terrain_frame = True
+    terrain_parameter = ("TERRAIN_ENABLE", 1.0)
     # AC_Fence::var_info (AP_Int8 each): FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7
     # (max altitude 1 | home circle 2 | polygons and circles 4).
     fence_parameters = (

@@ -304,6 +304,12 @@ class Dialect:
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
+    #: Whether it flies position items in MAV_FRAME_GLOBAL_TERRAIN_ALT(_INT) (heights above
+    #: the ground under each item), and the parameter (name, value) that must be set for it.
+    flies_terrain_frame: ClassVar[bool] = False
+    terrain_parameter: ClassVar[tuple[str, float] | None] = None
+    #: Why a terrain-frame mission is refused for it (when it does not fly one).
+    terrain_frame_refusal: ClassVar[str] = "this autopilot does not fly terrain-frame items"
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""

@@ -148,6 +148,11 @@ def _global_params(command: int, p: tuple[float, ...]) -> tuple[float, ...]:
 
 class Px4(Dialect):
     name = "px4"
+    # mavlink_mission.cpp parse_mavlink_mission_item: frames 10/11 -> UNSUPPORTED_FRAME.
+    terrain_frame_refusal = (
+        "PX4 does not fly terrain-frame items (its mission parser answers "
+        "MAV_MISSION_UNSUPPORTED_FRAME to MAV_FRAME_GLOBAL_TERRAIN_ALT)"
+    )
     mav_autopilot = M.MAV_AUTOPILOT_PX4
     home_in_mission = False
     atomic_upload = True

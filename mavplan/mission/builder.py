@@ -47,6 +47,9 @@ END_ACTIONS = ("none", "land", "rtl", "loiter")
 ALTITUDE_FRAMES = {
     "relative": mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     "amsl": mavlink.MAV_FRAME_GLOBAL,
+    # Heights above the ground under each item (ArduPilot with TERRAIN_ENABLE 1; the
+    # dialect says which autopilots fly it: Dialect.flies_terrain_frame).
+    "terrain": mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
 }
 #: DO_CHANGE_SPEED param1: the speed type (MAVLink SPEED_TYPE_GROUNDSPEED).
 _SPEED_TYPE_GROUND = 1
@@ -178,10 +181,10 @@ def _stop_items(
                 i,
                 mavlink.MAV_CMD_NAV_WAYPOINT,
                 (float(stop.hold_s), acceptance_radius_m, 0.0, yaw),
-                alt_of(approach[2]),
+                alt_of(approach[2], i),
             )
         )
-    items.append(at(i, mavlink.MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, yaw), alt_of(landing[2])))
+    items.append(at(i, mavlink.MAV_CMD_NAV_LAND, (0.0, 0.0, 0.0, yaw), alt_of(landing[2], i)))
     # The release follows the touchdown (and so the hold); nothing waits on the ground, where
     # an autopilot may disarm itself after a delay and never take off again.
     if stop.release:
@@ -207,6 +210,7 @@ def build_mission(
     max_items: int,
     landing_enu_m=None,
     stops: tuple[StopItems, ...] = (),
+    ground_z_m=None,
 ) -> Mission:
     """Turn a planned path into the mission the autopilot flies.
 
@@ -222,7 +226,10 @@ def build_mission(
         takeoff_altitude_m: the z of the takeoff column's top, metres above the origin.
         goal_heading_deg: the goal heading, degrees clockwise from north, or None.
         end: ``none``, ``land``, ``rtl`` or ``loiter``.
-        altitude_frame: ``relative`` (heights above home) or ``amsl``.
+        altitude_frame: ``relative`` (heights above home), ``amsl`` or ``terrain`` (heights
+            above the ground under each item: needs ``ground_z_m``).
+        ground_z_m: for ``terrain``, the ground's z under local points: a function of
+            (x array, y array) metres -> z array (the terrain's height field).
         acceptance_radius_m: each waypoint's param2, metres.
         max_items: the vehicle's capacity, counting ArduPilot's home item at seq 0.
         landing_enu_m: for ``end: land``, shape (2, 3): the approach point and the landing
@@ -257,6 +264,8 @@ def build_mission(
         raise ValueError(
             f"altitude_frame must be one of {tuple(ALTITUDE_FRAMES)}, not {altitude_frame!r}"
         )
+    if altitude_frame == "terrain" and ground_z_m is None:
+        raise ValueError("altitude_frame 'terrain' needs ground_z_m (the terrain)")
     if not (math.isfinite(acceptance_radius_m) and acceptance_radius_m > 0):
         raise ValueError(
             f"acceptance_radius_m must be a positive number, not {acceptance_radius_m!r}"
@@ -282,8 +291,12 @@ def build_mission(
     position_frame = ALTITUDE_FRAMES[altitude_frame]
     home_lat, home_lon, home_alt = (float(v[0]) for v in frame.to_geodetic(start))
     lat_deg, lon_deg, alt_amsl_m = frame.to_geodetic(path)
+    under_m = np.zeros(len(path))
     if altitude_frame == "relative":
         alt_m = frame.relative_alt_m(alt_amsl_m, home_alt)  # z - start z
+    elif altitude_frame == "terrain":
+        under_m = np.asarray(ground_z_m(path[:, 0], path[:, 1]), dtype=float)
+        alt_m = path[:, 2] - under_m
     else:
         alt_m = alt_amsl_m
     # Whole millimetres: far below any autopilot's resolution (ArduPilot keeps centimetres),
@@ -326,7 +339,10 @@ def build_mission(
     goal_index = last - 1 if approach_appended else last
     at_stop = _stops_by_index(stops, len(path), end == "land")
 
-    def alt_of(z_m: float) -> float:
+    def alt_of(z_m: float, index: int) -> float:
+        """The written altitude of z straight above or below ``path[index]``."""
+        if altitude_frame == "terrain":
+            return round(z_m - float(under_m[index]), 3)
         alt = frame.alt_amsl_m + z_m
         return round(alt - home_alt if altitude_frame == "relative" else alt, 3)
 
@@ -357,6 +373,8 @@ def build_mission(
         surface_alt_m = frame.alt_amsl_m + surface_z_m
         if altitude_frame == "relative":
             surface_alt_m -= home_alt
+        elif altitude_frame == "terrain":
+            surface_alt_m = surface_z_m - float(under_m[last])
         items.append(
             at(
                 last,

@@ -175,7 +175,6 @@ class _Points:
         # z is alt itself (metres above the origin), not a difference of altitudes.
         return (x, y, float(alt))
 
-
     def _above_ground(self, c: Collector, kind: str, values: Any, key: str) -> Any:
         """A point given with ``agl``: (x, y, the ground's z there + agl), or BAD."""
         where = f"{key}.agl"
@@ -211,7 +210,9 @@ def _load_terrain(
         if top.get("ceiling_agl") is not None:
             c.add("ceiling_agl", "needs terrain (a height above the ground needs the ground)")
         if ok(o) and o["alt"] is None:
-            c.add("origin.alt", "is required (or give terrain: the origin's altitude is the ground's)")
+            c.add(
+                "origin.alt", "is required (or give terrain: the origin's altitude is the ground's)"
+            )
         return None
     spec = schema.section(c, top["terrain"], "terrain", schema.TERRAIN_KEYS)
     clearance = top["clearance"]
@@ -415,6 +416,21 @@ def parse_scenario_data(
     m = schema.section(c, top["mission"], "mission", schema.MISSION_KEYS)
     _cross_checks(c, top, v, b, p, m)
     terrain = _load_terrain(c, top, o, b, source, base_dir)
+    if ok(m, v) and ok(v["autopilot"]) and m["altitude_frame"] == "terrain":
+        from mavplan.dialects import dialect_for  # noqa: PLC0415
+
+        dialect = dialect_for(v["autopilot"])
+        if not dialect.flies_terrain_frame:
+            c.add(
+                "mission.altitude_frame",
+                f"terrain: {dialect.terrain_frame_refusal}; use relative (heights above "
+                "home, computed from the terrain)",
+            )
+        elif terrain is None:
+            c.add(
+                "mission.altitude_frame",
+                "terrain (heights above the ground) needs terrain: {file: ...}",
+            )
     points = _Points(o, terrain)
     start_xyz = points.resolve(c, start, "start")
     goal_xyz = points.resolve(c, goal, "goal")

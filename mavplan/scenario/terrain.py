@@ -17,8 +17,8 @@ point the scenario puts over it is refused (:meth:`Terrain.check_known`).
 
 from __future__ import annotations
 
-import math
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
