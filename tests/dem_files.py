@@ -16,8 +16,15 @@ import pyproj
 ORIGIN_LAT, ORIGIN_LON = 38.7100, -9.1400  # Lisbon's hills
 
 
-def hill_amsl_m(lat, lon, *, center=(ORIGIN_LAT + 0.0018, ORIGIN_LON + 0.0023), base=50.0,
-                peak=60.0, sigma_m=120.0):
+def hill_amsl_m(
+    lat,
+    lon,
+    *,
+    center=(ORIGIN_LAT + 0.0018, ORIGIN_LON + 0.0023),
+    base=50.0,
+    peak=60.0,
+    sigma_m=120.0,
+):
     """The hill's height AMSL at (lat, lon) degrees (arrays), metres."""
     geod = pyproj.Geod(ellps="WGS84")
     lat = np.asarray(lat, dtype=float)
@@ -26,9 +33,19 @@ def hill_amsl_m(lat, lon, *, center=(ORIGIN_LAT + 0.0018, ORIGIN_LON + 0.0023), 
     return base + peak * np.exp(-(np.asarray(r) ** 2) / (2 * sigma_m**2))
 
 
-def write_geotiff(path: Path, *, crs: str = "EPSG:4326", res: float = 2e-5,
-                  west=ORIGIN_LON - 0.006, south=ORIGIN_LAT - 0.005, east=ORIGIN_LON + 0.008,
-                  north=ORIGIN_LAT + 0.007, nodata_box=None, georeferenced=True, **hill):
+def write_geotiff(
+    path: Path,
+    *,
+    crs: str = "EPSG:4326",
+    res: float = 2e-5,
+    west=ORIGIN_LON - 0.006,
+    south=ORIGIN_LAT - 0.005,
+    east=ORIGIN_LON + 0.008,
+    north=ORIGIN_LAT + 0.007,
+    nodata_box=None,
+    georeferenced=True,
+    **hill,
+):
     """A GeoTIFF of the hill over (west, south, east, north) degrees, pixels ``res`` in the
     CRS's units (degrees for EPSG:4326, metres for a projected CRS). ``nodata_box``: (west,
     south, east, north) degrees set to nodata (-9999)."""
@@ -48,8 +65,16 @@ def write_geotiff(path: Path, *, crs: str = "EPSG:4326", res: float = 2e-5,
     if nodata_box is not None:
         w, s, e, n = nodata_box
         data[(lon >= w) & (lon <= e) & (lat >= s) & (lat <= n)] = -9999.0
-    profile = dict(driver="GTiff", width=width, height=height, count=1, dtype="float32",
-                   nodata=-9999.0, compress="deflate", predictor=3)
+    profile = dict(
+        driver="GTiff",
+        width=width,
+        height=height,
+        count=1,
+        dtype="float32",
+        nodata=-9999.0,
+        compress="deflate",
+        predictor=3,
+    )
     if georeferenced:
         profile.update(crs=crs, transform=transform)
     with rasterio.open(path, "w", **profile) as ds:

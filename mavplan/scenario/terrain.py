@@ -215,8 +215,7 @@ def load_terrain(
         lat, lon, _ = frame.to_geodetic(pts)
         to_raster = pyproj.Transformer.from_crs("EPSG:4326", ds.crs.to_wkt(), always_xy=True)
         rx, ry = to_raster.transform(lon, lat)
-        inverse = ~ds.transform
-        col, row = inverse * (np.asarray(rx), np.asarray(ry))
+        col, row = _to_pixel(ds, rx, ry)
         # Fractional pixel indices of the nodes (pixel centres at integer + 0.5).
         fcol = _interpolate(np.asarray(col).reshape(gx.shape) - 0.5, ky, fy, kx, fx)
         frow = _interpolate(np.asarray(row).reshape(gx.shape) - 0.5, ky, fy, kx, fx)
@@ -259,8 +258,16 @@ def load_terrain(
 
 def _pixel_of(ds: Any, to_raster: Any, frame: Any) -> tuple[np.ndarray, np.ndarray]:
     rx, ry = to_raster.transform(np.array([frame.lon_deg]), np.array([frame.lat_deg]))
-    col, row = ~ds.transform * (np.asarray(rx), np.asarray(ry))
-    return np.asarray(col) - 0.5, np.asarray(row) - 0.5
+    col, row = _to_pixel(ds, rx, ry)
+    return col - 0.5, row - 0.5
+
+
+def _to_pixel(ds: Any, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Raster CRS coordinates -> fractional (column, row) of the pixel grid's corners."""
+    inv = ~ds.transform
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    return inv.a * x + inv.b * y + inv.c, inv.d * x + inv.e * y + inv.f
 
 
 def _bilinear(values: np.ndarray, fcol: Any, frow: Any, c0: int, r0: int) -> Any:
@@ -287,33 +294,35 @@ def _bilinear(values: np.ndarray, fcol: Any, frow: Any, c0: int, r0: int) -> Any
 def _check_cover(ds, source, shown, frame, region_xy_m, fcol, frow) -> None:
     """Every node between pixel centres of the raster, else say which side is missing."""
     w, h = ds.width, ds.height
-    missing = []
-    # Which edges of the region fall outside, in the raster's own pixel directions mapped
-    # back to compass sides through the region's edges (rows: y, columns: x).
-    sides = {
-        "south": (frow[0, :], fcol[0, :]),
-        "north": (frow[-1, :], fcol[-1, :]),
-        "west": (frow[:, 0], fcol[:, 0]),
-        "east": (frow[:, -1], fcol[:, -1]),
-    }
-    for side, (r, c) in sides.items():
-        if np.any((c < 0) | (c > w - 1) | (r < 0) | (r > h - 1)):
-            missing.append(side)
     inside = (fcol >= 0) & (fcol <= w - 1) & (frow >= 0) & (frow <= h - 1)
     if inside.all():
         return
-    if not missing:  # a hole in the middle cannot happen for a raster; be safe
-        missing = ["inside"]
-    x_lo, y_lo, x_hi, y_hi = region_xy_m
-    lat, lon, _ = frame.to_geodetic(np.array([[x_lo, y_lo, 0.0], [x_hi, y_hi, 0.0]]))
     from rasterio.warp import transform_bounds  # noqa: PLC0415
 
-    west, south, east, north = transform_bounds(ds.crs, "EPSG:4326", *ds.bounds)
+    x_lo, y_lo, x_hi, y_hi = region_xy_m
+    corners = np.array([[x_lo, y_lo, 0.0], [x_hi, y_lo, 0.0], [x_lo, y_hi, 0.0], [x_hi, y_hi, 0.0]])
+    lat, lon, _ = frame.to_geodetic(corners)
+    # The DEM's extent between its outer pixel centres (bilinear reads need both sides).
+    half_x, half_y = abs(ds.transform.a) / 2, abs(ds.transform.e) / 2
+    b = ds.bounds
+    west, south, east, north = transform_bounds(
+        ds.crs, "EPSG:4326", b.left + half_x, b.bottom + half_y, b.right - half_x, b.top - half_y
+    )
+    missing = [
+        side
+        for side, out in (
+            ("north", lat.max() > north),
+            ("south", lat.min() < south),
+            ("east", lon.max() > east),
+            ("west", lon.min() < west),
+        )
+        if out
+    ] or ["edge"]
     covered = "none of it" if not inside.any() else f"{100 * inside.mean():.0f}% of it"
     raise _fail(
         source,
         f"{shown} does not cover the bounds (widened by the clearance): the "
         f"{', '.join(missing)} side{'s' if len(missing) > 1 else ''} missing ({covered} "
-        f"covered; the bounds need lat {lat[0]:.5f}..{lat[1]:.5f}, lon {lon[0]:.5f}.."
-        f"{lon[1]:.5f}; the DEM holds lat {south:.5f}..{north:.5f}, lon {west:.5f}..{east:.5f})",
+        f"covered; the bounds need lat {lat.min():.5f}..{lat.max():.5f}, lon {lon.min():.5f}.."
+        f"{lon.max():.5f}; the DEM holds lat {south:.5f}..{north:.5f}, lon {west:.5f}..{east:.5f})",
     )
