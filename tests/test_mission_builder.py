@@ -286,7 +286,8 @@ def test_a_landing_column_the_path_does_not_end_on_is_refused(column, message):
     ("overrides", "message"),
     [
         ({"end": "hover"}, "end must be one of"),
-        ({"altitude_frame": "terrain"}, "altitude_frame must be one of"),
+        ({"altitude_frame": "above_ground"}, "altitude_frame must be one of"),
+        ({"altitude_frame": "terrain"}, "altitude_frame 'terrain' needs ground_z_m"),
         ({"acceptance_radius_m": 0.0}, "acceptance_radius_m must be a positive number"),
         ({"cruise_speed_m_s": -1.0}, "cruise speed must be a positive number"),
     ],

@@ -146,7 +146,7 @@ BAD_CASES: dict[str, tuple[str, str]] = {
     "acceptance-radius-negative.yaml": ("mission.acceptance_radius", "must be > 0, got -2"),
     "unknown-altitude-frame.yaml": (
         "mission.altitude_frame",
-        "unknown altitude frame 'terrain'; expected one of relative, amsl",
+        "unknown altitude frame 'above_ground'; expected one of relative, amsl, terrain",
     ),
     "unknown-mission-end.yaml": (
         "mission.end",

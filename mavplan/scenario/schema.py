@@ -696,7 +696,8 @@ def point_form(c: Collector, fields: Any, path: str) -> Any:
         if fields["position"] is not BAD and len(fields["position"]) == 2:
             c.add(
                 key_at(path, "position"),
-                "[x, y] goes with agl (metres above the ground); give [x, y, z]",
+                "must be a list of 3 numbers [x, y, z] (ENU metres), got a list of 2 ([x, y] goes "
+                "with agl: metres above the ground, with terrain)",
             )
             return BAD
         return BAD if fields["position"] is BAD else ("enu", fields["position"])

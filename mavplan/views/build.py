@@ -429,6 +429,7 @@ def view_of_planned(planned: PlannedMission) -> View:
         fences=fences,
         airspace_points=airspace_points,
         notes=tuple(notes),
+        ground=scenario.ground,
     )
 
 

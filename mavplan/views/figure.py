@@ -483,14 +483,24 @@ def _draw_profile(ax, view: View) -> None:
             linewidth=1.0,
             label=f"ceiling (bounds max z) {view.ceiling_m:g} m",
         )
-    if view.home_z_m == 0.0:
+    ground = view.ground_under_m(xyz[:, :2])
+    if ground is not None:
+        ax.fill_between(
+            s, np.nanmin(ground) - 5.0, ground, color="#8b5a2b", alpha=0.35, linewidth=0
+        )
+        ax.plot(s, ground, color="#8b5a2b", linewidth=1.2, label="ground under the track (terrain)")
+        ax.axhline(view.home_z_m, color="#2ca02c", linestyle=":", label="home (start) level")
+    elif view.home_z_m == 0.0:
         ax.axhline(0.0, color="#8b5a2b", linewidth=1.0, label="home level (ground)")
     else:  # the start is the home, and it is not at the origin's height
         ax.axhline(0.0, color="#8b5a2b", linewidth=1.0, label="the origin's level (z = 0)")
         ax.axhline(view.home_z_m, color="#2ca02c", linestyle=":", label="home (start) level")
     ax.set_xlim(0, max(s[-1], 1e-6))
     top = max(xyz[:, 2].max(), view.ceiling_m or 0.0)
-    ax.set_ylim(min(0.0, xyz[:, 2].min()) - 0.03 * top, top * 1.08 + 1)
+    low = min(0.0, xyz[:, 2].min())
+    if ground is not None and np.isfinite(ground).any():
+        low = min(low, float(np.nanmin(ground)))
+    ax.set_ylim(low - 0.03 * top, top * 1.08 + 1)
     ax.set_xlabel("horizontal distance along the track (m)")
     ax.set_ylabel("height above home (m)" if view.home_z_m == 0.0 else "z, above the origin (m)")
     right = ax.secondary_yaxis(

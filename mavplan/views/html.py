@@ -602,6 +602,23 @@ def build_figure(view: View):
                     2,
                     1,
                 )
+    ground = view.ground_under_m(xyz[:, :2])
+    if ground is not None:
+        kw = legend("ground", "ground under the track (terrain)")
+        fig.add_trace(
+            go.Scatter(
+                x=s,
+                y=ground,
+                mode="lines",
+                line={"color": "#8b5a2b", "width": 1.5},
+                customdata=ground + view.frame.alt_amsl_m,
+                hovertemplate="%{x:.0f} m along, ground z %{y:.1f} m, %{customdata:.1f} m "
+                "AMSL<extra></extra>",
+                **kw,
+            ),
+            2,
+            1,
+        )
     kw = legend("height", f"height flown (max {xyz[:, 2].max():.0f} m)")
     fig.add_trace(
         go.Scatter(

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -214,6 +215,9 @@ class View:
         fences: the mission's geofence zones; ``airspace_points``: its rally points and
             fence return point.
         notes: sentences printed under the figure (what is not shown, and why).
+        ground: the terrain (anything with ``heights_at(x, y) -> z``: the scenario's
+            :class:`mavplan.geometry.HeightField`), drawn under the track in the profile; None
+            without terrain.
     """
 
     title: str
@@ -232,6 +236,13 @@ class View:
     fences: tuple[FenceZone, ...] = ()
     airspace_points: tuple[AirspacePoint, ...] = ()
     notes: tuple[str, ...] = field(default_factory=tuple)
+    ground: Any = None
+
+    def ground_under_m(self, xy_m: np.ndarray) -> np.ndarray | None:
+        """The ground's z under track points (NaN off the terrain), or None without it."""
+        if self.ground is None:
+            return None
+        return np.asarray(self.ground.heights_at(xy_m[:, 0], xy_m[:, 1]), dtype=float)
 
     @property
     def exclusion_zones(self) -> tuple[FenceZone, ...]:
