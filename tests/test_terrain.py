@@ -411,3 +411,37 @@ def test_ardupilot_stores_a_terrain_frame_item_and_reports_frame_10():
     item = WireItem(0, 11, 16, 0, 1, (0.0, 2.0, 0.0, 0.0), 387100000, -91400000, 12.5, 0, True)
     result, stored = ARDUPILOT.store(item)
     assert result == 0 and stored is not None and stored.frame == 10
+
+
+@pytest.mark.parametrize("reference", ["ground", "origin"])
+def test_a_map_building_on_a_hillside_stands_on_the_ground_under_it(dems, tmp_path, reference):
+    frame = Aeqd(ORIGIN_LAT, ORIGIN_LON, 0.0)
+    square = [(120.0, 120.0), (150.0, 120.0), (150.0, 150.0), (120.0, 150.0), (120.0, 120.0)]
+    ring = [[frame.geodetic((x, y, 0))[1], frame.geodetic((x, y, 0))[0]] for x, y in square]
+    (tmp_path / "town.geojson").write_text(
+        json.dumps(
+            {
+                "type": "FeatureCollection",
+                "features": [
+                    {
+                        "type": "Feature",
+                        "properties": {"name": "Miradouro", "height": 20},
+                        "geometry": {"type": "Polygon", "coordinates": [ring]},
+                    }
+                ],
+            }
+        )
+    )
+    entry = {"type": "geojson", "file": "town.geojson", "height_reference": reference}
+    s = load_scenario(_scenario(tmp_path, dems["wgs84"], obstacles=[entry]))
+    (building,) = s.obstacles
+    xs, ys = np.meshgrid(np.linspace(120, 150, 61), np.linspace(120, 150, 61))
+    ground = s.terrain.ground_z(xs, ys)
+    if reference == "origin":
+        assert (building.z_min_m, building.z_max_m) == (0.0, 20.0)
+    else:
+        assert building.z_min_m == pytest.approx(ground.min(), abs=0.05)
+        # The top counts the highest node of every DEM cell the footprint meets: never
+        # below the highest ground under it, at most one cell's rise above it.
+        assert ground.max() + 20 <= building.z_max_m <= ground.max() + 20 + 1.0
+        assert ground.max() - ground.min() > 5  # a real slope under it

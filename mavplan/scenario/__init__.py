@@ -17,6 +17,7 @@ key path (``obstacles[3].radius``) and what is wrong in plain words. The modules
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -461,6 +462,10 @@ def parse_scenario_data(
                 points.frame(),
                 files.get(fields["file"]),
             )
+            if terrain is not None and fields.get("height_reference", "ground") == "ground":
+                found = dataclasses.replace(
+                    found, obstacles=tuple(terrain.on_ground(ob) for ob in found.obstacles)
+                )
             built.extend(found.obstacles)
             label_list.extend(found.labels)
             warnings.extend(found.warnings)

@@ -38,6 +38,7 @@ from mavplan.vehicles import AUTOPILOTS, FRAMES
 OBSTACLE_TYPES = ("box", "cylinder", "sphere", "prism", "geojson")
 ALTITUDE_FRAMES = ("relative", "amsl", "terrain")
 MISSION_ENDS = ("none", "land", "rtl", "loiter", "return")
+HEIGHT_REFERENCES = ("ground", "origin")
 
 # Origin altitudes outside this are almost surely a unit mistake (feet, centimetres): the lowest
 # dry land is about -430 m AMSL, the highest about 8850 m.
@@ -452,6 +453,9 @@ OBSTACLE_KEYS["geojson"] = {
     "height": Key(_property_or_number("the top's z"), "height"),
     "base": Key(_property_or_number("the bottom's z"), "min_height"),
     "name": Key(_property_name, "name"),
+    # With terrain, heights are above the ground under the footprint (contract section 12);
+    # "origin" keeps them z above the origin (section 6).
+    "height_reference": Key(lambda v: choice(v, HEIGHT_REFERENCES, "height reference"), "ground"),
 }
 PLANNER_KEYS = {
     "seed": Key(lambda v: whole(v, ge=0, le=MAX_SEED), 1),

@@ -75,6 +75,29 @@ class Terrain:
         measured from them: contract section 12)."""
         return self.field.range_under(polygon_xy_m)
 
+    def on_ground(self, obstacle: Any) -> Any:
+        """A map obstacle (a prism or cylinder whose heights are above the ground where it
+        stands) in z above the origin: its base the lowest ground under its footprint plus
+        its own base, its top the highest ground under it plus its own top (contract
+        section 12)."""
+        from mavplan import geometry  # noqa: PLC0415
+
+        if isinstance(obstacle, geometry.Prism):
+            footprint = obstacle.polygon_xy_m
+        elif isinstance(obstacle, geometry.Cylinder):
+            cx, cy = obstacle.center_xy_m
+            r = obstacle.radius_m
+            angles = np.linspace(0.0, 2 * math.pi, 33)[:-1]
+            # The circumscribed polygon: every ground point under the disk is inside it.
+            rr = r / math.cos(math.pi / 32)
+            footprint = np.column_stack((cx + rr * np.cos(angles), cy + rr * np.sin(angles)))
+        else:
+            return obstacle
+        lo, hi = self.ground_range_under(footprint)
+        return dataclasses.replace(
+            obstacle, z_min_m=lo + obstacle.z_min_m, z_max_m=hi + obstacle.z_max_m
+        )
+
     def has_data_at(self, x_m: float, y_m: float) -> bool:
         """Whether the DEM has data around (x, y) (False off the grid)."""
         f = self.field
