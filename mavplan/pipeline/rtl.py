@@ -1,0 +1,169 @@
+"""The autopilot's own return: return altitude, rally altitudes, the return-to-launch path
+and the check that it is clear (``end: rtl``, rally points; ``docs/airspace.md``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mavplan.errors import PlanningError, ScenarioError
+from mavplan.scenario import Scenario, geometry_checks
+from mavplan.validation import QUANTISATION_M
+from mavplan.vehicles import autopilot_dialect
+
+
+def rtl_altitude_m(scenario: Scenario) -> float:
+    """``mission.rtl_altitude``, else the autopilot's default return altitude above home.
+
+    Raises:
+        ScenarioError: neither is known (an autopilot without a default).
+    """
+    given = scenario.mission.rtl_altitude_m
+    default = autopilot_dialect(scenario.vehicle.autopilot).rtl_altitude_m
+    if given is None and default is None:
+        raise ScenarioError(
+            scenario.source,
+            "mission.rtl_altitude",
+            f"is required for end: rtl on {scenario.vehicle.autopilot} (no known default)",
+        )
+    chosen = given if given is not None else default
+    assert chosen is not None  # both None was refused above
+    return float(chosen)
+
+
+def rally_surface_m(scenario: Scenario, point_m) -> tuple[float, int]:
+    """The surface a return to the rally point ``point_m`` lands on: ``(z, i)``, the top face
+    of ``planning_obstacles()[i]`` under the point, or ``(z, -1)`` for the ground
+    (``geometry_checks.landing_surface``). Both autopilots land there: PX4 at the end of
+    Return mode, ArduCopter with ``RTL_ALT_FINAL`` 0, its default (``docs/airspace.md``)."""
+    return geometry_checks.landing_surface(point_m, scenario.bounds, scenario.planning_obstacles())
+
+
+def rally_item_alt_rel_m(scenario: Scenario, point_m) -> float:
+    """The altitude above home a rally item carries for the scenario's autopilot
+    (``docs/airspace.md``, section 9).
+
+    PX4 takes it for the place it lands (its return altitude is ``RTL_RETURN_ALT`` above
+    that), so it gets the surface under the point; ArduPilot takes it for the least altitude
+    to return at, so it gets the point's z. Both relative to the
+    start (home)."""
+    home_z = float(scenario.start.position_m[2])
+    if scenario.vehicle.autopilot == "px4":
+        return rally_surface_m(scenario, point_m)[0] - home_z
+    return float(point_m[2]) - home_z
+
+
+def rtl_path_m(scenario: Scenario, from_m, to_m=None, model: str | None = None) -> np.ndarray:
+    """What the autopilot flies on return to launch from ``from_m``: climb to the return
+    altitude if lower, straight to above the destination at that altitude, descend. Shape
+    (4, 3).
+
+    Home (``to_m`` None): the return altitude is ``rtl_altitude`` above home, the descent ends
+    at the start. A rally point ``to_m`` (``docs/airspace.md``, section 9),
+    as ``model`` (``"px4"`` or ``"ardupilot"``; default the scenario's autopilot) flies it:
+
+    - PX4 (``RTL::computeReturnAltitude``, ``RtlDirect``): ``RTL_RETURN_ALT`` above the
+      destination, which is the rally item's altitude (the surface under the point), then down
+      to that surface and land.
+    - ArduCopter (``ModeRTL::compute_return_target``, ``build_path``): the higher of the rally
+      item's altitude (the point's z, whole metres, at least 0 above home) and ``RTL_ALT``
+      above home, then down to the ground under the point (``RTL_ALT_FINAL`` 0: land).
+
+    Either way never lower than ``from_m`` (neither descends before the return). Cone slopes
+    (``RTL_CONE_ANG``, ``RTL_CONE_SLOPE``) are taken as off.
+    """
+    here = np.asarray(from_m, dtype=float)
+    home = np.asarray(scenario.start.position_m, dtype=float)
+    rtl_m = rtl_altitude_m(scenario)
+    if to_m is None:
+        z = max(float(here[2]), float(home[2]) + rtl_m)
+        return np.array([here, [here[0], here[1], z], [home[0], home[1], z], home])
+    point = np.asarray(to_m, dtype=float)
+    surface_z = rally_surface_m(scenario, point)[0]
+    model = model or scenario.vehicle.autopilot
+    if model == "px4":
+        z = surface_z + rtl_m
+    else:
+        item_alt_m = max(math.floor(float(point[2] - home[2]) + 0.5), 0.0)  # whole m, MAX(alt, 0)
+        z = float(home[2]) + max(item_alt_m, rtl_m)
+    z = max(float(here[2]), z)
+    foot = [point[0], point[1], surface_z]
+    return np.array([here, [here[0], here[1], z], [point[0], point[1], z], foot])
+
+
+_RTL_PARTS = ("the climb above the goal", "the straight line home", "the descent at home")
+_RALLY_PARTS = (
+    "the climb above the goal",
+    "the straight line to the rally point",
+    "the descent and landing at the rally point",
+)
+
+
+def rtl_problems(scenario: Scenario, from_m, world=None, to_m=None, model=None) -> list[str]:
+    """Where the autopilot's own return from ``from_m`` (:func:`rtl_path_m`; to ``to_m``, a
+    rally point, when given, as ``model`` flies it) leaves ``bounds`` or comes within the
+    clearance of an obstacle, each in words naming it. The landing at a rally point may touch
+    the roof it lands on, and only that one (as a landing stop's column)."""
+    world = world or scenario.world()
+    path = rtl_path_m(scenario, from_m, to_m, model)
+    problems = []
+    ceiling = float(scenario.bounds.max_m[2])
+    if path[1][2] > ceiling + QUANTISATION_M:
+        problems.append(f"climbs to z {path[1][2]:g}, above bounds.max z {ceiling:g}")
+    roof = -1 if to_m is None else rally_surface_m(scenario, to_m)[1]
+    parts = _RTL_PARTS if to_m is None else _RALLY_PARTS
+    for k, (part, a, b) in enumerate(zip(parts, path[:-1], path[1:], strict=True)):
+        skip = roof if k == 2 else -1  # the landing column stands on the roof
+        part_world = geometry_checks.without(world, skip)
+        if np.allclose(a, b) or part_world.segment_clearance(a, b) >= scenario.clearance_m:
+            continue
+        # Which obstacle (one world per obstacle: only for a return that is not clear).
+        i, d = geometry_checks.nearest_obstacle_to_segment(part_world, a, b)
+        i += 1 if 0 <= skip <= i else 0  # back to an index of planning_obstacles()
+        if i >= 0 and d < scenario.clearance_m:
+            onto = f" onto {scenario.obstacle_label(roof)}" if k == 2 and roof >= 0 else ""
+            problems.append(
+                f"{part}{onto} ({np.round(a, 1).tolist()} -> {np.round(b, 1).tolist()}) comes "
+                f"within {d:.2f} m of {scenario.obstacle_label(i)} (clearance "
+                f"{scenario.clearance_m:g} m)"
+            )
+    return problems
+
+
+def rtl_and_rally_problems(scenario: Scenario, from_m, world=None) -> list[str]:
+    """:func:`rtl_problems` for the return home from ``from_m`` and for the return to each
+    rally point (the autopilot may take either: PX4 and ArduCopter take the nearest of home
+    and the rally points, by their parameters), each problem naming which."""
+    problems = rtl_problems(scenario, from_m, world)
+    for i, rally in enumerate(scenario.rally_m):
+        problems.extend(
+            f"the return to rally[{i}]: {p}" for p in rtl_problems(scenario, from_m, world, rally)
+        )
+    return problems
+
+
+def check_rtl(scenario: Scenario) -> None:
+    """``end: rtl``: refuse (exit 3) a return to launch from the goal that would hit something
+    (and a return to any rally point).
+
+    Raises:
+        PlanningError: naming what the return would hit and where.
+    """
+    problems = rtl_and_rally_problems(scenario, scenario.goal.position_m)
+    if problems:
+        given = scenario.mission.rtl_altitude_m is not None
+        source = (
+            "mission.rtl_altitude"
+            if given
+            else (
+                f"the {scenario.vehicle.autopilot} default; set mission.rtl_altitude to the "
+                "vehicle's own"
+            )
+        )
+        raise PlanningError(
+            f"{scenario.source}: end: rtl: the autopilot's return to launch from the goal "
+            f"(climb to {rtl_altitude_m(scenario):g} m above home ({source}), straight home, "
+            f"descend; to a rally point: see each) is not clear: {'; '.join(problems)}. Plan the "
+            "way home with end: return, or change mission.rtl_altitude or the rally points"
+        )
