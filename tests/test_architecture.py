@@ -164,3 +164,62 @@ def test_link_and_sim_do_not_import_each_other():
     """The ground station and the simulated vehicle meet only on the wire (and in the CLI)."""
     assert not {m for m in modules_loaded_by("import mavplan.sim") if m.startswith("mavplan.link")}
     assert not {m for m in modules_loaded_by("import mavplan.link") if m.startswith("mavplan.sim")}
+
+
+def _layer_violations(layers: list[list[str]]) -> list[tuple[str, str]]:
+    """Imports (lazy ones too) from a module to one of a later layer: ``layers`` lists the
+    modules from the bottom up, a layer being modules that may import one another's layers
+    below only."""
+    graph = _module_graph()
+    rank = {m: k for k, layer in enumerate(layers) for m in layer}
+    return sorted(
+        (m, w)
+        for m in rank
+        for w in graph[m]
+        if w in rank and rank[w] >= rank[m] and w != m
+    )
+
+
+def test_the_pipeline_steps_import_only_the_steps_before_them():
+    """route and rtl (the scenario as a flight) <- plan <- mission <- check <- job; the package
+    ``__init__`` only re-exports."""
+    p = "mavplan.pipeline."
+    layers = [[p + "route", p + "rtl"], [p + "plan"], [p + "mission"], [p + "check"], [p + "job"]]
+    assert _layer_violations(layers) == []
+    assert not {
+        m
+        for m in _module_graph()["mavplan.pipeline.route"] | _module_graph()["mavplan.pipeline.plan"]
+        if m.startswith(("mavplan.cli", "mavplan.link", "mavplan.sim", "mavplan.views", "mavplan.outputs"))
+    }
+
+
+def test_each_cli_command_module_imports_only_the_shared_cli_module():
+    """plan, show, upload, download, sim and batch know nothing of each other; the parser
+    knows them all, and ``main`` (app) the parser."""
+    c = "mavplan.cli."
+    commands = [c + name for name in ("plan", "show", "upload", "download", "sim", "batch")]
+    graph = _module_graph()
+    for command in commands:
+        assert {m for m in graph[command] if m.startswith("mavplan.cli")} <= {c + "common"}
+    assert _layer_violations([[c + "common"], commands, [c + "parser"], [c + "app"]]) == []
+
+
+def test_the_link_client_parts_are_layered_and_the_parameter_part_knows_no_mission_transfer():
+    """session <- preflight, param_client <- mission_client <- client (VehicleLink): the
+    parameter protocol can grow in param_client without touching the mission transfer."""
+    k = "mavplan.link."
+    layers = [
+        [k + "reports"],
+        [k + "session"],
+        [k + "preflight", k + "param_client"],
+        [k + "mission_client"],
+        [k + "client"],
+    ]
+    assert _layer_violations(layers) == []
+    assert k + "mission_client" not in _module_graph()[k + "param_client"]
+
+
+def test_the_layer_checker_finds_an_upward_import():
+    assert _layer_violations([["mavplan.pipeline.job"], ["mavplan.pipeline.plan"]]) == [
+        ("mavplan.pipeline.job", "mavplan.pipeline.plan")
+    ]
