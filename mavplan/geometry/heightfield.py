@@ -172,8 +172,6 @@ class HeightField:
                 np.minimum.reduce([m[0::2, 0::2], m[0::2, 1::2], m[1::2, 0::2], m[1::2, 1::2]])
             )
         self._lows = lows
-        self._low_lists: dict[int, list[list[float]]] = {}
-        self._lists: dict[int, list[list[float]]] = {}
         self.min_m = float(h.min())
         self.max_m = float(h.max())
         self._floor_m = self.min_m - _FAR_BELOW_M
@@ -252,21 +250,14 @@ class HeightField:
 
     # ------------------------------------------------------------------ fast scalar tests
 
-    def _level_list(self, k: int) -> list[list[float]]:
-        got = self._lists.get(k)
-        if got is None:
-            got = self._lists[k] = self._levels[k].tolist()
-        return got
-
     def min_near(self, x_lo: float, y_lo: float, x_hi: float, y_hi: float) -> float:
-        """A lower bound of the ground z over a box of (x, y) (inf when off the grid)."""
+        """A lower bound of the ground z over a box of (x, y) (inf when off the grid): the
+        lowest node of the pyramid's blocks that meet it, at the first level where that is
+        at most 4 x 4 blocks."""
         k, i0, i1, j0, j1 = self._blocks_of(x_lo, y_lo, x_hi, y_hi)
         if k < 0:
             return math.inf
-        grid = self._low_lists.get(k)
-        if grid is None:
-            grid = self._low_lists[k] = self._lows[k].tolist()
-        return min(min(grid[j][i0 : i1 + 1]) for j in range(j0, j1 + 1))
+        return float(self._lows[k][j0 : j1 + 1, i0 : i1 + 1].min())
 
     def _blocks_of(self, x_lo: float, y_lo: float, x_hi: float, y_hi: float):
         """(level, i0, i1, j0, j1): the pyramid blocks meeting a box, at the first level
@@ -339,28 +330,10 @@ class HeightField:
         """An upper bound of the ground z over a box of (x, y) (-inf when off the grid): the
         highest node of the pyramid's blocks that meet it, at the first level where that is
         at most 4 x 4 blocks."""
-        s = self.cell_m
-        if x_hi < self.x0_m or x_lo > self.x1_m or y_hi < self.y0_m or y_lo > self.y1_m:
+        k, i0, i1, j0, j1 = self._blocks_of(x_lo, y_lo, x_hi, y_hi)
+        if k < 0:
             return -math.inf
-        n_levels = len(self._levels)
-        span = max(x_hi - x_lo, y_hi - y_lo) / s
-        k = 0
-        while k < n_levels - 1 and span > 3 * (1 << k):
-            k += 1
-        size = s * (1 << k)
-        grid = self._level_list(k)
-        ny, nx = len(grid), len(grid[0])
-        i0 = max(0, int((x_lo - self.x0_m) // size))
-        i1 = min(nx - 1, int((x_hi - self.x0_m) // size))
-        j0 = max(0, int((y_lo - self.y0_m) // size))
-        j1 = min(ny - 1, int((y_hi - self.y0_m) // size))
-        best = -math.inf
-        for j in range(j0, j1 + 1):
-            row = grid[j]
-            for i in range(i0, i1 + 1):
-                if row[i] > best:
-                    best = row[i]
-        return best
+        return float(self._levels[k][j0 : j1 + 1, i0 : i1 + 1].max())
 
     def segment_verdict(
         self, a: Sequence[float], b: Sequence[float], clearance_m: float
@@ -402,10 +375,47 @@ class HeightField:
         low = self._sampled_low(a[rows], b[rows], clearance_m)
         free[rows[low]] = False
         rows = rows[~low]
-        if len(rows):
-            dist = self.segments_distance(a[rows], b[rows] - a[rows], clearance_m, verdict=True)
-            free[rows] = (dist >= clearance_m) & (dist > 0.0)
+        if not len(rows):
+            return free
+        # Each segment in pieces of a few clearances: a piece whose lowest point is the
+        # clearance above the highest ground near it is free; only the others (as segments of
+        # their own: a segment is free when all its pieces are) go down the pyramid.
+        owner, pa, pb = self._pieces_near_ground(a[rows], b[rows], clearance_m)
+        if len(owner):
+            dist = self.segments_distance(pa, pb - pa, clearance_m, verdict=True)
+            bad = ~((dist >= clearance_m) & (dist > 0.0))
+            free[rows[np.unique(owner[bad])]] = False
         return free
+
+    def _pieces_near_ground(self, a: np.ndarray, b: np.ndarray, clearance_m: float):
+        """(owner, starts, ends) of the pieces of the segments that the highest ground near
+        them does not clear (see segments_free)."""
+        c = clearance_m
+        piece_m = max(4.0 * c, 16.0 * self.cell_m)
+        owners, starts, ends = [], [], []
+        for k in range(len(a)):
+            length = float(np.hypot(*(b[k, :2] - a[k, :2])))
+            n = max(1, math.ceil(length / piece_m))
+            t = np.linspace(0.0, 1.0, n + 1)
+            p = a[k] + t[:, None] * (b[k] - a[k])
+            for q0, q1 in zip(p[:-1].tolist(), p[1:].tolist(), strict=True):
+                top = self.max_near(
+                    min(q0[0], q1[0]) - c,
+                    min(q0[1], q1[1]) - c,
+                    max(q0[0], q1[0]) + c,
+                    max(q0[1], q1[1]) + c,
+                )
+                low = min(q0[2], q1[2])
+                if low - c >= top and (c > 0 or low > top):
+                    continue
+                owners.append(k)
+                starts.append(q0)
+                ends.append(q1)
+        return (
+            np.array(owners, dtype=np.int64),
+            np.array(starts, dtype=float).reshape(-1, 3),
+            np.array(ends, dtype=float).reshape(-1, 3),
+        )
 
     def _sampled_low(self, a: np.ndarray, b: np.ndarray, clearance_m: float) -> np.ndarray:
         """(n,) True where a point sampled at the cell spacing along the segment is less than

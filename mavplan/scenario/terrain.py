@@ -143,16 +143,15 @@ def _coarse_to_fine(n: int, every: int) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 
 def _interpolate(values: np.ndarray, ky, fy, kx, fx) -> np.ndarray:
-    """Bilinear interpolation of a coarse (cy, cx) array onto the fine nodes."""
-    if values.shape[0] == 1 or values.shape[1] == 1:
-        return np.broadcast_to(values, (len(ky), len(kx))).copy()
-    v00 = values[np.ix_(ky, kx)]
-    v10 = values[np.ix_(ky, kx + 1)]
-    v01 = values[np.ix_(ky + 1, kx)]
-    v11 = values[np.ix_(ky + 1, kx + 1)]
-    fx = fx[None, :]
-    fy = fy[:, None]
-    return (v00 * (1 - fx) + v10 * fx) * (1 - fy) + (v01 * (1 - fx) + v11 * fx) * fy
+    """Bilinear interpolation of a coarse (cy, cx) array onto the fine nodes: along x for
+    each coarse row, then along y (the same numbers as the 2-D formula, in fewer passes)."""
+    if values.shape[1] == 1:
+        rows = np.repeat(values, len(kx), axis=1)
+    else:
+        rows = values[:, kx] * (1 - fx) + values[:, kx + 1] * fx  # (cy, nx)
+    if values.shape[0] == 1:
+        return np.repeat(rows, len(ky), axis=0)
+    return rows[ky] * (1 - fy)[:, None] + rows[ky + 1] * fy[:, None]
 
 
 def _resolution_m(ds: Any, lat_deg: float) -> float:
@@ -293,7 +292,7 @@ def _to_pixel(ds: Any, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
     return inv.a * x + inv.b * y + inv.c, inv.d * x + inv.e * y + inv.f
 
 
-def _bilinear(values: np.ndarray, fcol: Any, frow: Any, c0: int, r0: int) -> Any:
+def _bilinear(values: np.ndarray, fcol: Any, frow: Any, c0: int, r0: int) -> np.ndarray:
     """Bilinear interpolation of a window's pixels at fractional (column, row) pixel-centre
     indices of the whole raster; NaN where a pixel used is NaN or outside the window."""
     fc = np.asarray(fcol, dtype=float) - c0
@@ -302,16 +301,20 @@ def _bilinear(values: np.ndarray, fcol: Any, frow: Any, c0: int, r0: int) -> Any
     i = np.floor(fc).astype(np.int64)
     j = np.floor(fr).astype(np.int64)
     outside = (i < 0) | (j < 0) | (i > w - 1) | (j > h - 1)
-    i = np.clip(i, 0, w - 1)
-    j = np.clip(j, 0, h - 1)
-    i1 = np.minimum(i + 1, w - 1)
-    j1 = np.minimum(j + 1, h - 1)
+    np.clip(i, 0, max(w - 2, 0), out=i)
+    np.clip(j, 0, max(h - 2, 0), out=j)
     tx = fc - i
     ty = fr - j
-    v = (values[j, i] * (1 - tx) + values[j, i1] * tx) * (1 - ty) + (
-        values[j1, i] * (1 - tx) + values[j1, i1] * tx
-    ) * ty
-    return np.where(outside, np.nan, v)
+    # One flat gather per corner (a window of one pixel column or row: the same pixel twice).
+    flat = values.ravel()
+    at = j * w + i
+    right = 1 if w > 1 else 0
+    down = w if h > 1 else 0
+    top = flat[at] + (flat[at + right] - flat[at]) * tx
+    bottom = flat[at + down] + (flat[at + down + right] - flat[at + down]) * tx
+    v = top + (bottom - top) * ty
+    v[outside] = np.nan
+    return v
 
 
 def _check_cover(ds, source, shown, frame, region_xy_m, fcol, frow) -> None:
