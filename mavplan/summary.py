@@ -231,7 +231,7 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
     flown = np.asarray(flown_m, dtype=float)
     if not obstacles or len(flown) < 2:
         return None
-    world = scenario.world()
+    world = scenario.world().without_ground()  # the ground has its own line (agl_range_m)
     clearances = world.segments_clearance(flown[:-1], flown[1:])
     # A vertical takeoff or landing column that stands on a roof touches it by design (the
     # only legs allowed to): they do not count as the path coming near an obstacle.

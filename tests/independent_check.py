@@ -136,6 +136,39 @@ def densify(vertices: np.ndarray, spacing_m: float = SAMPLE_SPACING_M) -> np.nda
     return np.concatenate(out)
 
 
+class Dem:
+    """A scenario's ``terrain`` DEM read with rasterio alone: heights AMSL at WGS84 points,
+    bilinear between pixel centres (the raster's own transform, pyproj for its CRS), and
+    rasterio's own nearest-pixel ``sample``. ``tolerance_m``: the largest rise within a 2 x 2
+    block of pixels, how far any two readings of the DEM between pixel centres may differ."""
+
+    def __init__(self, path: Path):
+        import rasterio  # noqa: PLC0415
+
+        self.ds = rasterio.open(path)
+        self.values = self.ds.read(1).astype(float)
+        v = self.values
+        blocks = np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[1:, 1:]])
+        self.tolerance_m = float(np.max(blocks.max(axis=0) - blocks.min(axis=0)))
+        self.to_dem = pyproj.Transformer.from_crs("EPSG:4326", self.ds.crs, always_xy=True)
+
+    def bilinear(self, lat: float, lon: float) -> float:
+        x, y = self.to_dem.transform(lon, lat)
+        inv = ~self.ds.transform
+        c = inv.a * x + inv.b * y + inv.c - 0.5
+        r = inv.d * x + inv.e * y + inv.f - 0.5
+        i, j = int(math.floor(c)), int(math.floor(r))
+        tx, ty = c - i, r - j
+        v = self.values
+        top = v[j, i] * (1 - tx) + v[j, i + 1] * tx
+        bottom = v[j + 1, i] * (1 - tx) + v[j + 1, i + 1] * tx
+        return float(top * (1 - ty) + bottom * ty)
+
+    def sampled(self, lats, lons) -> np.ndarray:
+        xs, ys = self.to_dem.transform(np.asarray(lons), np.asarray(lats))
+        return np.array([s[0] for s in self.ds.sample(zip(xs, ys, strict=True))], dtype=float)
+
+
 @dataclass
 class IndependentReport:
     flown_m: np.ndarray
@@ -180,8 +213,15 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
         problems.append(".plan vehicleType/firmwareType do not match the scenario")
     # Section 1: the home is the start (where the vehicle stands), not the origin.
     origin = sc["origin"]
-    frame = Aeqd(origin["lat"], origin["lon"], origin["alt"])
-    start = point_of(sc["start"], frame)
+    dem = None
+    if "terrain" in sc:
+        dem = Dem(Path(scenario_path).parent / sc["terrain"]["file"])
+    origin_alt = origin["alt"] if "alt" in origin else dem.bilinear(origin["lat"], origin["lon"])
+    frame = Aeqd(origin["lat"], origin["lon"], origin_alt)
+    # With terrain, heights given above the ground (agl) and the ground itself are read from
+    # the DEM here, not from mavplan's grid: they agree to the DEM's interpolation (cm).
+    alt_tol_m = 1e-3 if dem is None else 0.05
+    start = point_of(sc["start"], frame, dem)
     start_lat, start_lon, start_alt = frame.geodetic(start)
     planned_home = doc["mission"]["plannedHomePosition"]
     for where, (lat, lon, alt) in (
@@ -191,7 +231,7 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
         if (
             abs(lat - start_lat) > 1e-7
             or abs(lon - start_lon) > 1e-7
-            or abs(alt - start_alt) > 1e-3
+            or abs(alt - start_alt) > alt_tol_m
         ):
             problems.append(
                 f"{where} {(lat, lon, alt)} is not the start {(start_lat, start_lon, start_alt)}"
@@ -214,9 +254,15 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
     # obstacle under it, or z = 0 / the volume floor; a TAKEOFF after it climbs from there.
     obstacles = expand_geojson(sc.get("obstacles") or [], Path(scenario_path).parent, frame)
     zones = no_fly_zones(sc, frame)
-    goal = point_of(sc["goal"], frame)
-    stops = [(point_of(stop, frame), stop) for stop in sc.get("stops") or []]
+    goal = point_of(sc["goal"], frame, dem)
+    stops = [(point_of(stop, frame, dem), stop) for stop in sc.get("stops") or []]
     floor_z = max(0.0, sc["bounds"]["min"][2])
+
+    def floor_at(x: float, y: float) -> float:
+        if dem is None:
+            return floor_z
+        lat, lon, _ = frame.geodetic((x, y, 0.0))
+        return dem.bilinear(lat, lon) - frame.h0
     flown = [start]
     exempt: dict[int, int] = {}  # segment index -> the obstacle a column stands on
     landed_on = None
@@ -230,7 +276,7 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
             if abs(it.lat - before.lat) > 1e-7 or abs(it.lon - before.lon) > 1e-7:
                 problems.append(f"LAND {it} is not straight below the last waypoint {before}")
             point[2], landed_on = surface_below(
-                point[0], point[1], flown[-1][2], obstacles, floor_z
+                point[0], point[1], flown[-1][2], obstacles, floor_at(point[0], point[1])
             )
             j = len(flown) - 1
             while j >= 1 and np.allclose(flown[j][:2], point[:2], atol=1e-6):
@@ -261,7 +307,7 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
         # goal is flown through on the way (or lies on the final column below it). With
         # end: return the landing is back at the start, at the start's height.
         at = start if end == "return" else goal
-        surface_z = surface_below(at[0], at[1], at[2], obstacles, floor_z)[0]
+        surface_z = surface_below(at[0], at[1], at[2], obstacles, floor_at(at[0], at[1]))[0]
         if end == "return":
             surface_z = max(surface_z, start[2])
         approach_m = mission_cfg.get("landing_approach", max(float(sc["clearance"]), 5.0))
@@ -341,7 +387,30 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
                     f"flown segment {seg} comes within {d:.3f} m of no_fly[{j}] "
                     f"(clearance {clearance})"
                 )
+    if dem is not None:
+        problems.extend(_terrain_problems(flown, frame, dem, clearance))
     return IndependentReport(flown, lower_bound, problems)
+
+
+def _terrain_problems(flown: np.ndarray, frame: Aeqd, dem: Dem, clearance: float) -> list[str]:
+    """Every leg but the vertical columns keeps the clearance above the DEM under it, by
+    rasterio's own samples every 0.5 m, within the DEM's tolerance (a necessary condition of
+    keeping the clearance from the ground)."""
+    out = []
+    for seg in range(len(flown) - 1):
+        a, b = flown[seg], flown[seg + 1]
+        if math.hypot(*(b - a)[:2]) < 1e-6:
+            continue  # a takeoff or landing column stands on the ground
+        samples = densify(flown[seg : seg + 2], 0.5)
+        geo = [frame.geodetic(p) for p in samples]
+        ground = dem.sampled([g[0] for g in geo], [g[1] for g in geo])
+        above = np.array([g[2] for g in geo]) - ground
+        if above.min() < clearance - dem.tolerance_m:
+            out.append(
+                f"flown segment {seg} comes {above.min():.2f} m above the DEM (clearance "
+                f"{clearance}, DEM tolerance {dem.tolerance_m:.2f} m)"
+            )
+    return out
 
 
 def no_fly_zones(sc: dict, frame: Aeqd) -> list[dict]:
@@ -365,8 +434,18 @@ def no_fly_zones(sc: dict, frame: Aeqd) -> list[dict]:
     return out
 
 
-def point_of(spec: dict, frame: Aeqd) -> np.ndarray:
-    """A scenario point: ``position`` [x, y, z] or ``lat``/``lon``/``alt`` (alt = z)."""
+def point_of(spec: dict, frame: Aeqd, dem: Dem | None = None) -> np.ndarray:
+    """A scenario point: ``position`` [x, y, z] or ``lat``/``lon``/``alt`` (alt = z), or
+    with terrain ``position`` [x, y] or ``lat``/``lon`` and ``agl`` (above the DEM there)."""
+    if "agl" in spec:
+        assert dem is not None, "agl without terrain"
+        if "position" in spec:
+            x, y = spec["position"][:2]
+            lat, lon, _ = frame.geodetic((x, y, 0.0))
+        else:
+            lat, lon = spec["lat"], spec["lon"]
+            x, y, _ = frame(lat, lon, frame.h0)
+        return np.array([x, y, dem.bilinear(lat, lon) - frame.h0 + spec["agl"]])
     if "position" in spec:
         return np.asarray(spec["position"], float)
     return frame(spec["lat"], spec["lon"], frame.h0 + spec["alt"])

@@ -37,7 +37,11 @@ def test_shipped_scene_plans_and_its_files_pass_the_independent_checks(scenario,
     report = check_files(scenario, plan_file, waypoints_file)
     assert report.problems == []
     # The clearance the CLI reports is what an independent measurement finds (to the sampling bound).
-    assert summary["min_clearance_m"] >= report.min_clearance_lower_bound_m - 1e-3
+    if "terrain:" not in scenario.read_text():
+        assert summary["min_clearance_m"] >= report.min_clearance_lower_bound_m - 1e-3
+    else:  # it counts the ground too, which the independent check measures vertically
+        assert summary["min_clearance_m"] <= report.min_clearance_lower_bound_m + 1e-3
+        assert summary["height_above_ground_m"]["lowest"] >= summary["min_clearance_m"] - 1e-3
     for stage in ("rrt", "astar", "bezier"):
         assert {"waypoints", "length_m", "time_s"} <= set(summary["stages"][stage])
 

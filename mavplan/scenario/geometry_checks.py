@@ -461,7 +461,29 @@ def landing_at(
     top_z = max(p[2], approach_z)
     if on >= 0:
         top_z = max(top_z, surface_z + clearance_m + 2 * PLANNING_MARGIN_M)
+    elif ground is not None:
+        # On the terrain the planned path ends where it keeps the clearance from the ground
+        # (on a slope, higher than the clearance above the landing point).
+        top_z = max(top_z, clear_of_ground_z(ground, p, clearance_m + 2 * PLANNING_MARGIN_M))
     return Landing(p, surface_z, on, approach_z, top_z)  # type: ignore[arg-type]
+
+
+def clear_of_ground_z(
+    ground: geometry.HeightField, point: Sequence[float], distance_m: float
+) -> float:
+    """The lowest z (to 0.1 m, upwards) straight above ``point`` at least ``distance_m``
+    from the ground."""
+    x, y = float(point[0]), float(point[1])
+    base = ground.height_at(x, y)
+    if not math.isfinite(base):
+        return -math.inf
+    z = base + distance_m
+    for _ in range(10_000):
+        d = float(ground.segments_distance(np.array([[x, y, z]]), np.zeros((1, 3)))[0])
+        if d >= distance_m:
+            return z
+        z += max(0.1, distance_m - d)
+    return z
 
 
 def on_ground(landing: Landing) -> bool:
