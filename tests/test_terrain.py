@@ -445,3 +445,12 @@ def test_a_map_building_on_a_hillside_stands_on_the_ground_under_it(dems, tmp_pa
         # below the highest ground under it, at most one cell's rise above it.
         assert ground.max() + 20 <= building.z_max_m <= ground.max() + 20 + 1.0
         assert ground.max() - ground.min() > 5  # a real slope under it
+
+
+def test_an_rtl_straight_through_the_hill_is_refused_and_one_above_it_is_not(dems, tmp_path):
+    low = _scenario(tmp_path, dems["wgs84"], mission={"end": "rtl"})
+    done = _plan(low, tmp_path / "low")
+    assert done.returncode == 3
+    assert "of the ground (terrain" in done.stderr
+    high = _scenario(tmp_path, dems["wgs84"], mission={"end": "rtl", "rtl_altitude": 80})
+    assert _plan(high, tmp_path / "high").returncode == 0

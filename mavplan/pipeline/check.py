@@ -141,7 +141,7 @@ def check_mission(
     for i in set(on_roof.values()):
         # A column onto (or up from) a roof keeps the clearance from every other obstacle.
         column = [k for k, roof in on_roof.items() if roof == i]
-        clearances[column] = geometry_checks.without(world, i).segments_clearance(
+        clearances[column] = geometry_checks.standing_on(world, i).segments_clearance(
             starts[column], ends[column]
         )
     min_clearance = float(np.min(clearances)) if len(clearances) else math.inf

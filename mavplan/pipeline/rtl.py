@@ -118,8 +118,20 @@ def rtl_problems(scenario: Scenario, from_m, world=None, to_m=None, model=None) 
     for k, (part, a, b) in enumerate(zip(parts, path[:-1], path[1:], strict=True)):
         skip = roof if k == 2 else -1  # the landing column stands on the roof
         part_world = geometry_checks.without(world, skip)
+        if k == 2 and roof < 0:
+            part_world = part_world.without_ground()  # it lands on the terrain
         if np.allclose(a, b) or part_world.segment_clearance(a, b) >= scenario.clearance_m:
             continue
+        ground = part_world.ground
+        if ground is not None:
+            d = float(ground.segments_distance(np.array([a]), np.array([b - a]))[0])
+            if d < scenario.clearance_m:
+                problems.append(
+                    f"{part} ({np.round(a, 1).tolist()} -> {np.round(b, 1).tolist()}) comes "
+                    f"within {d:.2f} m of the ground (terrain; clearance "
+                    f"{scenario.clearance_m:g} m)"
+                )
+                continue
         # Which obstacle (one world per obstacle: only for a return that is not clear).
         i, d = geometry_checks.nearest_obstacle_to_segment(part_world, a, b)
         i += 1 if 0 <= skip <= i else 0  # back to an index of planning_obstacles()

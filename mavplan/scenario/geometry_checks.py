@@ -202,7 +202,7 @@ def _check_landing_column(
     if on >= 0:
         column += f" (onto {labels[on]})"
     others = [label for k, label in enumerate(labels) if k != on]
-    _check_column(source, path, column, foot, top, without(world, on), others)
+    _check_column(source, path, column, foot, top, standing_on(world, on), others)
 
 
 def _check_column(
@@ -486,15 +486,21 @@ def clear_of_ground_z(
     return z
 
 
+def standing_on(world: geometry.World, i: int) -> geometry.World:
+    """The world a column standing on ``world.obstacles[i]`` is checked in: without that
+    roof, or for ``i`` -1 (the ground) without the terrain, when there is one."""
+    return world.without(i) if i >= 0 else world.without_ground()
+
+
 def on_ground(landing: Landing) -> bool:
     return landing.on_obstacle < 0
 
 
 def without(world: geometry.World, i: int) -> geometry.World:
-    """``world`` without ``world.obstacles[i]`` (the roof a landing column stands on), or for
-    ``i`` -1 without the ground (the terrain a column stands on, when there is one)."""
+    """``world`` without ``world.obstacles[i]`` (the roof a landing column stands on); the
+    world itself for ``i`` -1."""
     if i < 0:
-        return world.without_ground()
+        return world
     # Reuses the packed pieces: packing a field of obstacles again per roof column checked
     # cost more than the checks.
     return world.without(i)
@@ -659,7 +665,7 @@ def check_stop_takeoff(
     on = landing.on_obstacle
     others = [label for k, label in enumerate(labels) if k != on]
     _check_column(
-        source, path, "the takeoff column above the stop", foot, top, without(world, on), others
+        source, path, "the takeoff column above the stop", foot, top, standing_on(world, on), others
     )
     if on < 0:
         check_column_top(source, path, "the takeoff from the stop", top, world)
