@@ -84,6 +84,31 @@ def test_the_exact_ground_distance_agrees_with_dense_sampling(seed, u):
             assert not free
 
 
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 5),
+    u=st.tuples(_coord, _coord, st.floats(2.0, 20.0), _coord, _coord, st.floats(2.0, 20.0)),
+    clearance=st.sampled_from([0.5, 2.0, 4.0]),
+)
+def test_a_world_with_ground_answers_as_dense_sampling_of_the_ground_does(seed, u, clearance):
+    field = _field(seed)
+    w, h = field.x1_m - field.x0_m, field.y1_m - field.y0_m
+    a = np.array([field.x0_m + u[0] * w, field.y0_m + u[1] * h, u[2]])
+    b = np.array([field.x0_m + u[3] * w, field.y0_m + u[4] * h, u[5]])
+    world = World(
+        Bounds((field.x0_m, field.y0_m, -5), (field.x1_m, field.y1_m, 30)), [], clearance, field
+    )
+    dense, spacing = _dense_distance(field, a, b)
+    free = world.segment_free(a, b)
+    assert free == bool(world.segments_free(a[None], b[None])[0])
+    if dense - spacing >= clearance + 1e-9:
+        assert free
+    if dense < clearance:
+        assert not free
+    assert world.segment_clearance(a, b) <= dense + 1e-9
+    assert world.segment_clearance(a, b) >= dense - spacing - 1e-9
+
+
 def test_the_ground_is_the_upper_triangulation_never_below_the_bilinear_patch():
     field = _field(3)
     h = field.heights_m
