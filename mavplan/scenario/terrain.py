@@ -83,7 +83,7 @@ class Terrain:
         from mavplan import geometry  # noqa: PLC0415
 
         if isinstance(obstacle, geometry.Prism):
-            footprint = obstacle.polygon_xy_m
+            footprint: Any = obstacle.polygon_xy_m
         elif isinstance(obstacle, geometry.Cylinder):
             cx, cy = obstacle.center_xy_m
             r = obstacle.radius_m
