@@ -479,3 +479,25 @@ def test_an_rtl_straight_through_the_hill_is_refused_and_one_above_it_is_not(dem
     assert "of the ground (terrain" in done.stderr
     high = _scenario(tmp_path, dems["wgs84"], mission={"end": "rtl", "rtl_altitude": 80})
     assert _plan(high, tmp_path / "high").returncode == 0
+
+
+def test_a_terrain_frame_mission_round_trips_through_the_simulated_ardupilot_and_px4_refuses_it(
+    dems, tmp_path
+):
+    scenario = _scenario(tmp_path, dems["wgs84"], mission={"altitude_frame": "terrain"})
+    assert _plan(scenario, tmp_path / "out").returncode == 0
+    wp = tmp_path / "out" / "hill.waypoints"
+    base = [sys.executable, "-m", "mavplan.cli", "upload", str(wp), "--sim", "--frame", "quad"]
+    env = {"PYTHONPATH": str(REPO), "PATH": "/usr/bin:/bin"}
+    ok = subprocess.run(
+        [*base, "--autopilot", "ardupilot"], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert ok.returncode == 0, ok.stderr  # uploaded, read back (frame 10) and compared
+    refused = subprocess.run(
+        [*base, "--autopilot", "px4", "--force"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
+    assert refused.returncode == 5 and "MAV_MISSION_UNSUPPORTED_FRAME" in refused.stderr
