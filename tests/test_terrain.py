@@ -229,7 +229,7 @@ def _scenario(folder: Path, dem: Path, **overrides) -> Path:
         "bounds": {"min": [-100, -100, -20], "max": [500, 500, 200]},
         "clearance": 10,
         "mission": {"takeoff_altitude": 15},
-        "planner": {"seed": 3},
+        "planner": {"seed": 3, "timeout": 300},  # no test depends on the machine's speed
     }
     for key, value in overrides.items():
         if value is None:

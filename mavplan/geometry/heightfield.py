@@ -221,8 +221,30 @@ class HeightField:
         return np.where(inside, np.where(diag, za, zb), np.nan)
 
     def height_at(self, x_m: float, y_m: float) -> float:
-        """Ground z at one point (NaN off the grid)."""
-        return float(self.heights_at(x_m, y_m))
+        """Ground z at one point (NaN off the grid): :meth:`heights_at` in pure Python, the
+        same formulas (a numpy call per point cost ten times more in the planner's loops)."""
+        h = self.heights_m
+        ny, nx = h.shape
+        u = (float(x_m) - self.x0_m) / self.cell_m
+        v = (float(y_m) - self.y0_m) / self.cell_m
+        if not (0.0 <= u <= nx - 1 and 0.0 <= v <= ny - 1):
+            return math.nan
+        i = min(int(u), nx - 2)
+        j = min(int(v), ny - 2)
+        fu, fv = u - i, v - j
+        h00, h10, h01, h11 = (
+            float(h[j, i]),
+            float(h[j, i + 1]),
+            float(h[j + 1, i]),
+            float(h[j + 1, i + 1]),
+        )
+        if self._diag[j, i]:
+            if fu >= fv:
+                return h00 + fu * (h10 - h00) + fv * (h11 - h10)
+            return h00 + fv * (h01 - h00) + fu * (h11 - h01)
+        if fu + fv <= 1.0:
+            return h00 + fu * (h10 - h00) + fv * (h01 - h00)
+        return h11 + (1.0 - fu) * (h01 - h11) + (1.0 - fv) * (h10 - h11)
 
     def range_under(self, polygon_xy_m: Sequence[Sequence[float]]) -> tuple[float, float]:
         """(lowest, highest) ground z under a polygon footprint (its nodes, vertices and the
@@ -372,6 +394,13 @@ class HeightField:
         if not todo:
             return free
         rows = np.array(todo, dtype=np.int64)
+        free[rows] = self.undecided_free(a[rows], b[rows], clearance_m)
+        return free
+
+    def undecided_free(self, a: np.ndarray, b: np.ndarray, clearance_m: float) -> np.ndarray:
+        """:meth:`segments_free` for segments :meth:`segment_verdict` left undecided."""
+        free = np.ones(len(a), dtype=bool)
+        rows = np.arange(len(a))
         low = self._sampled_low(a[rows], b[rows], clearance_m)
         free[rows[low]] = False
         rows = rows[~low]

@@ -467,13 +467,17 @@ class World:
             return False
         verdict = ground.segment_verdict(a, b, self._clearance_m)
         if verdict is None:
-            verdict = bool(ground.segments_free(np.array([a]), np.array([b]), self._clearance_m)[0])
+            c = self._clearance_m
+            verdict = bool(ground.undecided_free(np.array([a]), np.array([b]), c)[0])
         return verdict
 
     def _under_ceiling(self, a, b) -> bool:
         ground = self._ground
         ceiling = self._ceiling
         assert ground is not None and ceiling is not None
+        for x, y, z in (a, b):  # an end above the ceiling: no need to look between
+            if z - ground.height_at(x, y) > ceiling:
+                return False
         top = max(a[2], b[2])
         low = ground.min_near(min(a[0], b[0]), min(a[1], b[1]), max(a[0], b[0]), max(a[1], b[1]))
         if top - low <= ceiling:
