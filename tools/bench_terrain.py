@@ -87,20 +87,23 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         write_dem(folder / "dem.tif")
-        loads, plans = [], []
+        loads, plans, cpu_loads, cpu_plans = [], [], [], []
         for seed in range(1, seeds + 1):
             path = scenario(folder, seed)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s = load_scenario(path)
-            t1 = time.perf_counter()
+            t1, c1 = time.perf_counter(), time.process_time()
             planned = plan_mission(s)
-            t2 = time.perf_counter()
+            t2, c2 = time.perf_counter(), time.process_time()
             assert not planned.check.problems, planned.check.problems
             loads.append(t1 - t0)
             plans.append(t2 - t1)
+            cpu_loads.append(c1 - c0)
+            cpu_plans.append(c2 - c1)
             field = s.terrain.field
             print(
-                f"seed {seed}: load {1000 * (t1 - t0):7.1f} ms  plan {1000 * (t2 - t1):7.1f} ms  "
+                f"seed {seed}: load {1000 * (t1 - t0):7.1f} ms ({1000 * (c1 - c0):.0f} CPU)  plan "
+                f"{1000 * (t2 - t1):7.1f} ms ({1000 * (c2 - c1):.0f} CPU)  "
                 f"grid {field.heights_m.shape[1]}x{field.heights_m.shape[0]} at "
                 f"{field.cell_m:.2f} m  {len(planned.mission.items)} items"
             )
@@ -109,6 +112,11 @@ def main() -> None:
             f"median: load {1000 * load:.1f} ms + plan {1000 * plan:.1f} ms = "
             f"{1000 * (load + plan):.1f} ms (load {load / (load + plan):.0%}, plan "
             f"{plan / (load + plan):.0%})"
+        )
+        cl, cp = statistics.median(cpu_loads), statistics.median(cpu_plans)
+        print(
+            f"median CPU: load {1000 * cl:.1f} ms + plan {1000 * cp:.1f} ms = "
+            f"{1000 * (cl + cp):.1f} ms (load {cl / (cl + cp):.0%}, plan {cp / (cl + cp):.0%})"
         )
 
 
