@@ -212,7 +212,6 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
     The nearest leg comes from the world's exact segment distances; the obstacle is then the
     one nearest to that leg.
     """
-    from mavplan.geometry import World
 
     obstacles = scenario.planning_obstacles()  # the no-fly zones count (after the obstacles)
     flown = np.asarray(flown_m, dtype=float)
@@ -233,18 +232,9 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
         clearances = np.where(on_surface, np.inf, clearances)
     k = int(np.argmin(clearances))
     a, b = flown[k], flown[k + 1]
-    # Only an obstacle whose bounding box comes within that distance of the leg can be it.
-    reach = float(clearances[k]) + 1e-6
-    lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
-    candidates = [
-        i
-        for i, o in enumerate(obstacles)
-        if np.all(np.asarray(o.aabb_min_m) <= hi) and np.all(np.asarray(o.aabb_max_m) >= lo)
-    ] or list(range(len(obstacles)))
-    distances = {
-        i: World(scenario.bounds, [obstacles[i]], 0.0).segment_clearance(a, b) for i in candidates
-    }
-    i = min(distances, key=lambda j: distances[j])
+    # The world's grid finds the obstacle nearest to that leg among the few within reach
+    # (measuring each of 20,000 obstacles alone cost seconds).
+    i, distance_m = world.segment_nearest_obstacle(a, b)
     obstacle = obstacles[i]
     zone = i - len(scenario.obstacles)
     kind = getattr(obstacle, "kind", None) or type(obstacle).__name__.lower()
@@ -252,7 +242,7 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
         index=i if zone < 0 else zone,
         kind=kind if zone < 0 else f"no_fly {scenario.no_fly[zone].kind}",
         name=getattr(obstacle, "name", None),
-        distance_m=float(distances[i]),
+        distance_m=distance_m,
         at_m=(_xyz(a), _xyz(b)),
         no_fly=zone >= 0,
     )

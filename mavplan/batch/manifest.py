@@ -24,6 +24,7 @@ from typing import Any
 
 from mavplan.batch.task import MissionTask, load_scenario_text, merge_overrides
 from mavplan.errors import InputError
+from mavplan.inputs import FileProblem, read_regular_file
 
 #: What a folder manifest picks up (the suffixes ``mavplan plan`` reads).
 SCENARIO_SUFFIXES = (".yaml", ".yml", ".json")
@@ -50,18 +51,12 @@ class _Entry:
 #: The largest scenario or GeoJSON file read (a path to a device or a pipe must not fill the
 #: client's memory); the scenario's own validation has the finer limits.
 MAX_FILE_BYTES = 64 * 1024 * 1024
-
-
-class _TooLong(Exception):
-    pass
+#: The largest manifest read: a million lines of about 250 bytes.
+MAX_MANIFEST_BYTES = 256 * 1024 * 1024
 
 
 def _read_at_most(path: Path, limit: int) -> bytes:
-    with open(path, "rb") as stream:
-        raw = stream.read(limit + 1)
-    if len(raw) > limit:
-        raise _TooLong(path)
-    return raw
+    return read_regular_file(path, max_bytes=limit, what="a batch mission's file")
 
 
 class _ScenarioCache:
@@ -77,10 +72,8 @@ class _ScenarioCache:
             try:
                 raw = _read_at_most(Path(path), MAX_FILE_BYTES)
                 self._texts[path] = (raw.decode("utf-8-sig"), None)
-            except _TooLong:
-                self._texts[path] = (None, f"is more than {MAX_FILE_BYTES:,} bytes")
-            except OSError as exc:
-                self._texts[path] = (None, f"cannot read the file: {exc.strerror or exc}")
+            except FileProblem as exc:
+                self._texts[path] = (None, exc.problem)
             except UnicodeDecodeError as exc:
                 self._texts[path] = (None, f"is not UTF-8 text (offset {exc.start})")
         return self._texts[path]
@@ -95,26 +88,91 @@ class _ScenarioCache:
         return self._data[path]
 
 
+#: The longest mission name, in UTF-8 bytes: with the longest suffix (``.waypoints``) it
+#: stays far below the 255 bytes most file systems allow a file name.
+MAX_NAME_BYTES = 120
+# Characters Windows refuses in a file name (and the separators of every system).
+_UNSAFE_CHARACTERS = frozenset('<>:"/\\|?*')
+_WINDOWS_RESERVED = frozenset(
+    {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(10)), *(f"LPT{i}" for i in range(10))}
+)
+
+
+def shown_name(name: str) -> str:
+    """``name`` as messages quote it: at most 60 characters (a manifest may hold a 1 MB name).
+
+    >>> shown_name("depot")
+    "'depot'"
+    >>> shown_name("x" * 1000)
+    "'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx...' (1,000 characters)"
+    """
+    if len(name) <= 60:
+        return repr(name)
+    return f"{name[:60]!r}"[:-1] + f"...' ({len(name):,} characters)"
+
+
+def safe_stem(name: str) -> str:
+    """A scenario's ``name`` made into a safe file stem (see :func:`_stem_ok`): characters
+    file systems refuse become ``_``, a leading dot and trailing dots and spaces go, a Windows
+    device name gets a ``_`` appended, and it is cut to :data:`MAX_NAME_BYTES` bytes.
+
+    >>> safe_stem("Zurich: delivery 3/4")
+    'Zurich_ delivery 3_4'
+    >>> safe_stem("NUL")
+    'NUL_'
+    """
+    cleaned = "".join(
+        "_" if ch in _UNSAFE_CHARACTERS or ord(ch) < 32 or ch == "\x7f" else ch for ch in name
+    )
+    cleaned = cleaned.lstrip(".").rstrip(". ")
+    if cleaned.split(".")[0].upper() in _WINDOWS_RESERVED:
+        cleaned += "_"
+    encoded = cleaned.encode("utf-8", "surrogatepass")[:MAX_NAME_BYTES]
+    cleaned = encoded.decode("utf-8", "ignore").rstrip(". ")
+    if cleaned in ("", RESULTS_NAME):
+        return "mission"
+    return cleaned
+
+
 def _stem_ok(name: str) -> str | None:
-    """Why ``name`` cannot be a mission's folder and file stem, or None."""
+    """Why ``name`` cannot be a mission's folder and file stem on any common file system, or
+    None. A name is safe when it is at most :data:`MAX_NAME_BYTES` bytes of UTF-8, has no
+    control characters, none of ``< > : " / \\ | ? *``, is not a Windows device name (``CON``,
+    ``NUL``, ``COM1``...), does not end in a dot or a space and does not start with a dot.
+
+    >>> _stem_ok("order-1041") is None
+    True
+    >>> _stem_ok("a|b")
+    "name 'a|b' holds '|', which file systems refuse in a name"
+    """
     from mavplan.outputs import check_file_stem
 
+    shown = shown_name(name)
+    size = len(name.encode("utf-8", "surrogatepass"))
+    if size > MAX_NAME_BYTES:
+        return f"name {shown} is {size:,} bytes of UTF-8; at most {MAX_NAME_BYTES} are allowed"
     try:
         check_file_stem(name)
     except ValueError as exc:
         return str(exc)
+    bad = next((ch for ch in name if ch in _UNSAFE_CHARACTERS or ord(ch) < 32 or ch == "\x7f"), None)
+    if bad is not None:
+        return f"name {shown} holds {bad!r}, which file systems refuse in a name"
+    if name.split(".")[0].upper() in _WINDOWS_RESERVED:
+        return f"name {shown} is a device name on Windows ({name.split('.')[0].upper()})"
+    if name.endswith((".", " ")):
+        return f"name {shown} ends in {name[-1]!r}, which Windows drops from file names"
     if name == RESULTS_NAME or name.startswith("."):
-        return f"name {name!r} is reserved (OUTDIR/{RESULTS_NAME} and hidden files)"
+        return f"name {shown} is reserved (OUTDIR/{RESULTS_NAME} and hidden files)"
     return None
 
 
 def _jsonl_entries(path: Path) -> Iterator[_Entry]:
     try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(
-            str(path), "", f"cannot read the manifest: {exc.strerror or exc}"
-        ) from None
+        raw = read_regular_file(path, max_bytes=MAX_MANIFEST_BYTES, what="a batch manifest")
+    except FileProblem as exc:
+        words = f"cannot read the manifest: {exc.os_reason}" if exc.os_reason else exc.problem
+        raise InputError(str(path), "", words) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
@@ -167,7 +225,11 @@ def _jsonl_entries(path: Path) -> Iterator[_Entry]:
 
 def _folder_entries(path: Path) -> Iterator[_Entry]:
     files = sorted(
-        p for p in path.iterdir() if p.is_file() and p.suffix.lower() in SCENARIO_SUFFIXES
+        # Not only regular files: a FIFO or device named like a scenario fails alone, by name,
+        # rather than being skipped without a word.
+        p
+        for p in path.iterdir()
+        if not p.is_dir() and p.suffix.lower() in SCENARIO_SUFFIXES
     )
     if not files:
         raise InputError(
@@ -194,7 +256,7 @@ def _attachments(data: Any, scenario_path: str) -> dict[str, bytes]:
         ref = obstacle.get("file")
         if not isinstance(ref, str) or ref in out:
             continue
-        with contextlib.suppress(OSError, _TooLong):
+        with contextlib.suppress(FileProblem):
             out[ref] = _read_at_most(folder / ref, MAX_FILE_BYTES)
     return out
 
@@ -219,7 +281,7 @@ def read_manifest(manifest: str | os.PathLike, formats: tuple[str, ...]) -> list
     path = Path(manifest)
     if path.is_dir():
         entries = list(_folder_entries(path))
-    elif path.is_file():
+    elif path.exists():  # a regular file; anything else is refused by the reader, by name
         if path.suffix.lower() in (".yaml", ".yml"):
             raise InputError(
                 str(path),
@@ -249,7 +311,8 @@ def read_manifest(manifest: str | os.PathLike, formats: tuple[str, ...]) -> list
                 )
                 if not named or "geojson" in text or "geojson" in repr(entry.overrides):
                     data = cache.data(entry.scenario, text)
-        name = entry.name if entry.name is not None else _default_name(entry, data)
+        # The user's own name is refused (that line alone) if unsafe; a scenario's is made safe.
+        name = entry.name if entry.name is not None else safe_stem(_default_name(entry, data))
         why_name = _stem_ok(name)
         if why_name and error is None:
             error = ("name" if entry.name is not None else "", why_name)

@@ -1,10 +1,15 @@
 """``OUTDIR/batch.jsonl``: one result line per mission, appended so that a crash cannot spoil it.
 
 Each line is one JSON object ending in a newline, written with a single ``write`` on a file
-opened for appending, then flushed and fsync'ed before the next mission is counted done. A
-crash therefore leaves whole lines and at most one torn last line (no newline, or not JSON);
-:meth:`ResultsFile.open` drops that tail before appending again, so the file stays valid JSON
-Lines and the torn mission is simply planned again.
+opened for appending before the next mission is counted done. A killed batch (``kill -9``,
+out of memory) therefore loses no line: what ``write`` handed the kernel survives the
+process. The lines are made durable against a crash of the whole machine with one fsync per
+second or per :data:`SYNC_EVERY_LINES` lines, whichever comes first, and on close; a power
+loss can take at most that last second of lines, whose missions a resume plans again (their
+files are replaced whole). A sync per line made 100,000 small missions spend most of their
+time in the kernel. A crash leaves whole lines and at most one torn last line (no newline,
+or not JSON); :meth:`ResultsFile.open` drops that tail before appending again, so the file
+stays valid JSON Lines and the torn mission is simply planned again.
 """
 
 from __future__ import annotations
@@ -14,7 +19,8 @@ import json
 import logging
 import math
 import os
-from collections.abc import Mapping, Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -63,12 +69,26 @@ def read_results(
     return latest, end
 
 
-class ResultsFile:
-    """The results file of one batch run, held open for appending (and locked) until closed."""
+#: Lines written between two fsyncs at most (and at most a second apart).
+SYNC_EVERY_LINES = 256
+SYNC_EVERY_S = 1.0
 
-    def __init__(self, path: str | os.PathLike):
+
+class ResultsFile:
+    """The results file of one batch run, held open for appending (and locked) until closed.
+
+    Args:
+        path: the file.
+        clock: seconds, for the once-a-second sync (injected in tests).
+    """
+
+    def __init__(self, path: str | os.PathLike, clock: Callable[[], float] = time.monotonic):
         self.path = Path(path)
         self._fd: int | None = None
+        self._clock = clock
+        self._unsynced = 0
+        self._synced_at = clock()
+        self.syncs = 0  # fsyncs made by append and close (a test counts them)
 
     def open(self) -> dict[str, dict[str, Any]]:
         """Open for appending, drop a torn tail, and return the results already recorded
@@ -97,7 +117,8 @@ class ResultsFile:
         return latest
 
     def append(self, record: Mapping[str, Any]) -> None:
-        """Append one result line: one write, then fsync, before the mission counts as done."""
+        """Append one result line with one write (the mission then counts as done); fsync
+        once a second or every :data:`SYNC_EVERY_LINES` lines (see the module docstring)."""
         if self._fd is None:
             raise RuntimeError("the results file is not open")
         line = json.dumps(_finite(record), allow_nan=False, default=str)
@@ -106,10 +127,22 @@ class ResultsFile:
         while view:  # a regular file takes it in one write; the loop only guards short writes
             written = os.write(self._fd, view)
             view = view[written:]
-        os.fsync(self._fd)
+        self._unsynced += 1
+        if self._unsynced >= SYNC_EVERY_LINES or self._clock() - self._synced_at >= SYNC_EVERY_S:
+            self.sync()
+
+    def sync(self) -> None:
+        """Make every line written so far durable (fsync), if any is not yet."""
+        if self._fd is not None and self._unsynced:
+            os.fsync(self._fd)
+            self.syncs += 1
+        self._unsynced = 0
+        self._synced_at = self._clock()
 
     def close(self) -> None:
         if self._fd is not None:
+            with contextlib.suppress(OSError):
+                self.sync()
             with contextlib.suppress(OSError):
                 os.close(self._fd)  # closing releases the lock
             self._fd = None

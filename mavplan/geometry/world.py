@@ -733,6 +733,35 @@ class World:
             self.segments_clearance(np.array([_as_xyz("a", a)]), np.array([_as_xyz("b", b)]))[0]
         )
 
+    def segment_nearest_obstacle(self, a: Any, b: Any) -> tuple[int, float]:
+        """The obstacle nearest to the segment a-b, and its distance.
+
+        One search of the grid within the segment's clearance (so O(log n) obstacles are
+        measured, not all of them); ties go to the lower index.
+
+        Args:
+            a, b: the ends (x, y, z), metres.
+
+        Returns:
+            (index into :attr:`obstacles`, metres as :meth:`segment_clearance` gives them);
+            (-1, inf) with no obstacles.
+        """
+        pa = np.array([_as_xyz("a", a)])
+        pb = np.array([_as_xyz("b", b)])
+        d = pb - pa
+        pieces = self._shared.pieces
+        if pieces.count == 0:
+            return -1, math.inf
+        nearest = float(self.segments_clearance(pa, pb)[0])
+        # Every piece as near as the nearest lies within that margin of the segment.
+        _, pid = self._segment_pairs(pa, d, nearest + 1e-6)
+        if len(pid) == 0:  # cannot happen (the nearest piece is within its own distance)
+            pid = np.arange(pieces.count)
+        dist = pieces.segment_distances(np.repeat(pa, len(pid), 0), np.repeat(d, len(pid), 0), pid)
+        owners = pieces.owner[pid]
+        k = np.lexsort((owners, dist))[0]
+        return int(owners[k]), float(dist[k])
+
     def segments_clearance(self, starts: Any, ends: Any) -> np.ndarray:
         """Vectorised :meth:`segment_clearance`.
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mavplan.errors import InputError
+from mavplan.inputs import FileProblem, read_regular_file
 
 KEY_BYTES = 32
 
@@ -87,11 +88,11 @@ def load_signing_key(path: str | Path) -> SigningKey:
         InputError: the file cannot be read, or holds no key.
     """
     try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise InputError(
-            str(path), "", f"cannot read the signing-key file: {exc.strerror}"
-        ) from None
+        # A key file is 32 bytes or a passphrase: 64 KiB is far more than either needs.
+        data = read_regular_file(path, max_bytes=65536, what="a signing-key file")
+    except FileProblem as exc:
+        words = f"cannot read the signing-key file: {exc.os_reason}" if exc.os_reason else exc.problem
+        raise InputError(str(path), "", words) from None
     return parse_signing_key(data, str(path))
 
 

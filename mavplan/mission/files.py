@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mavplan.errors import MissionFileError
+from mavplan.inputs import FileProblem, read_regular_file
 from mavplan.mission.items import Mission
 from mavplan.mission.plan_file import format_plan, parse_plan
 from mavplan.mission.waypoints_file import format_waypoints, parse_waypoints
@@ -169,21 +170,13 @@ def read_mission_file(
     file_path = Path(path)
     found = mission_format(file_path)
     try:
-        with open(file_path, "rb") as stream:  # at most the limit + 1: /dev/zero is a "file" too
-            raw = stream.read(MAX_MISSION_FILE_BYTES + 1)
-        if len(raw) > MAX_MISSION_FILE_BYTES:
-            raise MissionFileError(
-                str(file_path),
-                "",
-                f"is more than {MAX_MISSION_FILE_BYTES:,} bytes; too long for a mission file",
-            )
+        raw = read_regular_file(file_path, max_bytes=MAX_MISSION_FILE_BYTES, what="a mission file")
         text = raw.decode("utf-8-sig").replace("\r\n", "\n").replace("\r", "\n")  # as read_text
     except UnicodeDecodeError as exc:
         raise MissionFileError(
             str(file_path), "", f"not UTF-8 text ({exc.reason} at byte {exc.start})"
         ) from None
-    except OSError as exc:
-        raise MissionFileError(
-            str(file_path), "", f"cannot be read: {exc.strerror or exc}"
-        ) from None
+    except FileProblem as exc:
+        words = f"cannot be read: {exc.os_reason}" if exc.os_reason else exc.problem
+        raise MissionFileError(str(file_path), "", words) from None
     return found.parse(text, str(file_path), autopilot=autopilot, vehicle_type=vehicle_type)

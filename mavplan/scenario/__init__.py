@@ -24,6 +24,7 @@ from typing import Any
 
 from mavplan import geometry
 from mavplan.errors import ScenarioError
+from mavplan.inputs import FileProblem, read_regular_file
 from mavplan.scenario import geometry_checks, schema
 from mavplan.scenario.schema import (
     ALGORITHMS,
@@ -363,6 +364,7 @@ def parse_scenario_data(
             built.extend(found.obstacles)
             label_list.extend(found.labels)
             warnings.extend(found.warnings)
+            _check_obstacle_count(source, f"obstacles[{i}]", len(built), fields["file"])
             continue
         try:
             built.append(schema.build_obstacle(kind, fields))
@@ -407,6 +409,8 @@ def parse_scenario_data(
                 raise ScenarioError(source, f"no_fly[{i}]", str(exc)) from None
         raise
     built.extend(zone_obstacles)
+    if zones:
+        _check_obstacle_count(source, "no_fly", len(built), None)
     label_list.extend(zone.label(i) for i, zone in enumerate(zones))
     labels = tuple(label_list)
     # Every check below keeps the clearance from the no-fly zones too (they are obstacles).
@@ -530,6 +534,20 @@ def parse_scenario(text: str, source: str = "<string>") -> Scenario:
     return parse_scenario_data(data, source)
 
 
+def _check_obstacle_count(source: str, key_path: str, count: int, file: str | None) -> None:
+    """The obstacle limit counts every source: the scenario's list, each map-data file's
+    features and the no-fly zones (each becomes an obstacle the planner keeps clear of)."""
+    if count <= schema.MAX_OBSTACLES:
+        return
+    what = f"with the features of {file}" if file else "with the no-fly zones"
+    raise ScenarioError(
+        source,
+        key_path,
+        f"{what} the scene has {count:,} obstacles; at most {schema.MAX_OBSTACLES:,} are "
+        "accepted (map data counts one obstacle a feature or part)",
+    )
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file (YAML, or JSON for ``*.json``).
 
@@ -546,12 +564,9 @@ def load_scenario(path: str | Path) -> Scenario:
     source = str(path)
     limit = 4 * MAX_SCENARIO_CHARS  # UTF-8: at most 4 bytes a character
     try:
-        with open(path, "rb") as stream:  # read at most limit + 1: /dev/zero is a "file" too
-            raw = stream.read(limit + 1)
-    except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read the file: {exc.strerror or exc}") from None
-    if len(raw) > limit:
-        raise ScenarioError(source, "", f"is more than {limit:,} bytes; too long for a scenario")
+        raw = read_regular_file(path, max_bytes=limit, what="a scenario")
+    except FileProblem as exc:
+        raise ScenarioError(source, "", exc.problem) from None
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:

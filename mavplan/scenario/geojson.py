@@ -25,6 +25,7 @@ from typing import Any
 
 from mavplan import geometry
 from mavplan.errors import ScenarioError
+from mavplan.inputs import FileProblem, read_regular_file
 from mavplan.scenario.text import load_json
 from mavplan.validation import describe, fmt
 
@@ -87,15 +88,10 @@ def load_geojson_obstacles(
     where = f"{key_path}.file"
     if text is None:
         try:
-            raw = path.read_bytes()
-        except OSError as exc:
-            raise ScenarioError(
-                scenario_source, where, f"cannot read {path}: {exc.strerror or exc}"
-            ) from None
-        if len(raw) > MAX_GEOJSON_CHARS:
-            raise ScenarioError(
-                str(path), "", f"is {len(raw):,} bytes; at most {MAX_GEOJSON_CHARS:,} are read"
-            )
+            raw = read_regular_file(path, max_bytes=MAX_GEOJSON_CHARS, what="a GeoJSON file")
+        except FileProblem as exc:
+            words = f"cannot read {path}: {exc.os_reason}" if exc.os_reason else f"{path} {exc.problem}"
+            raise ScenarioError(scenario_source, where, words) from None
         try:
             text = raw.decode("utf-8-sig")
         except UnicodeDecodeError as exc:

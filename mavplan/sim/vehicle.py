@@ -294,6 +294,17 @@ class SimVehicle:
             thread.join(timeout_s)
         self._close()
 
+    def open(self) -> SimVehicle:
+        """Open the link now (bind its UDP/TCP port, open its serial device), so that a
+        caller can say the vehicle runs only once it does; :meth:`run_forever` and
+        :meth:`start` use the link already open.
+
+        Raises:
+            OSError: the link could not be opened (e.g. the port is taken).
+        """
+        self._open()
+        return self
+
     def run_forever(self) -> None:
         """Run in the calling thread until KeyboardInterrupt (for ``mavplan sim``)."""
         self._open()
