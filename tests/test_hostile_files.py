@@ -102,7 +102,7 @@ def test_a_signing_key_that_is_a_fifo_is_refused(tmp_path, fifo, capsys):
     scenario.write_text(TINY)
     status = main(["upload", str(scenario), "--sim", "--signing-key", str(fifo)])
     assert status == 2
-    assert "FIFO" in capsys.readouterr().err
+    assert f"{fifo}: is a FIFO (named pipe), not a regular file" in capsys.readouterr().err
 
 
 def test_the_obstacle_limit_counts_every_feature_of_a_geojson_file(tmp_path, capsys, monkeypatch):
@@ -238,3 +238,19 @@ def test_every_result_line_written_survives_a_kill_9_of_the_batch(tmp_path):
     done = subprocess.run([sys.executable, "-c", code], env=dict(os.environ), timeout=120)
     assert done.returncode == -9
     assert sorted(read_results(path)[0]) == sorted(f"m{i}" for i in range(500))
+
+
+def test_sim_says_it_runs_only_once_its_port_is_bound(capsys):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        port = taken.getsockname()[1]
+        status = main(
+            ["sim", "--connect", f"tcpin:127.0.0.1:{port}", "--frame", "quad", "--autopilot", "px4"]
+        )
+    err = capsys.readouterr().err
+    assert status == 2
+    assert f"--connect: 'tcpin:127.0.0.1:{port}': cannot open" in err
+    assert "simulated" not in err, "nothing may say the vehicle runs"

@@ -65,10 +65,10 @@ def _read_signing_key(args):
         raise InputError("--signing-key", "", "empty key: give a key file or a passphrase")
     from mavplan.link.signing import load_signing_key, passphrase_to_key
 
-    if Path(value).is_file():
-        return load_signing_key(value)
     if Path(value).is_dir():
         raise InputError(value, "--signing-key", "is a directory, not a key file")
+    if Path(value).exists():  # a FIFO or a device is refused by the reader, by name
+        return load_signing_key(value)
     if "/" in value or "\\" in value or Path(value).suffix:
         raise InputError(value, "--signing-key", "no such key file")
     log.info("--signing-key is not a file: using it as a passphrase")

@@ -52,6 +52,10 @@ def cmd_sim(args: argparse.Namespace) -> dict:
         )
     except ValueError as exc:
         raise InputError("mavplan sim", "", str(exc)) from None
+    try:  # bind the port first: "simulated ... on URL" is said only of a vehicle that runs
+        sim.open()
+    except OSError as exc:
+        raise InputError("--connect", "", f"{args.connect!r}: cannot open: {exc}") from None
     home = sim.home if args.home is None else args.home
     where = "ArduPilot SITL's default field" if home == DEFAULT_HOME else "--home"
     print(
