@@ -895,7 +895,10 @@ def require_within_battery(estimate: FlightEstimate, source: str) -> None:
         f"{estimate.usable_wh:.1f} Wh is usable (reserve {p.reserve:.0%}); the flight takes "
         f"{format_duration(estimate.flight_time_s)}. Nothing written or uploaded: shorten the "
         "mission, or set vehicle.battery_wh / vehicle.mass_kg / vehicle.reserve to the real "
-        "vehicle's"
+        "vehicle's",
+        reason="battery",
+        needed_wh=float(estimate.energy_wh),
+        usable_wh=float(estimate.usable_wh),
     )
 
 

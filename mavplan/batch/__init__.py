@@ -18,7 +18,7 @@ task per mission; each mission's files go to ``OUTDIR/NAME/`` and its result lin
 from __future__ import annotations
 
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 
 from mavplan.batch.manifest import RESULTS_NAME, read_manifest
 from mavplan.batch.results import ResultsFile, read_results
@@ -51,37 +51,78 @@ __all__ = [
 
 
 def iter_results(
-    manifest: str | os.PathLike, outdir: str | os.PathLike, **options
+    manifest: str | os.PathLike,
+    outdir: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    formats: str | Sequence[str] = ("plan", "waypoints"),
+    retry_failed: bool = False,
+    progress: Callable[[Progress], None] | None = None,
 ) -> Iterator[MissionResult]:
     """Run a batch and yield each :class:`MissionResult` once its files and line are written.
 
-    Takes the options of :class:`Batch` (``workers``, ``scheduler``, ``formats``,
-    ``retry_failed``, ``progress``). Stopping early (``break``) lets the writes under way
-    finish and shuts the cluster down; a mission without a result line then is planned by
+    Blocking: each step waits for the next mission to land (run it in a thread from an event
+    loop). The arguments are :func:`run`'s. Stopping early (``break``) lets the writes under
+    way finish and shuts the cluster down; a mission without a result line then is planned by
     the next run.
+
+    Raises:
+        InputError: as :func:`run` (before the first mission is planned).
     """
-    yield from Batch(manifest, outdir, **options)
+    yield from Batch(
+        manifest,
+        outdir,
+        workers=workers,
+        scheduler=scheduler,
+        formats=formats,
+        retry_failed=retry_failed,
+        progress=progress,
+    )
 
 
-def run(manifest: str | os.PathLike, outdir: str | os.PathLike, **options) -> BatchReport:
+def run(
+    manifest: str | os.PathLike,
+    outdir: str | os.PathLike,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    formats: str | Sequence[str] = ("plan", "waypoints"),
+    retry_failed: bool = False,
+    progress: Callable[[Progress], None] | None = None,
+) -> BatchReport:
     """Run a whole batch: plan every mission of ``manifest`` without a result line yet.
+
+    Blocking: returns when every mission has its result line.
 
     Args:
         manifest: a folder of scenario files or a JSON Lines file.
         outdir: where ``NAME/`` folders and ``batch.jsonl`` go.
-        **options: ``workers`` (local worker processes, default the machine's cores),
-            ``scheduler`` (``tcp://HOST:PORT`` of an existing Dask cluster), ``formats``
-            (``"plan,waypoints"``), ``retry_failed``, ``progress`` (see :class:`Batch`).
+        workers: local worker processes (default: the machine's cores); ignored with
+            ``scheduler``.
+        scheduler: ``tcp://HOST:PORT`` of an existing Dask cluster (no local cluster).
+        formats: output formats, ``"plan,waypoints"`` or a sequence of names.
+        retry_failed: plan again the missions whose last result line has ``exit`` != 0.
+        progress: called with a :class:`Progress` after each mission (and at the start).
 
     Returns:
         The :class:`BatchReport`; its ``exit_status`` is 0 when every mission of the manifest
         succeeded, else the largest ``exit`` among them.
 
     Raises:
-        InputError: the manifest cannot be read, or ``formats``/``workers`` are wrong (exit 2).
+        InputError: the manifest cannot be read, or an argument has the wrong type or value
+            (exit 2).
         MavplanError: the scheduler cannot be reached, another batch holds OUTDIR.
     """
-    batch = Batch(manifest, outdir, **options)
+    batch = Batch(
+        manifest,
+        outdir,
+        workers=workers,
+        scheduler=scheduler,
+        formats=formats,
+        retry_failed=retry_failed,
+        progress=progress,
+    )
     for _ in batch:
         pass
     return batch.report

@@ -225,6 +225,35 @@ def _check_formats(formats: str | Sequence[str]) -> tuple[str, ...]:
         raise InputError("--formats", "", str(exc)) from None
 
 
+def _check_options(workers, scheduler, retry_failed, progress, retries, connect_timeout_s) -> None:
+    """Refuse an option of the wrong type or range with an InputError (exit 2) naming it, as
+    the API's and the CLI's own (``--workers``) names, before any work starts."""
+    import math
+
+    def refuse(name: str, problem: str) -> InputError:
+        return InputError(name, "", problem)
+
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
+        raise refuse("workers (--workers)", f"must be a whole number of at least 1, got {workers!r}")
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise refuse("scheduler (--scheduler)", f"must be an address string, got {scheduler!r}")
+    if not isinstance(retry_failed, bool):
+        raise refuse("retry_failed", f"must be True or False, got {retry_failed!r}")
+    if progress is not None and not callable(progress):
+        raise refuse("progress", f"must be a callable taking a Progress, got {progress!r}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise refuse("retries", f"must be a whole number of at least 0, got {retries!r}")
+    if (
+        isinstance(connect_timeout_s, bool)
+        or not isinstance(connect_timeout_s, int | float)
+        or not math.isfinite(connect_timeout_s)
+        or connect_timeout_s <= 0
+    ):
+        raise refuse("connect_timeout_s", f"must be a number of seconds > 0, got {connect_timeout_s!r}")
+
+
 class _Engine:
     """A Dask client on a local cluster (started and stopped here) or on a given scheduler."""
 
@@ -334,8 +363,7 @@ class Batch:
         connect_timeout_s: float = 30.0,
         task_function: Callable[[list[MissionTask]], list[TaskOutcome]] = plan_tasks,
     ):
-        if workers is not None and workers < 1:
-            raise InputError("--workers", "", f"must be at least 1, got {workers}")
+        _check_options(workers, scheduler, retry_failed, progress, retries, connect_timeout_s)
         self.manifest = str(manifest)
         self.outdir = Path(outdir)
         self.workers = workers

@@ -277,6 +277,29 @@ class Connection:
             self._mav.close()
 
 
+_ENVIRONMENT_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _mavlink2_environment():
+    """``MAVLINK20=1`` for the duration of one ``mavlink_connection`` call, then as it was.
+
+    pymavlink picks a connection's wire protocol from that environment variable when the
+    connection sets its dialect; setting it for good would change what every other pymavlink
+    user in the process (a MAVProxy module, a test harness speaking MAVLink 1) gets.
+    """
+    with _ENVIRONMENT_LOCK:
+        before = os.environ.get("MAVLINK20")
+        os.environ["MAVLINK20"] = "1"
+        try:
+            yield
+        finally:
+            if before is None:
+                os.environ.pop("MAVLINK20", None)
+            else:
+                os.environ["MAVLINK20"] = before
+
+
 def open_connection(
     url: str,
     *,
@@ -298,20 +321,19 @@ def open_connection(
             f"{source_system}/{source_component}",
             "our MAVLink system/component id is out of range (system 1-255, component 0-255)",
         )
-    # pymavlink chooses its wire protocol from the environment when a dialect is set.
-    os.environ["MAVLINK20"] = "1"
     from pymavlink import mavutil  # imported here: mavutil has import-time side effects
 
     try:
-        mav = mavutil.mavlink_connection(
-            url,
-            baud=baud,
-            source_system=source_system,
-            source_component=source_component,
-            dialect="common",
-            autoreconnect=False,
-            retries=1,
-        )
+        with _mavlink2_environment():
+            mav = mavutil.mavlink_connection(
+                url,
+                baud=baud,
+                source_system=source_system,
+                source_component=source_component,
+                dialect="common",
+                autoreconnect=False,
+                retries=1,
+            )
     except (OSError, ValueError) as exc:
         raise LinkError(f"cannot open {url}: {exc}") from exc
     except Exception as exc:  # pyserial's SerialException is not an OSError

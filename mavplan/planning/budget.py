@@ -38,7 +38,11 @@ MAX_CHORDS_PER_PIECE = 200_000
 
 
 class PlanningTimeout(PlanningError):
-    """``planner.timeout`` passed inside a stage (exit status 3, like any planning failure)."""
+    """``planner.timeout`` passed inside a stage (exit status 3, like any planning failure;
+    ``reason`` ``timeout``)."""
+
+    def __init__(self, message: str, *, obstacle: str | None = None):
+        super().__init__(message, reason="timeout", obstacle=obstacle)
 
 
 class Deadline:
