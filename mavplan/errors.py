@@ -25,6 +25,11 @@ class MavplanError(Exception):
         """The error's machine-readable fields (none here; each subclass lists its own)."""
         return {}
 
+    def reworded(self, message: str, **fields: Any) -> MavplanError:
+        """The same error (its class and fields) with another message; ``fields`` set or
+        replace fields (``part="fence"``). For a caller that adds what it knows."""
+        return _rebuild(type(self), message, {**self.__dict__, **fields})
+
     def __reduce__(self):
         # Pickled whole (message and fields), so an error crosses a process boundary (a Dask
         # worker, multiprocessing) as it was raised; the default would call cls(message).
@@ -141,7 +146,8 @@ class MissionRejectedError(MavplanError):
         mav_result: the ``MAV_MISSION_RESULT`` number the vehicle answered with, if it did.
         part: the part of an upload that was refused (``mission``, ``fence``, ``rally``).
         check: for a refusal before sending, which check (``vehicle_mismatch``,
-            ``in_flight``, ``home_too_far``, ``readback_differs``).
+            ``in_flight``, ``home_too_far``), or ``readback_differs``.
+        holds: what the vehicle holds now, in words, when known.
     """
 
     exit_status = 5
@@ -153,11 +159,13 @@ class MissionRejectedError(MavplanError):
         mav_result: int | None = None,
         part: str | None = None,
         check: str | None = None,
+        holds: str | None = None,
     ):
         super().__init__(message)
         self.mav_result = mav_result
         self.part = part
         self.check = check
+        self.holds = holds
 
     @property
     def mav_result_name(self) -> str | None:
@@ -175,6 +183,7 @@ class MissionRejectedError(MavplanError):
             "mav_result_name": self.mav_result_name,
             "part": self.part,
             "check": self.check,
+            "holds": self.holds,
         }
 
 

@@ -759,7 +759,7 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     """
     from pymavlink.dialects.v20 import common as mavlink
 
-    from mavplan.pipeline import landing_surface_z_m, local_frame
+    from mavplan.pipeline.route import landing_surface_z_m, local_frame
     from mavplan.vehicles import autopilot_dialect
 
     frame = local_frame(scenario)

@@ -419,7 +419,7 @@ def summarize(
     plan, check, mission = planned.plan, planned.check, planned.mission
     scenario = plan.scenario
     if estimate is None:
-        estimate = estimate_mission(scenario, mission)
+        estimate = planned.estimate or estimate_mission(scenario, mission)
     ground = plan.landing_column_m[1][2] if plan.landing_column_m is not None else None
     points = flown_points(scenario, mission, ground)
     highest = max(points, key=lambda p: p["alt"])

@@ -9,6 +9,7 @@ import importlib
 import inspect
 import os
 import pickle
+import re
 import socket
 import subprocess
 import sys
@@ -75,7 +76,7 @@ def test_a_client_script_type_checks_strictly_with_real_types(tmp_path):
     )  # fmt: skip
     out = done.stdout
     assert '"def (scenario: mavplan.scenario.types.Scenario' in out, out
-    assert "-> mavplan.pipeline.PlannedMission" in out
+    assert re.search(r"-> mavplan\.pipeline(\.\w+)?\.PlannedMission", out), out
     assert "-> mavplan.batch.runner.BatchReport" in out
     assert 'Revealed type is "mavplan.mission.items.Mission"' in out
     assert 'client.py:13: error: Module has no attribute "no_such_function"' in out
@@ -106,24 +107,23 @@ def test_every_error_class_is_one_tree_with_fields_and_survives_pickling():
     assert raised[0].to_dict()["key_path"] == "goal.position"
 
 
-def test_the_battery_refusal_carries_both_numbers():
+def test_plan_mission_refuses_a_mission_past_the_battery_with_both_numbers():
     import yaml
 
-    from mavplan.estimate import estimate_mission, require_within_battery
     from mavplan.pipeline import plan_mission
     from mavplan.scenario import parse_scenario_data
 
     data = yaml.safe_load((ROOT / "missions" / "paper-case-1.yaml").read_text())
     data["vehicle"]["battery_wh"] = 20
     scenario = parse_scenario_data(data, "paper-case-1.yaml")
-    estimate = estimate_mission(scenario, plan_mission(scenario).mission)
-    assert not estimate.within_battery
     with pytest.raises(errors.PlanningError) as caught:
-        require_within_battery(estimate, "paper-case-1.yaml")
-    assert caught.value.reason == "battery"
-    assert caught.value.needed_wh == pytest.approx(estimate.energy_wh)
-    assert caught.value.usable_wh == pytest.approx(estimate.usable_wh)
-    assert caught.value.exit_status == 3
+        plan_mission(scenario)
+    assert caught.value.reason == "battery" and caught.value.exit_status == 3
+    unchecked = plan_mission(scenario, check_battery=False)
+    assert unchecked.estimate is not None and not unchecked.estimate.within_battery
+    assert caught.value.needed_wh == pytest.approx(unchecked.estimate.energy_wh)
+    assert caught.value.usable_wh == pytest.approx(unchecked.estimate.usable_wh)
+    assert caught.value.needed_wh > caught.value.usable_wh
 
 
 def test_batch_entry_points_take_named_arguments_only():

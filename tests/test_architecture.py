@@ -67,8 +67,11 @@ def _module_graph() -> dict[str, set[str]]:
         parts = path.relative_to(root.parent).with_suffix("").parts
         name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
         modules[name] = path
+    # ``from mavplan import geometry`` names the root package, but only its submodule is a
+    # dependency: the root's own body imports nothing at run time (its names load lazily, and
+    # its TYPE_CHECKING imports exist for type checkers only), so it is no edge of the graph.
     return {
-        name: {m for m in _imports_of(path, name) if m in modules and m != name}
+        name: {m for m in _imports_of(path, name) if m in modules and m not in (name, "mavplan")}
         for name, path in modules.items()
     }
 

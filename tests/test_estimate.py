@@ -269,8 +269,13 @@ def test_a_mission_beyond_the_usable_battery_is_refused_with_both_numbers():
     scenario = parse_scenario(
         SMALL.replace("cruise_speed: 10}", "cruise_speed: 10, battery_wh: 5}")
     )
-    est = estimate_mission(scenario, plan_mission(scenario).mission)
+    # plan_mission refuses it itself (the API is safe by default); asked not to, it hands out
+    # the mission and its estimate says so.
+    est = estimate_mission(scenario, plan_mission(scenario, check_battery=False).mission)
     assert not est.within_battery
+    with pytest.raises(PlanningError) as refused:
+        plan_mission(scenario)
+    assert str(refused.value).startswith("<string>: the mission needs")
     with pytest.raises(PlanningError) as info:
         require_within_battery(est, "small.yaml")
     message = str(info.value)

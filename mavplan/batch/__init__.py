@@ -59,6 +59,7 @@ def iter_results(
     formats: str | Sequence[str] = ("plan", "waypoints"),
     retry_failed: bool = False,
     progress: Callable[[Progress], None] | None = None,
+    connect_timeout_s: float = 30.0,
 ) -> Iterator[MissionResult]:
     """Run a batch and yield each :class:`MissionResult` once its files and line are written.
 
@@ -78,6 +79,7 @@ def iter_results(
         formats=formats,
         retry_failed=retry_failed,
         progress=progress,
+        connect_timeout_s=connect_timeout_s,
     )
 
 
@@ -90,6 +92,7 @@ def run(
     formats: str | Sequence[str] = ("plan", "waypoints"),
     retry_failed: bool = False,
     progress: Callable[[Progress], None] | None = None,
+    connect_timeout_s: float = 30.0,
 ) -> BatchReport:
     """Run a whole batch: plan every mission of ``manifest`` without a result line yet.
 
@@ -104,6 +107,7 @@ def run(
         formats: output formats, ``"plan,waypoints"`` or a sequence of names.
         retry_failed: plan again the missions whose last result line has ``exit`` != 0.
         progress: called with a :class:`Progress` after each mission (and at the start).
+        connect_timeout_s: how long to try reaching ``scheduler``, seconds.
 
     Returns:
         The :class:`BatchReport`; its ``exit_status`` is 0 when every mission of the manifest
@@ -122,6 +126,7 @@ def run(
         formats=formats,
         retry_failed=retry_failed,
         progress=progress,
+        connect_timeout_s=connect_timeout_s,
     )
     for _ in batch:
         pass

@@ -196,14 +196,12 @@ def plan_and_render(scenario, name: str, formats: Sequence[str]) -> tuple[dict[s
     Raises:
         MavplanError: as ``mavplan plan`` would (exit 2 or 3).
     """
-    from mavplan.estimate import estimate_mission, require_within_battery
     from mavplan.outputs import render_outputs
     from mavplan.pipeline import plan_mission
     from mavplan.summary import summarize  # the one definition of the ``plan --json`` fields
 
-    planned = plan_mission(scenario)
-    estimate = estimate_mission(scenario, planned.mission)
-    require_within_battery(estimate, scenario.source)
+    planned = plan_mission(scenario)  # refuses a mission past the usable battery
+    estimate = planned.estimate
 
     files = render_outputs(planned, name, formats)
     summary = summarize(planned, [Path(name, f) for f in files], estimate).as_json()

@@ -41,15 +41,13 @@ def _load_and_plan(path: str, seed: int | None, algorithm: str | None, quality: 
     Returns:
         (scenario, planned mission, flight estimate).
     """
-    from mavplan.estimate import estimate_mission, require_within_battery
     from mavplan.pipeline import plan_mission
     from mavplan.scenario import load_scenario
 
     scenario = load_scenario(path)
     planned = plan_mission(scenario, seed=seed, algorithm=algorithm, quality=quality)
-    estimate = estimate_mission(scenario, planned.mission)
-    require_within_battery(estimate, scenario.source)
-    return scenario, planned, estimate
+    assert planned.estimate is not None  # plan_mission estimates (and refuses past the battery)
+    return scenario, planned, planned.estimate
 
 
 def _read_signing_key(args):

@@ -195,8 +195,10 @@ class MissionClient(PreflightChecks):
                     )
                 )
             except _PartFailed as failed:
-                raise type(failed.error)(
-                    self._failure_message(name, failed, reports, names, left_alone)
+                raise failed.error.reworded(
+                    self._failure_message(name, failed, reports, names, left_alone),
+                    part=name,
+                    holds=failed.holds,
                 ) from failed.error
         fence = None
         if "fence" in names and enable_fence and not self.dialect.fence_parameters:
@@ -387,7 +389,9 @@ class MissionClient(PreflightChecks):
                 )
                 if diffs:
                     holds = f"{len(received.items)} items that differ from those sent"
-                    raise MissionRejectedError(_differences_message(diffs, len(items)))
+                    raise MissionRejectedError(
+                        _differences_message(diffs, len(items)), check="readback_differs"
+                    )
         except (LinkError, MissionRejectedError) as exc:
             raise _PartFailed(exc, holds) from exc
         return PartReport(

@@ -58,7 +58,7 @@ class PreflightChecks(LinkSession):
                 "mission",
                 "",
                 "the mission has no items: uploading it would clear the vehicle's mission "
-                "(use --force to clear it)",
+                "(force=True, or --force on the command line, clears it)",
             )
         info = self.info
         # A .waypoints file read without --frame/--autopilot says neither (GENERIC): nothing to check.
@@ -68,12 +68,14 @@ class PreflightChecks(LinkSession):
             raise MissionRejectedError(
                 f"the mission is for a {_describe(mission.vehicle_type, mission.autopilot)} "
                 f"but vehicle {info.system_id} reports a {_describe(info.mav_type, info.autopilot)}; "
-                f"refusing to upload (use --force to upload anyway)"
+                f"refusing to upload (force=True, or --force, uploads anyway)",
+                check="vehicle_mismatch",
             )
         if info.armed and info.in_mission:
             raise MissionRejectedError(
                 f"vehicle {info.system_id} is armed and flying its mission; refusing to replace "
-                f"it in flight (use --force to replace it anyway)"
+                f"it in flight (force=True, or --force, replaces it anyway)",
+                check="in_flight",
             )
 
     def _home_warnings(
@@ -106,7 +108,8 @@ class PreflightChecks(LinkSession):
                 f"{horizontal_m / 1000:.1f} km from the planned home {planned.lat_deg:.7f}, "
                 f"{planned.lon_deg:.7f} (more than {HOME_REFUSE_DISTANCE_M:.0f} m): it would "
                 "take off there and fly an unplanned leg to the first waypoint; refusing to "
-                "upload (use --force to upload anyway)"
+                "upload (force=True, or --force, uploads anyway)",
+                check="home_too_far",
             )
         warnings = []
         if horizontal_m > HOME_HORIZONTAL_TOLERANCE_M:

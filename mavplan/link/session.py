@@ -202,7 +202,7 @@ class LinkSession:
         if result.outcome is Outcome.REJECTED and (
             result.ack_result != mavlink.MAV_MISSION_OPERATION_CANCELLED
         ):
-            raise MissionRejectedError(result.message)
+            raise MissionRejectedError(result.message, mav_result=result.ack_result)
         hint = ""
         if result.outcome is Outcome.TIMEOUT:
             if self.connection.peer_signs and not self.connection.signing:

@@ -6,6 +6,7 @@ import time
 from dataclasses import dataclass
 
 from mavplan.errors import PlanningError
+from mavplan.estimate import FlightEstimate, estimate_mission, require_within_battery
 from mavplan.mission.items import Mission
 from mavplan.pipeline.check import MissionCheck, check_mission
 from mavplan.pipeline.mission import mission_for_plan
@@ -15,12 +16,23 @@ from mavplan.scenario import Scenario
 
 @dataclass(frozen=True)
 class PlannedMission:
-    """A scenario's plan, its mission and the mission's check, as :func:`plan_mission` returns."""
+    """A scenario's plan, its mission, the mission's check and its flight estimate, as
+    :func:`plan_mission` returns.
+
+    Attributes:
+        plan: the path's stages.
+        mission: the mission items (what the files hold and the vehicle receives).
+        check: contract section 4 on the written numbers.
+        mission_time_s: seconds spent building and checking the mission.
+        estimate: flight time and battery (:func:`~mavplan.estimate.estimate_mission`), or
+            None for a ``PlannedMission`` built by hand.
+    """
 
     plan: PlanResult
     mission: Mission
     check: MissionCheck
     mission_time_s: float
+    estimate: FlightEstimate | None = None
 
 
 def plan_mission(
@@ -29,15 +41,19 @@ def plan_mission(
     seed: int | None = None,
     algorithm: str | None = None,
     quality: str | None = None,
+    check_battery: bool = True,
 ) -> PlannedMission:
-    """Plan, build and check: the whole main job but the files.
+    """Plan, build, check and estimate: the whole main job but the files. Blocking.
 
     ``seed``, ``algorithm`` and ``quality`` override the scenario's ``planner`` keys, as in
-    :func:`plan_path`.
+    :func:`plan_path`. A mission that needs more than the usable battery is refused, as
+    ``mavplan plan`` refuses it, unless ``check_battery=False`` (the estimate then says so:
+    ``estimate.within_battery`` is False).
 
     Raises:
-        PlanningError: no path within the limits, too many items, or a built mission that
-            fails the mission invariants (never handed out).
+        PlanningError: no path within the limits, too many items, a built mission that
+            fails the mission invariants (never handed out), or (``reason`` ``battery``,
+            with ``needed_wh`` and ``usable_wh``) one past the usable battery. Exit status 3.
     """
     plan = plan_path(scenario, seed=seed, algorithm=algorithm, quality=quality)
     t0 = time.perf_counter()
@@ -49,4 +65,7 @@ def plan_mission(
             f"{scenario.source}: the built mission fails its checks, nothing written: "
             + "; ".join(check.problems)
         )
-    return PlannedMission(plan, mission, check, mission_time)
+    estimate = estimate_mission(scenario, mission)
+    if check_battery:
+        require_within_battery(estimate, scenario.source)
+    return PlannedMission(plan, mission, check, mission_time, estimate)
