@@ -165,3 +165,23 @@ def test_opening_a_connection_leaves_the_process_environment_alone(monkeypatch):
         assert "MAVLINK20" not in os.environ
     finally:
         conn.close()
+
+
+def test_a_misspelt_upload_argument_is_refused_before_connecting():
+    from mavplan.link.client import upload_mission
+    from mavplan.mission.files import read_mission_file
+
+    mission = read_mission_file(ROOT / "tests" / "fixtures" / "missions" / "px4_quad_land.plan")
+    # No vehicle listens there: a connection attempt would wait 10 s for a heartbeat first.
+    with pytest.raises(errors.InputError, match="forse"):
+        upload_mission("udpin:127.0.0.1:9", mission, forse=True)
+    with pytest.raises(errors.InputError, match="connect_kwargs"):
+        upload_mission("udpin:127.0.0.1:9", mission, connect_kwargs={"baudrate": 1})
+
+
+@pytest.mark.parametrize("timeout", [0, -1.0, float("nan"), "10", True])
+def test_a_bad_heartbeat_time_out_is_an_input_error(timeout):
+    from mavplan.link.client import connect
+
+    with pytest.raises(errors.InputError, match="heartbeat_timeout_s"):
+        connect("udpin:127.0.0.1:9", heartbeat_timeout_s=timeout)

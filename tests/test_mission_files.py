@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
-from mavplan.errors import MissionFileError
+from mavplan.errors import InputError, MissionFileError
 from mavplan.geodesy import LocalFrame
 from mavplan.mission.builder import build_mission
 from mavplan.mission.commands import MISSION_COMMANDS
@@ -500,8 +500,12 @@ def test_reading_an_unknown_or_missing_file_is_an_input_error(tmp_path):
 
 
 def test_file_name_with_a_directory_is_refused(tmp_path):
-    with pytest.raises(ValueError, match="plain file name"):
+    # An InputError (exit 2, field "name"), as every bad argument of the API: a program's
+    # ``except MavplanError`` catches it (it was a bare ValueError).
+    with pytest.raises(InputError, match="name: name must be a plain file name") as refused:
         write_mission_files(golden_mission("px4"), tmp_path, "../escape")
+    assert refused.value.source == "name" and refused.value.exit_status == 2
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("formatter", [format_plan, format_waypoints])

@@ -16,12 +16,15 @@ upload reports).
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import replace
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.dialects import Dialect, dialect_for
+from mavplan.errors import InputError
 from mavplan.link.connection import open_connection
 from mavplan.link.mission_client import MissionClient
 from mavplan.link.param_client import ParamClient
@@ -86,12 +89,18 @@ def connect(
 
     Raises:
         ConnectionUrlError: a malformed URL (an :class:`~mavplan.errors.InputError`).
-        ValueError: a heartbeat time-out that is not a positive finite number of seconds.
+        InputError: a heartbeat time-out that is not a positive finite number of seconds.
         LinkError: the port cannot be opened, or no autopilot HEARTBEAT in time.
     """
-    if not (math.isfinite(heartbeat_timeout_s) and heartbeat_timeout_s > 0):
-        raise ValueError(
-            f"the heartbeat time-out must be a positive number of seconds, not {heartbeat_timeout_s}"
+    if (
+        isinstance(heartbeat_timeout_s, bool)
+        or not isinstance(heartbeat_timeout_s, int | float)
+        or not (math.isfinite(heartbeat_timeout_s) and heartbeat_timeout_s > 0)
+    ):
+        raise InputError(
+            "heartbeat_timeout_s",
+            "",
+            f"must be a positive number of seconds, not {heartbeat_timeout_s!r}",
         )
     conn = open_connection(
         url,
@@ -137,18 +146,53 @@ def cancelled_upload_message(autopilot: int | str | Dialect) -> str:
     return dialect.after_cancelled_upload()
 
 
+def _check_arguments(method, what: str, *args: Any, **kwargs: Any) -> None:
+    """Refuse arguments ``method`` would not take (``forse=True``) before connecting, as an
+    InputError naming them: a typo must not cost a connection and a time-out first."""
+    try:
+        inspect.signature(method).bind(None, *args, **kwargs)
+    except TypeError as exc:
+        raise InputError(what, "", f"{exc}; see help({what})") from None
+
+
 def upload_mission(
-    url: str, mission: Mission, *, connect_kwargs: dict | None = None, **kwargs
+    url: str, mission: Mission, *, connect_kwargs: dict | None = None, **kwargs: Any
 ) -> UploadReport:
-    """Connect to ``url``, upload ``mission`` (see :meth:`VehicleLink.upload`), disconnect."""
+    """Connect to ``url``, upload ``mission`` (see :meth:`VehicleLink.upload`, whose keyword
+    arguments this takes), disconnect. Blocking.
+
+    Raises:
+        InputError: an argument :meth:`VehicleLink.upload` or :func:`connect` does not take
+            (checked before connecting), or a bad ``heartbeat_timeout_s``.
+        LinkError, MissionRejectedError: as :meth:`VehicleLink.upload`.
+    """
+    _check_arguments(VehicleLink.upload, "upload_mission", mission, **kwargs)
+    _check_connect_arguments(connect_kwargs)
     with connect(url, **(connect_kwargs or {})) as link:
         return link.upload(mission, **kwargs)
 
 
-def download_mission(url: str, *, connect_kwargs: dict | None = None, **kwargs) -> Mission:
-    """Connect to ``url``, download its mission (see :meth:`VehicleLink.download`), disconnect."""
+def download_mission(
+    url: str, *, connect_kwargs: dict | None = None, **kwargs: Any
+) -> Mission:
+    """Connect to ``url``, download its mission (see :meth:`VehicleLink.download`, whose
+    keyword arguments this takes), disconnect. Blocking.
+
+    Raises:
+        InputError: an argument :meth:`VehicleLink.download` or :func:`connect` does not take.
+        LinkError, MissionRejectedError: as :meth:`VehicleLink.download`.
+    """
+    _check_arguments(VehicleLink.download, "download_mission", **kwargs)
+    _check_connect_arguments(connect_kwargs)
     with connect(url, **(connect_kwargs or {})) as link:
         return link.download(**kwargs)
+
+
+def _check_connect_arguments(connect_kwargs: dict | None) -> None:
+    try:
+        inspect.signature(connect).bind("url", **(connect_kwargs or {}))
+    except TypeError as exc:
+        raise InputError("connect_kwargs", "", f"{exc}; see help(connect)") from None
 
 
 __all__ = [

@@ -11,7 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from mavplan.errors import MissionFileError
+from mavplan.errors import InputError, MissionFileError
 from mavplan.mission.items import Mission
 from mavplan.mission.plan_file import format_plan, parse_plan
 from mavplan.mission.waypoints_file import format_waypoints, parse_waypoints
@@ -114,13 +114,16 @@ def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) 
         ``[plan_path, waypoints_path]``.
 
     Raises:
-        ValueError: the mission cannot be written (see the formats), or ``name`` is not a
-            plain file name.
+        InputError: ``name`` is not a plain file name (``../evil``); exit status 2.
+        ValueError: the mission cannot be written (see the formats).
         OSError: the files cannot be written.
     """
     from mavplan.outputs import check_file_stem, write_files_atomic
 
-    check_file_stem(name)
+    try:
+        check_file_stem(name)
+    except ValueError as exc:
+        raise InputError("name", "", str(exc)) from None
     texts = {
         f"{name}.plan": format_plan(mission).encode("utf-8"),
         f"{name}.waypoints": format_waypoints(mission).encode("utf-8"),
