@@ -31,7 +31,9 @@ def _free_port(kind: int) -> int:
         return probe.getsockname()[1]
 
 
-def start_sim_for(mission: Mission, *, signing_key=None, source: str = "mission"):
+def start_sim_for(
+    mission: Mission, *, signing_key: bytes | object | None = None, source: str = "mission"
+) -> tuple[SimVehicle, str]:
     """Start a simulated vehicle of ``mission``'s frame and autopilot, homed at its planned home.
 
     It talks to ``udpin:127.0.0.1:PORT`` on a free port, as a SITL talks to a ground station.
