@@ -32,7 +32,7 @@ def _free_port(kind: int) -> int:
 
 
 def start_sim_for(
-    mission: Mission, *, signing_key: bytes | object | None = None, source: str = "mission"
+    mission: Mission, *, signing_key: bytes | None = None, source: str = "mission"
 ) -> tuple[SimVehicle, str]:
     """Start a simulated vehicle of ``mission``'s frame and autopilot, homed at its planned home.
 
