@@ -349,7 +349,12 @@ class Batch:
         self.report = BatchReport(self.manifest, self.outdir, self.outdir / RESULTS_NAME)
 
     def __iter__(self) -> Iterator[MissionResult]:
+        from mavplan.extras import require
+
         t_start = time.perf_counter()
+        # Before anything is read or written: without Dask no batch can run, and an empty
+        # batch.jsonl left behind would look like a run that planned nothing.
+        require("distributed", extra="batch", feature="mavplan batch")
         tasks = read_manifest(self.manifest, self.formats)
         report = self.report
         report.missions = len(tasks)

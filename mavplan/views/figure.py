@@ -584,7 +584,9 @@ def figure_png(view: View) -> bytes:
 
 def build_png_figure(view: View):
     """The matplotlib Figure of :func:`figure_png` (axes: top view, 3D view, profile)."""
-    import matplotlib
+    from mavplan.extras import require
+
+    matplotlib = require("matplotlib", extra="plot", feature="a PNG picture (--formats png)")
 
     matplotlib.use("Agg", force=False)
     from matplotlib.figure import Figure

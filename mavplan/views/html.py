@@ -671,6 +671,9 @@ def build_figure(view: View):
 
 def html_page(view: View) -> str:
     """A self-contained HTML page of the view: plotly's JavaScript inline, no network needed."""
+    from mavplan.extras import require
+
+    require("plotly", extra="plot", feature="an HTML page (--formats html)")
     fig = build_figure(view)
     page = fig.to_html(
         include_plotlyjs=True,

@@ -99,7 +99,9 @@ def _faces(shape) -> list[np.ndarray]:
 
 def kml_text(view: View) -> str:
     """The KML document of a view (UTF-8 text)."""
-    import simplekml
+    from mavplan.extras import require
+
+    simplekml = require("simplekml", extra="plot", feature="a KML map (--formats kml)")
 
     # Ids count per process, from the Kml object on: reset first, so the same view gives the
     # same file.
