@@ -30,8 +30,8 @@ def cmd_sim(args: argparse.Namespace) -> dict:
     mission_only = args.no_fence_support or args.ignore_fence_requests
 
     def on_upload(mission_type: int, held: int) -> None:
-        kind = {0: "mission", 1: "geofence", 2: "rally points"}.get(mission_type, "items")
-        log.info("received a %s: the vehicle now holds %d items", kind, held)
+        kind = {0: "a mission", 1: "a geofence", 2: "rally points"}.get(mission_type, "items")
+        log.info("received %s: the vehicle now holds %d items", kind, held)
 
     try:
         sim = SimVehicle(
