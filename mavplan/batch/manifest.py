@@ -261,7 +261,10 @@ def read_manifest(manifest: str | os.PathLike, formats: tuple[str, ...]) -> list
             while name.casefold() in taken:
                 name += f"-{entry.line}"
         taken.add(name.casefold())
-        merged = merge_overrides(data, entry.overrides) if isinstance(data, Mapping) else None
+        try:
+            merged = merge_overrides(data, entry.overrides) if isinstance(data, Mapping) else None
+        except ValueError:  # a bad indexed key: the worker refuses the line, naming it
+            merged = None
         tasks.append(
             MissionTask(
                 name=name,

@@ -59,12 +59,34 @@ class TaskOutcome:
     files: dict[str, bytes]
 
 
+_INDEXED_KEY = re.compile(r"^([^.\[\]]+)\[(\d+)\]$")
+
+
+class OverrideKeyError(ValueError):
+    """An override key ``name[i]`` whose list has no item ``i``: ``key`` is the key."""
+
+    def __init__(self, key: str, problem: str):
+        super().__init__(problem)
+        self.key, self.problem = key, problem
+
+
 def merge_overrides(base: Any, overrides: Mapping[str, Any] | None) -> Any:
     """``base`` with ``overrides`` merged key by key: mappings recursively, the rest replaced.
+
+    A list is replaced whole (``"stops": [...]``); one item of it is changed with an indexed
+    key, ``"stops[1]": {"hold": 30}``, which merges into that item as a mapping merges (or
+    replaces it, for a value that is not a mapping). ``stops[1]`` is 0-based, as in every
+    message's key path.
 
     >>> merge_overrides({"goal": {"position": [1, 2, 3], "heading": 90}, "obstacles": [1]},
     ...                 {"goal": {"position": [4, 5, 6]}, "obstacles": []})
     {'goal': {'position': [4, 5, 6], 'heading': 90}, 'obstacles': []}
+    >>> merge_overrides({"stops": [{"hold": 1}, {"hold": 2, "heading": 90}]},
+    ...                 {"stops[1]": {"hold": 30}})
+    {'stops': [{'hold': 1}, {'hold': 30, 'heading': 90}]}
+
+    Raises:
+        OverrideKeyError: an indexed key whose list has no such item (or is no list).
     """
     if not overrides:
         return base
@@ -72,7 +94,22 @@ def merge_overrides(base: Any, overrides: Mapping[str, Any] | None) -> Any:
         return copy.deepcopy(dict(overrides))
     out = dict(base)
     for key, value in overrides.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+        indexed = _INDEXED_KEY.match(key) if isinstance(key, str) else None
+        if indexed is not None:
+            name, index = indexed.group(1), int(indexed.group(2))
+            items = out.get(name)
+            if not isinstance(items, list) or index >= len(items):
+                count = f"{len(items)} items" if isinstance(items, list) else "no list"
+                raise OverrideKeyError(
+                    key, f"the scenario's {name} has {count}, so no item [{index}] to change"
+                )
+            items = list(items)
+            if isinstance(value, Mapping) and isinstance(items[index], Mapping):
+                items[index] = merge_overrides(items[index], value)
+            else:
+                items[index] = copy.deepcopy(value)
+            out[name] = items
+        elif isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
             out[key] = merge_overrides(out[key], value)
         else:
             out[key] = copy.deepcopy(value)
@@ -98,7 +135,14 @@ def in_overrides(key_path: str, overrides: Mapping[str, Any] | None) -> bool:
     if not overrides or not key_path:
         return False
     node: Any = overrides
-    for index, key in _KEY_TOKEN.findall(key_path):
+    tokens = _KEY_TOKEN.findall(key_path)
+    if len(tokens) >= 2 and tokens[0][1] and tokens[1][0]:  # stops[1]...: an indexed key?
+        indexed = f"{tokens[0][1]}[{tokens[1][0]}]"
+        if indexed in overrides:
+            node, tokens = overrides[indexed], tokens[2:]
+            if not tokens:
+                return True
+    for index, key in tokens:
         if not isinstance(node, Mapping):
             return True
         token = key if key else index
@@ -160,7 +204,10 @@ def scenario_of(task: MissionTask):
         if task.overrides:
             if not isinstance(data, Mapping):
                 raise ScenarioError(source, "", "the top level must be a mapping of scenario keys")
-            data = merge_overrides(data, task.overrides)
+            try:
+                data = merge_overrides(data, task.overrides)
+            except OverrideKeyError as exc:
+                raise InputError(task.where, f"overrides.{exc.key}", exc.problem) from None
         return parse_scenario_data(
             data, source, Path(source).parent, _attached_texts(task.attachments)
         )
