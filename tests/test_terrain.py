@@ -501,3 +501,13 @@ def test_a_terrain_frame_mission_round_trips_through_the_simulated_ardupilot_and
         timeout=300,
     )
     assert refused.returncode == 5 and "MAV_MISSION_UNSUPPORTED_FRAME" in refused.stderr
+
+
+def test_a_dem_that_is_a_folder_or_a_fifo_is_refused_before_anything_reads_it(dems, tmp_path):
+    import os
+
+    fifo = tmp_path / "dem.fifo"
+    os.mkfifo(fifo)
+    for bad in (fifo, tmp_path):
+        with pytest.raises(ScenarioError, match="terrain.file.*not a regular file"):
+            load_scenario(_scenario(tmp_path, bad))

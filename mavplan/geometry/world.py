@@ -873,7 +873,7 @@ class World:
         pieces = self._shared.pieces
         if pieces.count == 0:
             return -1, math.inf
-        nearest = float(self.segments_clearance(pa, pb)[0])
+        nearest = float(self.without_ground().segments_clearance(pa, pb)[0])
         # Every piece as near as the nearest lies within that margin of the segment.
         _, pid = self._segment_pairs(pa, d, nearest + 1e-6)
         if len(pid) == 0:  # cannot happen (the nearest piece is within its own distance)

@@ -27,10 +27,13 @@ import numpy as np
 
 from mavplan.errors import ScenarioError
 from mavplan.geometry import HeightField
+from mavplan.inputs import FileProblem, check_regular_file
 from mavplan.validation import fmt
 
 __all__ = ["Terrain", "load_terrain", "MAX_TERRAIN_NODES"]
 
+#: The largest DEM file opened (only the window around the bounds is read from it).
+MAX_DEM_BYTES = 16 * 1024**3
 #: Nodes of the local grid at most (4 M: a 2 km x 2 km window at 1 m); a larger window is
 #: sampled at a coarser spacing than the DEM's.
 MAX_TERRAIN_NODES = 4_000_000
@@ -208,6 +211,13 @@ def load_terrain(
 
     path = _resolve(spec["file"], scenario_source, base_dir)
     shown = str(path)
+    try:  # a device or a FIFO would hang GDAL: regular files only (mavplan.inputs)
+        check_regular_file(path, max_bytes=MAX_DEM_BYTES, what="a DEM")
+    except FileProblem as exc:
+        words = (
+            f"cannot read {shown}: {exc.os_reason}" if exc.os_reason else f"{shown} {exc.problem}"
+        )
+        raise _fail(scenario_source, words) from None
     try:
         ds = rasterio.open(path)
     except (RasterioIOError, OSError) as exc:
