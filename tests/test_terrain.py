@@ -511,3 +511,13 @@ def test_a_dem_that_is_a_folder_or_a_fifo_is_refused_before_anything_reads_it(de
     for bad in (fifo, tmp_path):
         with pytest.raises(ScenarioError, match="terrain.file.*not a regular file"):
             load_scenario(_scenario(tmp_path, bad))
+
+
+def test_without_rasterio_a_terrain_scenario_names_the_extra_that_installs_it(
+    dems, tmp_path, monkeypatch
+):
+    from mavplan.extras import MissingExtraError
+
+    monkeypatch.setitem(sys.modules, "rasterio", None)  # import rasterio -> ImportError
+    with pytest.raises(MissingExtraError, match=r"mavplan\[terrain\]"):
+        load_scenario(_scenario(tmp_path, dems["wgs84"]))

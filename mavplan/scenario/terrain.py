@@ -197,17 +197,12 @@ def load_terrain(
             region (the message says which side is missing) or has no data at the origin
             when ``origin.alt`` is not given. Exit 2.
     """
-    try:
-        import rasterio  # noqa: PLC0415 - only for scenarios with terrain
-        from rasterio.errors import RasterioIOError  # noqa: PLC0415
-        from rasterio.windows import Window  # noqa: PLC0415
-    except ImportError:  # pragma: no cover - the extra is not installed
-        raise ScenarioError(
-            scenario_source,
-            "terrain",
-            "reading a DEM needs rasterio: pip install 'mavplan[terrain]'",
-        ) from None
+    from mavplan.extras import require  # noqa: PLC0415
+
+    rasterio = require("rasterio", extra="terrain", feature=f"{scenario_source}: terrain")
     import pyproj  # noqa: PLC0415
+    from rasterio.errors import RasterioIOError  # noqa: PLC0415
+    from rasterio.windows import Window  # noqa: PLC0415
 
     path = _resolve(spec["file"], scenario_source, base_dir)
     shown = str(path)
