@@ -28,16 +28,40 @@ from mavplan.dialects.base import (
     TERRAIN_FRAMES,
     Dialect,
     M,
+    MissionFeatures,
     ParamSpec,
     StoredItem,
+    VehicleRequirement,
     VehicleTimers,
     WireItem,
     f32,
     i8,
     i16,
+    round_up,
     u8,
     u16,
 )
+
+#: MIS_OPTIONS bit 2 ContinueAfterLand (AP_Mission.cpp:40-47, AP_Mission.h:735-747).
+MIS_OPTIONS_CONTINUE_AFTER_LAND = 4
+#: FENCE_TYPE bits (AC_Fence.cpp:20-26): maximum altitude, home circle, polygons and circles.
+FENCE_TYPE_ALT_MAX = 1
+FENCE_TYPE_CIRCLE = 2
+#: FENCE_MARGIN's default, metres (AC_Fence.cpp:33): the fences must hold the route this far in.
+FENCE_MARGIN_DEFAULT_M = 2.0
+#: SRV_Channel::k_gripper (SRV_Channel.h:77): the SERVOn_FUNCTION of a gripper output.
+SERVO_FUNCTION_GRIPPER = 28
+#: Outputs whose SERVOn_FUNCTION can drive a gripper (SERVO1..SERVO16 on a 16-output build).
+SERVO_OUTPUTS = 16
+#: Seconds on the ground of a land stop that continues, measured on ArduCopter SITL with
+#: MIS_OPTIONS 4: NAV_LAND to NAV_TAKEOFF took 8 s (touchdown detection, spool down and up).
+LAND_STOP_GROUND_S = 8.0
+#: DISARM_DELAY's default, seconds (ArduCopter/Parameters.cpp:321-327): landed this long at
+#: idle with the throttle low, it disarms in every mode (motors.cpp:10-56).
+DISARM_DELAY_DEFAULT_S = 10.0
+#: The rally rules mavplan's return model follows (AP_Rally.cpp:15-17, Copter defaults).
+RALLY_LIMIT_KM_MODELLED = 0.3
+RALLY_INCL_HOME_MODELLED = 1
 
 #: AP_Mission::stored_in_location: commands whose x/y/z are a Location.
 LOCATION_COMMANDS = frozenset(
@@ -222,6 +246,21 @@ class ArduPilot(Dialect):
     capacity = {MISSION: 700, FENCE: 70, RALLY: 46}
     timers = VehicleTimers(1.0, 8.0)
     requests_with_int = False  # ArduCopter 4.7 asks with the legacy MISSION_REQUEST
+    takeoff_after_landing = True  # with MIS_OPTIONS bit 2 (land_and_continue_requirements)
+    payload_wait_s = 0.0  # start_command_do_gripper returns at once (AP_Mission_Commands.cpp)
+    # ModeAuto::do_change_speed (mode_auto.cpp) sets the horizontal speed for types 0/1, and
+    # wp_nav's climb (2) and descent (3) speeds: the mission's, not WPNAV_SPEED_UP/_DN.
+    change_speed_types = (
+        M.SPEED_TYPE_GROUNDSPEED,
+        M.SPEED_TYPE_CLIMB_SPEED,
+        M.SPEED_TYPE_DESCENT_SPEED,
+    )
+    mission_climb_m_s = 2.5  # WPNAV_SPEED_UP 250 cm/s (AC_WPNav.cpp:11, :36-43)
+    mission_descent_m_s = 1.5  # WPNAV_SPEED_DN 150 cm/s (AC_WPNav.cpp:12, :45-52)
+    # AP_Mission::advance_current_nav_cmd starts the DO/CONDITION commands after a nav
+    # command when it completes, together with the next nav command (AP_Mission.cpp:2037-
+    # 2135), and ignores a waypoint's yaw: the turn and a release go before a hold item.
+    stop_yaw_before_leaving = True
     param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)
     # AC_Fence::var_info (AP_Int8 each): FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7
     # (max altitude 1 | home circle 2 | polygons and circles 4).
@@ -229,6 +268,144 @@ class ArduPilot(Dialect):
         ParamSpec("FENCE_ENABLE", 0, M.MAV_PARAM_TYPE_INT8),
         ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8),
     )
+
+    def flies_command(self, command: int) -> bool:
+        # ModeAuto::start_command returns false for a command it has no case for and the
+        # mission skips it ("allow the vehicle to try the next command", mode_auto.cpp:803-806):
+        # what AP_Mission can store (mavlink_int_to_mission_cmd) is what it runs.
+        return command in _PARAMS
+
+    def land_and_continue_requirements(
+        self, why: str, ground_wait_s: float
+    ) -> list[VehicleRequirement]:
+        out = [
+            # verify_land (mode_auto.cpp:2099-2113): without the bit the copter disarms on
+            # touchdown and the mission resets to item 1 (AP_Arming_Copter.cpp:838-841).
+            VehicleRequirement(
+                "MIS_OPTIONS",
+                "bits set",
+                MIS_OPTIONS_CONTINUE_AFTER_LAND,
+                MIS_OPTIONS_CONTINUE_AFTER_LAND,
+                f"{why} (ArduCopter disarms on touchdown without MIS_OPTIONS bit 2)",
+            )
+        ]
+        ground_s = LAND_STOP_GROUND_S + ground_wait_s
+        if ground_s >= DISARM_DELAY_DEFAULT_S - 1.0:
+            # Landed at idle for DISARM_DELAY, it disarms (motors.cpp auto_disarm_check).
+            bound = round_up(ground_s + 5.0, 5.0)
+            out.append(
+                VehicleRequirement(
+                    "DISARM_DELAY",
+                    "zero or at least",
+                    bound,
+                    bound,
+                    f"{why}: about {ground_s:g} s on the ground before the takeoff, and "
+                    "ArduCopter disarms after DISARM_DELAY s landed",
+                )
+            )
+        return out
+
+    def release_requirements(self, why: str) -> list[VehicleRequirement]:
+        # AP_Gripper::release returns at once when disabled or without a backend, and the
+        # mission goes on: a silent no-op (AP_Mission_Commands.cpp:40-63, AP_Gripper.cpp:128-143).
+        outputs = tuple(f"SERVO{n}_FUNCTION" for n in range(1, SERVO_OUTPUTS + 1))
+        return [
+            # The backend is made once at boot (AP_Gripper::init, AP_Vehicle.cpp:418-421).
+            VehicleRequirement("GRIP_ENABLE", "equals", 1, 1, why, reboot=True),
+            # 1 servo, 2 EPM; 0 is none (AP_Gripper.cpp:25-30). Shown once GRIP_ENABLE is 1.
+            VehicleRequirement("GRIP_TYPE", "at least", 1, 1, why, reboot=True),
+            # Some output must drive the gripper; which one is the vehicle's wiring, so
+            # mavplan checks that one does and never sets it.
+            VehicleRequirement(
+                "SERVOn_FUNCTION",
+                "equals",
+                SERVO_FUNCTION_GRIPPER,
+                SERVO_FUNCTION_GRIPPER,
+                f"{why}: at least one output wired to the gripper (SERVOn_FUNCTION 28)",
+                any_of=outputs,
+            ),
+        ]
+
+    def return_requirements(self, return_alt_m: float | None, why: str) -> list[VehicleRequirement]:
+        if return_alt_m is None:
+            return []
+        # RTL_ALT is in centimetres (Parameters.cpp:79-86, @Units cm), an AP_Int32.
+        alt_cm = float(round(return_alt_m * 100.0))
+        return [VehicleRequirement("RTL_ALT", "equals", alt_cm, alt_cm, why)]
+
+    def rally_requirements(self, why: str) -> list[VehicleRequirement]:
+        # AP_Rally::calc_best_rally_or_home_location (AP_Rally.cpp:161-184): the nearest rally
+        # point, only within RALLY_LIMIT_KM and only if nearer than home (RALLY_INCL_HOME 1):
+        # the rule mavplan's return check models.
+        return [
+            VehicleRequirement(
+                "RALLY_LIMIT_KM",
+                "equals",
+                RALLY_LIMIT_KM_MODELLED,
+                RALLY_LIMIT_KM_MODELLED,
+                f"{why} (mavplan checked the return with the 0.3 km limit)",
+            ),
+            VehicleRequirement(
+                "RALLY_INCL_HOME",
+                "equals",
+                RALLY_INCL_HOME_MODELLED,
+                RALLY_INCL_HOME_MODELLED,
+                f"{why} (mavplan checked the return with home competing)",
+            ),
+        ]
+
+    def fence_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        why = features.fence or "the fence"
+        margin = FENCE_MARGIN_DEFAULT_M
+        radius = features.farthest_m + margin
+        ceiling = features.highest_m + margin
+        return [
+            # Uploading a fence does not enable it (MissionItemProtocol_Fence.cpp).
+            VehicleRequirement("FENCE_ENABLE", "equals", 1, 1, why),
+            # The uploaded polygons and circles count only with bit 4 (AC_Fence.cpp:381-395).
+            VehicleRequirement(
+                "FENCE_TYPE", "bits set", FENCE_TYPE_POLYGON, FENCE_TYPE_POLYGON, why
+            ),
+            # The home circle and the ceiling act as soon as FENCE_ENABLE is 1 (stock
+            # FENCE_TYPE 7): they must hold the whole route and every return, plus the margin.
+            VehicleRequirement(
+                "FENCE_RADIUS",
+                "at least",
+                round(radius, 1),
+                round_up(radius, 10.0),
+                f"{features.farthest_why or why} (the home circle, FENCE_TYPE bit 2, "
+                f"+ FENCE_MARGIN {margin:g} m)",
+            ),
+            VehicleRequirement(
+                "FENCE_ALT_MAX",
+                "at least",
+                round(ceiling, 1),
+                round_up(ceiling, 10.0),
+                f"{features.highest_why or why} (the ceiling, FENCE_TYPE bit 1, "
+                f"+ FENCE_MARGIN {margin:g} m)",
+            ),
+        ]
+
+    def speed_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        out = []
+        why = features.speed_why
+        if not features.cruise_written and features.cruise_m_s is not None:
+            # No DO_CHANGE_SPEED: the vehicle flies WPNAV_SPEED (cm/s, AC_WPNav.cpp:18-25).
+            cm_s = float(round(features.cruise_m_s * 100.0))
+            out.append(VehicleRequirement("WPNAV_SPEED", "equals", cm_s, cm_s, why))
+        if not features.vertical_written:
+            for name, speed in (
+                ("WPNAV_SPEED_UP", features.climb_m_s),
+                ("WPNAV_SPEED_DN", features.descent_m_s),
+            ):
+                if speed is not None:
+                    cm_s = float(round(speed * 100.0))
+                    out.append(VehicleRequirement(name, "equals", cm_s, cm_s, why))
+        return out
+
+    def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
+        # A terrain-frame item needs the terrain database (libraries/AP_Terrain: TERRAIN_ENABLE).
+        return [VehicleRequirement("TERRAIN_ENABLE", "equals", 1, 1, why)]
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         # MissionItemProtocol_Fence receives into _new_items and writes the fence only at

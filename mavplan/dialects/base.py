@@ -26,6 +26,8 @@ from typing import ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.mission.requirements import MissionFeatures, VehicleRequirement
+
 M = mavlink
 MISSION = M.MAV_MISSION_TYPE_MISSION
 FENCE = M.MAV_MISSION_TYPE_FENCE
@@ -284,6 +286,16 @@ class Dialect:
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
         fence_parameters: the parameters that decide whether the vehicle acts on an
             uploaded fence, with their defaults (``docs/airspace.md``).
+        takeoff_after_landing: a NAV_TAKEOFF may follow a NAV_LAND within one mission (else
+            a mission with a landing stop must be split at its landings).
+        payload_wait_s: how long the mission waits at every DO_GRIPPER, seconds.
+        change_speed_types: the DO_CHANGE_SPEED speed types (param1) its missions honour,
+            from ``SPEED_TYPE_GROUNDSPEED`` 1, ``_CLIMB_SPEED`` 2, ``_DESCENT_SPEED`` 3.
+        mission_climb_m_s, mission_descent_m_s: the vertical speeds it flies missions at by
+            default (what the estimate assumes; written when it takes climb/descent types).
+        stop_yaw_before_leaving: at a stop with a heading, the builder writes the turn so that
+            it ends at the stop before the next leg (ArduCopter, whose CONDITION_YAW after a
+            waypoint runs as the next leg starts); else the waypoint's param4 does it.
     """
 
     name: ClassVar[str]
@@ -304,6 +316,70 @@ class Dialect:
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
+    takeoff_after_landing: ClassVar[bool] = True
+    payload_wait_s: ClassVar[float] = 0.0
+    change_speed_types: ClassVar[tuple[int, ...]] = (M.SPEED_TYPE_GROUNDSPEED,)
+    mission_climb_m_s: ClassVar[float] = 3.0
+    mission_descent_m_s: ClassVar[float] = 1.5
+    stop_yaw_before_leaving: ClassVar[bool] = False
+
+    def flies_command(self, command: int) -> bool:
+        """Whether a mission holding ``command`` is flown (PX4 rejects a whole mission with a
+        command outside its list; ArduCopter skips an unknown one). The builder never writes
+        one it does not fly."""
+        return True
+
+    # -- the vehicle's parameters a mission depends on (contract section 10) ---------------
+    def requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """Every parameter requirement of a mission's ``features`` (not merged: see
+        :func:`mavplan.mission.requirements.merge_requirements`)."""
+        out: list[VehicleRequirement] = []
+        for why in features.land_and_continue:
+            out += self.land_and_continue_requirements(why, features.ground_wait_s)
+        for why in features.releases:
+            out += self.release_requirements(why)
+        for why in features.returns:
+            out += self.return_requirements(features.return_alt_m, why)
+        if features.rally is not None:
+            out += self.rally_requirements(features.rally)
+        if features.fence is not None:
+            out += self.fence_requirements(features)
+        if features.cruise_m_s is not None:
+            out += self.speed_requirements(features)
+        if features.terrain is not None:
+            out += self.terrain_requirements(features.terrain)
+        return out
+
+    def land_and_continue_requirements(
+        self, why: str, ground_wait_s: float
+    ) -> list[VehicleRequirement]:
+        """What makes it take off again after a mid-mission landing."""
+        return []
+
+    def release_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes a DO_GRIPPER release open a gripper."""
+        return []
+
+    def return_requirements(self, return_alt_m: float | None, why: str) -> list[VehicleRequirement]:
+        """What makes its return fly as mavplan modelled it (``return_alt_m`` above the
+        destination; None: not known, only the return's type)."""
+        return []
+
+    def rally_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes it choose among rally points as mavplan modelled it."""
+        return []
+
+    def fence_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """What makes it act on the uploaded fence, and no fence of its own cut the route."""
+        return []
+
+    def speed_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """What makes it fly the speeds the estimate used."""
+        return []
+
+    def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes it fly items in the terrain frame."""
+        return []
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""
@@ -409,3 +485,13 @@ def _file_frame(frame: int) -> int:
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
         M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
     }.get(frame, frame)
+
+
+def round_up(value: float, step: float) -> float:
+    """``value`` rounded up to a multiple of ``step`` (what ``--set-params`` writes for an
+    ``at least`` bound: a round number with room above it).
+
+    >>> round_up(812.4, 10), round_up(820, 10)
+    (820.0, 820.0)
+    """
+    return float(math.ceil(value / step - 1e-9) * step)

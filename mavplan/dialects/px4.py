@@ -24,11 +24,14 @@ from mavplan.dialects.base import (
     RELATIVE_FRAMES,
     Dialect,
     M,
+    MissionFeatures,
     ParamSpec,
     StoredItem,
+    VehicleRequirement,
     VehicleTimers,
     WireItem,
     f32,
+    round_up,
     u8,
     u16,
 )
@@ -93,6 +96,64 @@ MISSION_FRAME_COMMANDS = frozenset(
         M.MAV_CMD_COMPONENT_ARM_DISARM,
     }
 )
+
+#: The commands a mission may hold: FeasibilityChecker::checkMissionItemValidity
+#: (src/modules/navigator/MissionFeasibility/FeasibilityChecker.cpp:257-305) rejects the whole
+#: mission at any other ("Mission rejected: item N: unsupported cmd"), e.g. CONDITION_YAW,
+#: CONDITION_DELAY, DO_SET_SERVO, DO_FENCE_ENABLE, NAV_SPLINE_WAYPOINT.
+FLOWN_COMMANDS = frozenset(
+    {
+        M.MAV_CMD_NAV_WAYPOINT,
+        M.MAV_CMD_NAV_LOITER_UNLIM,
+        M.MAV_CMD_NAV_LOITER_TIME,
+        M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        M.MAV_CMD_NAV_LAND,
+        M.MAV_CMD_NAV_TAKEOFF,
+        M.MAV_CMD_NAV_LOITER_TO_ALT,
+        M.MAV_CMD_NAV_VTOL_TAKEOFF,
+        M.MAV_CMD_NAV_VTOL_LAND,
+        M.MAV_CMD_NAV_DELAY,
+        M.MAV_CMD_CONDITION_GATE,
+        M.MAV_CMD_DO_WINCH,
+        M.MAV_CMD_DO_GRIPPER,
+        M.MAV_CMD_DO_JUMP,
+        M.MAV_CMD_DO_CHANGE_SPEED,
+        M.MAV_CMD_DO_SET_HOME,
+        M.MAV_CMD_DO_LAND_START,
+        M.MAV_CMD_DO_TRIGGER_CONTROL,
+        M.MAV_CMD_DO_DIGICAM_CONTROL,
+        M.MAV_CMD_IMAGE_START_CAPTURE,
+        M.MAV_CMD_IMAGE_STOP_CAPTURE,
+        M.MAV_CMD_VIDEO_START_CAPTURE,
+        M.MAV_CMD_VIDEO_STOP_CAPTURE,
+        M.MAV_CMD_DO_CONTROL_VIDEO,
+        M.MAV_CMD_DO_MOUNT_CONFIGURE,
+        M.MAV_CMD_DO_MOUNT_CONTROL,
+        M.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
+        M.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE,
+        M.MAV_CMD_DO_SET_ACTUATOR,
+        M.MAV_CMD_DO_SET_ROI,
+        M.MAV_CMD_DO_SET_ROI_LOCATION,
+        M.MAV_CMD_DO_SET_ROI_WPNEXT_OFFSET,
+        M.MAV_CMD_DO_SET_ROI_NONE,
+        M.MAV_CMD_DO_SET_CAM_TRIGG_DIST,
+        M.MAV_CMD_OBLIQUE_SURVEY,
+        M.MAV_CMD_DO_SET_CAM_TRIGG_INTERVAL,
+        M.MAV_CMD_SET_CAMERA_MODE,
+        M.MAV_CMD_SET_CAMERA_ZOOM,
+        M.MAV_CMD_SET_CAMERA_FOCUS,
+        M.MAV_CMD_DO_VTOL_TRANSITION,
+    }
+)
+#: GF_ACTION values that act on a breach (geofence_params.c:46-62): 2 Hold, 3 Return,
+#: 4 Terminate, 5 Land; 0 runs no check at all, 1 only warns.
+GF_ACTION_HOLD = 2
+#: RTL_TYPE 0: the closest of home and the rally points, direct path (rtl_params.c:106-117):
+#: the return mavplan models.
+RTL_TYPE_CLOSEST_DIRECT = 0
+#: MIS_PD_TO (mission_params.c:135-144): a DO_GRIPPER item completes on the payload ack or
+#: after this long, and nothing sets the ack at v1.15 (mission_block.cpp:162-178, :551-566).
+MIS_PD_TO_S = 5.0
 
 # custom_mode: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h).
 MAIN_MODE_AUTO = 4
@@ -170,6 +231,99 @@ class Px4(Dialect):
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
     fence_parameters = (ParamSpec("GF_ACTION", 2, M.MAV_PARAM_TYPE_INT32),)
+    # FeasibilityChecker::checkTakeoff: "Mission rejected: takeoff not first waypoint item"
+    # for a NAV_TAKEOFF after any position item (FeasibilityChecker.cpp:320-354).
+    takeoff_after_landing = False
+    payload_wait_s = MIS_PD_TO_S
+    # Navigator: DO_CHANGE_SPEED sets the cruising speed from param2 whatever param1 says,
+    # so a climb-speed item would set the horizontal speed: ground speed only.
+    change_speed_types = (M.SPEED_TYPE_GROUNDSPEED,)
+    mission_climb_m_s = 3.0  # MPC_Z_V_AUTO_UP (multicopter_autonomous_params.c:60)
+    mission_descent_m_s = 1.5  # MPC_Z_V_AUTO_DN (multicopter_autonomous_params.c:74)
+
+    def flies_command(self, command: int) -> bool:
+        return command in FLOWN_COMMANDS
+
+    def release_requirements(self, why: str) -> list[VehicleRequirement]:
+        # payload_deliverer starts only with PD_GRIPPER_EN 1, read at boot
+        # (init.d-posix/rcS:333-337, payload_deliverer/module.yaml:8-13); the gripper also
+        # needs an output set to Gripper (430, output_functions.yaml:37).
+        return [
+            VehicleRequirement(
+                "PD_GRIPPER_EN",
+                "equals",
+                1,
+                1,
+                f"{why} (and an actuator output set to Gripper, 430)",
+                reboot=True,
+            )
+        ]
+
+    def return_requirements(self, return_alt_m: float | None, why: str) -> list[VehicleRequirement]:
+        out = [
+            VehicleRequirement(
+                "RTL_TYPE",
+                "equals",
+                RTL_TYPE_CLOSEST_DIRECT,
+                RTL_TYPE_CLOSEST_DIRECT,
+                f"{why} (mavplan models a direct return to the closest of home and the rally "
+                "points)",
+            )
+        ]
+        if return_alt_m is not None:
+            # RTL_RETURN_ALT: metres above the return's destination (rtl_params.c:46-59).
+            alt = float(return_alt_m)
+            out.append(VehicleRequirement("RTL_RETURN_ALT", "equals", alt, alt, why))
+        return out
+
+    def rally_requirements(self, why: str) -> list[VehicleRequirement]:
+        return self.return_requirements(None, why)
+
+    def fence_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        why = features.fence or "the fence"
+        return [
+            # GF_ACTION 0 checks nothing; uploaded zones need no other enable
+            # (navigator_main.cpp:906-998).
+            VehicleRequirement("GF_ACTION", "at least", GF_ACTION_HOLD, GF_ACTION_HOLD, why),
+            # Its own limits from home (geofence_params.c:79-105; 0 = off) must hold the route.
+            VehicleRequirement(
+                "GF_MAX_HOR_DIST",
+                "zero or at least",
+                round(features.farthest_m, 1),
+                round_up(features.farthest_m + 1.0, 10.0),
+                features.farthest_why or why,
+            ),
+            VehicleRequirement(
+                "GF_MAX_VER_DIST",
+                "zero or at least",
+                round(features.highest_m, 1),
+                round_up(features.highest_m + 1.0, 10.0),
+                features.highest_why or why,
+            ),
+        ]
+
+    def speed_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        out = []
+        why = features.speed_why
+        if features.cruise_m_s is not None:
+            if features.cruise_written:
+                # DO_CHANGE_SPEED is capped at MPC_XY_VEL_MAX
+                # (multicopter_position_control_limits_params.c:47).
+                speed = float(features.cruise_m_s)
+                out.append(VehicleRequirement("MPC_XY_VEL_MAX", "at least", speed, speed, why))
+            else:
+                speed = float(features.cruise_m_s)
+                out.append(VehicleRequirement("MPC_XY_CRUISE", "equals", speed, speed, why))
+        # PX4 takes no climb/descent speed from a mission item.
+        for name, speed_m_s in (
+            ("MPC_Z_V_AUTO_UP", features.climb_m_s),
+            ("MPC_Z_V_AUTO_DN", features.descent_m_s),
+        ):
+            if speed_m_s is not None:
+                out.append(
+                    VehicleRequirement(name, "equals", float(speed_m_s), float(speed_m_s), why)
+                )
+        return out
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         action = values.get("GF_ACTION")
