@@ -766,7 +766,8 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     # Relative altitudes are heights above the home, which is the start (docs/scenario-format.md).
     home_alt = scenario.origin.alt_amsl_m + float(scenario.start.position_m[2])
     speeds = AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
-    speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
+    dialect = autopilot_dialect(scenario.vehicle.autopilot)
+    speed = dialect.default_mission_speed_m_s
     items = list(mission.items)
     glob = [i for i, it in enumerate(items) if it.is_global]
     enu = {}
@@ -804,8 +805,23 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     for i, it in enumerate(items):
         cmd = it.command
         if cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            if it.params[1] > 0:
+            # A climb or descent speed (param1 2, 3) on an autopilot that takes them leaves the
+            # horizontal speed alone (the builder writes the default rates the estimate uses);
+            # PX4 reads param2 as the cruise speed whatever param1 says.
+            vertical = int(it.params[0]) in (
+                mavlink.SPEED_TYPE_CLIMB_SPEED,
+                mavlink.SPEED_TYPE_DESCENT_SPEED,
+            ) and int(it.params[0]) in dialect.change_speed_types
+            if it.params[1] > 0 and not vertical:
                 speed = float(it.params[1])
+            continue
+        if cmd == mavlink.MAV_CMD_DO_GRIPPER and dialect.payload_wait_s > 0:
+            # PX4 holds at the previous waypoint until the payload ack or MIS_PD_TO, and
+            # nothing acks at v1.15: every DO_GRIPPER costs the whole wait.
+            fly("leg", cur, hold=dialect.payload_wait_s)
+            continue
+        if cmd == mavlink.MAV_CMD_NAV_DELAY:
+            fly("leg", cur, hold=max(float(it.params[0]), 0.0))
             continue
         if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
             top = enu.get(i, cur)

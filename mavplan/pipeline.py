@@ -1279,12 +1279,21 @@ def legs_deviation_m(plan: PlanResult, samples: int = 100) -> float:
 
 @dataclass(frozen=True)
 class PlannedMission:
-    """A scenario's plan, its mission and the mission's check, as :func:`plan_mission` returns."""
+    """A scenario's plan, its mission and the mission's check, as :func:`plan_mission` returns.
+
+    ``vehicle_requirements``: what the vehicle's parameters must be for it to fly the mission
+    as planned (contract section 10; :mod:`mavplan.vehicle_setup`), a list later checks may
+    append to (the failsafe returns of section 11); ``parts``: the mission split at its
+    landings when the autopilot cannot take off again within one mission
+    (``mission.split_at_landings``), else empty.
+    """
 
     plan: PlanResult
     mission: Mission
     check: MissionCheck
     mission_time_s: float
+    vehicle_requirements: list = field(default_factory=list)
+    parts: tuple[Mission, ...] = ()
 
 
 def plan_mission(
@@ -1313,4 +1322,7 @@ def plan_mission(
             f"{scenario.source}: the built mission fails its checks, nothing written: "
             + "; ".join(check.problems)
         )
-    return PlannedMission(plan, mission, check, mission_time)
+    from mavplan.vehicle_setup import planned_extras
+
+    requirements, parts = planned_extras(scenario, mission, check.flown_m)
+    return PlannedMission(plan, mission, check, mission_time, requirements, parts)

@@ -5,17 +5,27 @@ The item sequence (``docs/design.md``; every number comes from pymavlink's enums
 1. ``MAV_CMD_NAV_TAKEOFF`` at the start's latitude/longitude, up to the top of the takeoff
    column. It is the first navigation item: PX4 requires that, and ArduCopter will not start
    AUTO on the ground without it.
-2. ``MAV_CMD_DO_CHANGE_SPEED`` when the cruise speed differs from the speed the autopilot
-   flies missions at by default (PX4 ``MPC_XY_CRUISE``, ArduCopter ``WPNAV_SPEED``).
+2. ``MAV_CMD_DO_CHANGE_SPEED``, always: the ground speed (so the vehicle flies the mission's
+   speed, not its own ``MPC_XY_CRUISE`` / ``WPNAV_SPEED``), then the climb and descent speeds
+   for an autopilot that takes them from a mission (ArduCopter; ``Dialect.change_speed_types``)
+   at its default mission rates, the ones the estimate assumes.
 3. ``MAV_CMD_NAV_WAYPOINT`` for every path point, the first being the top of the takeoff
    column and the last the goal (whose param4 is the goal heading, when given). For
    ``end: land`` the last waypoint is the approach point straight above the landing point
    (appended below the goal when the path ends higher). ArduCopter ignores a waypoint's yaw,
    so it also gets ``MAV_CMD_CONDITION_YAW`` after the last one.
    At a stop (``stops=``, :class:`StopItems`) the waypoint carries the hold (param1) and the
-   stop's yaw; ``MAV_CMD_DO_GRIPPER`` (release) follows it. A landing stop holds at its approach
-   point, then ``NAV_LAND`` at its latitude/longitude, the release, and ``NAV_TAKEOFF`` straight
-   up to the next path point.
+   stop's yaw; ``MAV_CMD_DO_GRIPPER`` (release) follows it. ArduCopter runs the DO and
+   CONDITION commands after a nav command when that command completes, together with the next
+   leg (``AP_Mission::advance_current_nav_cmd``), so there (``Dialect.stop_yaw_before_leaving``)
+   a stop with a heading is: the waypoint (no hold), ``CONDITION_YAW``, a second waypoint at
+   the same point holding the hold plus the turn (:data:`TURN_ALLOWANCE_S`); a release then
+   follows as ``DO_GRIPPER`` and a waypoint at the same point holding :data:`RELEASE_HOLD_S`:
+   the vehicle turns, holds, releases, and only then leaves.
+   A landing stop holds at its approach point, then ``NAV_LAND`` at its latitude/longitude, the
+   release and ``NAV_DELAY`` (:data:`LAND_RELEASE_WAIT_S` on the ground: ArduCopter runs the
+   DO_GRIPPER on touchdown, as the next nav command starts), and ``NAV_TAKEOFF`` straight up
+   to the next path point.
 4. The end action: nothing, ``NAV_LAND`` at the landing point (the approach point's latitude
    and longitude: the vehicle descends a vertical column), ``NAV_RETURN_TO_LAUNCH`` or
    ``NAV_LOITER_UNLIM`` at the goal.
@@ -48,10 +58,17 @@ ALTITUDE_FRAMES = {
     "relative": mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     "amsl": mavlink.MAV_FRAME_GLOBAL,
 }
-#: DO_CHANGE_SPEED param1: the speed type (MAVLink SPEED_TYPE_GROUNDSPEED).
-_SPEED_TYPE_GROUND = 1
 #: DO_CHANGE_SPEED param3: throttle, -1 leaves it unchanged.
 _THROTTLE_UNCHANGED = -1.0
+#: CONDITION_YAW param2, deg/s: the turn rate at a stop (a half turn in 4 s).
+STOP_TURN_RATE_DEG_S = 45.0
+#: Seconds added to a stop's hold for its turn (a half turn at STOP_TURN_RATE_DEG_S, plus the
+#: yaw acceleration): ArduCopter drops a CONDITION_YAW still running when its nav command ends.
+TURN_ALLOWANCE_S = 5.0
+#: Seconds held at a stop after the release (ArduCopter), before the next leg.
+RELEASE_HOLD_S = 2.0
+#: Seconds on the ground after a release at a landing stop (NAV_DELAY), before the takeoff.
+LAND_RELEASE_WAIT_S = 3.0
 #: Tolerance of the check that path[0] is the top of the takeoff column.
 _COLUMN_TOLERANCE_M = 1e-3
 
@@ -154,9 +171,25 @@ def _stop_items(
     """The items after a stop's waypoint: the yaw for ArduCopter, the landing and takeoff
     for a landing stop, the hold on the ground, the gripper release."""
     items = []
+    release = untied(mavlink.MAV_CMD_DO_GRIPPER, (_GRIPPER_INSTANCE, _GRIPPER_RELEASE, 0.0, 0.0))
+    if stop.landing_enu_m is None and dialect.stop_yaw_before_leaving:
+        # The stop's waypoint (written by the caller without a hold) completes on arrival;
+        # what follows runs while the vehicle holds at the same point, in order.
+        def hold_here(seconds: float) -> MissionItem:
+            return at(i, mavlink.MAV_CMD_NAV_WAYPOINT, (seconds, acceptance_radius_m, 0.0, yaw))
+
+        hold_s = float(stop.hold_s)
+        if stop.heading_deg is not None:
+            # param1 heading, param2 rate, param3 direction 0 (shortest), param4 0 absolute.
+            items.append(
+                untied(mavlink.MAV_CMD_CONDITION_YAW, (yaw, STOP_TURN_RATE_DEG_S, 0.0, 0.0))
+            )
+            items.append(hold_here(hold_s + TURN_ALLOWANCE_S))
+        if stop.release:
+            items += [release, hold_here(RELEASE_HOLD_S)]
+        return items
     if stop.heading_deg is not None and not dialect.waypoint_yaw_param:
         items.append(untied(mavlink.MAV_CMD_CONDITION_YAW, (yaw, 0.0, 0.0, 0.0)))
-    release = untied(mavlink.MAV_CMD_DO_GRIPPER, (_GRIPPER_INSTANCE, _GRIPPER_RELEASE, 0.0, 0.0))
     if stop.landing_enu_m is None:
         return [*items, release] if stop.release else items
     approach, landing = np.asarray(stop.landing_enu_m, dtype=float)
@@ -185,7 +218,11 @@ def _stop_items(
     # The release follows the touchdown (and so the hold); nothing waits on the ground, where
     # an autopilot may disarm itself after a delay and never take off again.
     if stop.release:
+        # ArduCopter runs it on touchdown (the next nav command starting): the NAV_DELAY keeps
+        # the vehicle on the ground meanwhile (AP_Mission::is_takeoff_next accepts it between
+        # NAV_LAND and NAV_TAKEOFF).
         items.append(release)
+        items.append(untied(mavlink.MAV_CMD_NAV_DELAY, (LAND_RELEASE_WAIT_S, -1.0, -1.0, -1.0)))
     # The takeoff climbs straight up to the next path point (the top of its takeoff column).
     items.append(at(i + 1, mavlink.MAV_CMD_NAV_TAKEOFF, (0.0, 0.0, 0.0, yaw)))
     return items
@@ -314,13 +351,21 @@ def build_mission(
         # param1 pitch 0 (multirotors ignore it), param4 yaw.
         at(0, mavlink.MAV_CMD_NAV_TAKEOFF, (0.0, 0.0, 0.0, free_yaw)),
     ]
-    if speed_m_s != dialect.default_mission_speed_m_s:
-        items.append(
-            untied(
-                mavlink.MAV_CMD_DO_CHANGE_SPEED,
-                (_SPEED_TYPE_GROUND, speed_m_s, _THROTTLE_UNCHANGED, 0.0),
+    # Always: the vehicle's own default speeds are not the ones the estimate used. The ground
+    # speed first (QGroundControl and the readers take the first DO_CHANGE_SPEED's).
+    speeds = {
+        mavlink.SPEED_TYPE_GROUNDSPEED: speed_m_s,
+        mavlink.SPEED_TYPE_CLIMB_SPEED: dialect.mission_climb_m_s,
+        mavlink.SPEED_TYPE_DESCENT_SPEED: dialect.mission_descent_m_s,
+    }
+    for speed_type, value in speeds.items():
+        if speed_type in dialect.change_speed_types:
+            items.append(
+                untied(
+                    mavlink.MAV_CMD_DO_CHANGE_SPEED,
+                    (float(speed_type), float(value), _THROTTLE_UNCHANGED, 0.0),
+                )
             )
-        )
     last = len(path) - 1
     # The goal's heading holds from the goal on (down to the approach point, when added).
     goal_index = last - 1 if approach_appended else last
@@ -338,6 +383,13 @@ def build_mission(
         hold_s = 0.0 if stop is None else stop.hold_s
         if stop is not None and stop.landing_enu_m is not None and _approach_below(stop, path[i]):
             hold_s = 0.0  # held at the approach point below instead
+        if (
+            stop is not None
+            and stop.landing_enu_m is None
+            and dialect.stop_yaw_before_leaving
+            and stop.heading_deg is not None
+        ):
+            hold_s = 0.0  # held by the waypoint after the turn (_stop_items)
         # param1 hold, param2 acceptance radius, param3 pass-through radius 0, param4 yaw.
         items.append(
             at(i, mavlink.MAV_CMD_NAV_WAYPOINT, (hold_s, float(acceptance_radius_m), 0.0, yaw))
@@ -378,10 +430,9 @@ def build_mission(
             "raise mission.max_items if the vehicle holds more, or mission.path_tolerance "
             "for fewer waypoints"
         )
-    if not dialect.flies_spline_waypoints and any(
-        item.command == mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT for item in items
-    ):  # pragma: no cover - guards future edits of this function
-        raise AssertionError(f"{dialect.name} rejects MAV_CMD_NAV_SPLINE_WAYPOINT")
+    unflown = sorted({item.command for item in items if not dialect.flies_command(item.command)})
+    if unflown:  # pragma: no cover - guards future edits of this function
+        raise AssertionError(f"{dialect.name} does not fly commands {unflown}")
 
     # The vehicle stands at the start: that is its home, and relative altitudes count from it.
     home = HomePosition(

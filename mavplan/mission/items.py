@@ -225,6 +225,8 @@ def mission_speed_m_s(items, autopilot) -> float:
     """
     for item in items:
         if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            if item.params[0] in (2.0, 3.0):  # a climb or descent speed: not the cruise speed
+                continue
             if math.isfinite(item.params[1]) and item.params[1] > 0:
                 return item.params[1]
             break

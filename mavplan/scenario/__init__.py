@@ -48,7 +48,7 @@ from mavplan.scenario.types import (
     VehicleSpec,
 )
 from mavplan.validation import MAX_HORIZONTAL_M, MIN_SPEED_M_S, Problem, describe, fmt
-from mavplan.vehicles import FRAMES
+from mavplan.vehicles import FRAMES, autopilot_dialect
 
 __all__ = [
     "ALGORITHMS",
@@ -190,6 +190,23 @@ def _checked_stops(source, fields, xyz, points, world, labels, m) -> tuple[Stop,
             )
         out.append(Stop(p, f["heading"], f["hold"], f["action"], f["land"]))
     return tuple(out)
+
+
+def _check_landing_stops_fly(source, fields, autopilot: str, split: bool) -> None:
+    """A ``land: true`` stop on an autopilot that cannot take off again within one mission
+    (PX4 v1.15 rejects the whole mission: "takeoff not first waypoint item") is refused unless
+    ``mission.split_at_landings`` writes one mission per landing."""
+    if split or autopilot_dialect(autopilot).takeoff_after_landing:
+        return
+    for i, f in enumerate(fields):
+        if f["land"]:
+            raise ScenarioError(
+                source,
+                f"stops[{i}].land",
+                f"{autopilot} cannot take off again within one mission (it rejects the whole "
+                "mission: 'takeoff not first waypoint item'); set mission.split_at_landings: "
+                "true to write one mission per landing, or remove land: true",
+            )
 
 
 def _no_fly_zones(c: Collector, zones: list[Any], points: _Points) -> list[NoFlyZone | Any]:
@@ -429,6 +446,7 @@ def parse_scenario_data(
         given="takeoff_altitude" in mission_keys,
     )
     built_stops = _checked_stops(source, stop_fields, stop_xyz, points, world, labels, m)
+    _check_landing_stops_fly(source, stop_fields, v["autopilot"], m["split_at_landings"])
     geometry_checks.check_route_apart(
         source, [start_xyz, *stop_xyz, goal_xyz], [f"stops[{i}]" for i in range(len(stop_xyz))]
     )
@@ -488,6 +506,7 @@ def parse_scenario_data(
             m["acceptance_radius"],
             m["landing_approach"],
             m["rtl_altitude"],
+            split_at_landings=m["split_at_landings"],
         ),
         stops=built_stops,
         obstacle_labels=labels[: len(scene.obstacles)],

@@ -460,6 +460,7 @@ MISSION_KEYS = {
     "acceptance_radius": Key(lambda v: number(v, gt=0.0, le=ACCEPTANCE_RADIUS_RANGE_M[1])),
     "landing_approach": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
     "rtl_altitude": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
+    "split_at_landings": Key(boolean, False),
 }
 # ----------------------------------------------------------------------------- airspace
 

@@ -137,6 +137,9 @@ class MissionSettings:
             clearance and 5 m.
         rtl_altitude_m: for ``end: rtl``, the autopilot's return altitude above home (its
             RTL_ALT / RTL_RETURN_ALT), or None for the autopilot's default.
+        split_at_landings: write one mission per ``land: true`` stop (``<name>.1.plan``,
+            ``<name>.2.plan``, ...) for an autopilot that cannot take off again within one
+            mission (PX4); without it such a stop is refused there.
     """
 
     altitude_frame: str = "relative"
@@ -147,6 +150,7 @@ class MissionSettings:
     acceptance_radius_m: float = 2.0
     landing_approach_m: float | None = None
     rtl_altitude_m: float | None = None
+    split_at_landings: bool = False
 
 
 #: How far below the lowest and above the highest point anything is flown or checked at the
