@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from mavplan.dialects.ardupilot import ARDUPILOT
 from mavplan.dialects.base import (
+    PARAM_TYPE_LIMITS,
     Dialect,
     ParamSpec,
     StoredItem,
@@ -22,6 +23,7 @@ from mavplan.dialects.base import (
     decode_param_value,
     encode_param_value,
     f32,
+    param_value_problem,
 )
 from mavplan.dialects.generic import GENERIC
 from mavplan.dialects.px4 import PX4
@@ -57,6 +59,7 @@ __all__ = [
     "BY_NUMBER",
     "DIALECTS",
     "GENERIC",
+    "PARAM_TYPE_LIMITS",
     "PX4",
     "Dialect",
     "ParamSpec",
@@ -67,4 +70,5 @@ __all__ = [
     "dialect_for",
     "encode_param_value",
     "f32",
+    "param_value_problem",
 ]

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from mavplan.dialects.ardupilot_params import ARDUPILOT_PARAMS, FENCE_TYPE_POLYGON
 from mavplan.dialects.base import (
     ABSOLUTE_FRAMES,
     FENCE,
@@ -28,7 +29,6 @@ from mavplan.dialects.base import (
     TERRAIN_FRAMES,
     Dialect,
     M,
-    ParamSpec,
     StoredItem,
     VehicleTimers,
     WireItem,
@@ -88,8 +88,6 @@ _VERTEX_COMMANDS = (
 _CIRCLE_COMMANDS = (M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
 #: Fence items may come in any global frame (the loader ignores the altitude).
 _FENCE_FRAMES = ABSOLUTE_FRAMES | RELATIVE_FRAMES | TERRAIN_FRAMES
-#: FENCE_TYPE bit of the uploaded inclusion/exclusion polygons and circles (AC_FENCE_TYPE_POLYGON).
-FENCE_TYPE_POLYGON = 4
 #: Fence storage of a Copter on a 16 KB-storage board, bytes (StorageManager's layout).
 FENCE_STORAGE_BYTES = 560
 
@@ -209,9 +207,9 @@ class ArduPilot(Dialect):
     home_in_mission = True
     atomic_upload = False
     flies_spline_waypoints = True
-    default_mission_speed_m_s = 10.0  # WPNAV_SPEED 1000 cm/s
+    default_mission_speed_m_s = ARDUPILOT_PARAMS["WPNAV_SPEED"].default / 100.0  # cm/s
     waypoint_yaw_param = False  # ignores param4: needs MAV_CMD_CONDITION_YAW
-    rtl_altitude_m = 15.0  # RTL_ALT 1500 cm
+    rtl_altitude_m = ARDUPILOT_PARAMS["RTL_ALT"].default / 100.0  # cm
     unset_yaw_deg = 0.0  # what its ground stations write
     invalid_sequence_is_fatal = False
     error_ack_may_be_busy = False
@@ -223,12 +221,10 @@ class ArduPilot(Dialect):
     timers = VehicleTimers(1.0, 8.0)
     requests_with_int = False  # ArduCopter 4.7 asks with the legacy MISSION_REQUEST
     param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)
-    # AC_Fence::var_info (AP_Int8 each): FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7
-    # (max altitude 1 | home circle 2 | polygons and circles 4).
-    fence_parameters = (
-        ParamSpec("FENCE_ENABLE", 0, M.MAV_PARAM_TYPE_INT8),
-        ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8),
-    )
+    parameters = ARDUPILOT_PARAMS
+    # FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7 (max altitude 1 | home circle 2 |
+    # polygons and circles 4).
+    fence_parameters = (ARDUPILOT_PARAMS["FENCE_ENABLE"], ARDUPILOT_PARAMS["FENCE_TYPE"])
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         # MissionItemProtocol_Fence receives into _new_items and writes the fence only at

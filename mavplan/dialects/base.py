@@ -21,7 +21,9 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
@@ -162,17 +164,36 @@ class WireItem(NamedTuple):
 
 
 class ParamSpec(NamedTuple):
-    """One autopilot parameter as the parameter protocol carries it.
+    """One autopilot parameter: how the parameter protocol carries it and what it does.
+
+    One row of a dialect's parameter table (``Dialect.parameters``; the tables are
+    :mod:`mavplan.dialects.ardupilot_params` and :mod:`mavplan.dialects.px4_params`), written
+    as ArduPilot's ``@Param`` blocks and PX4's ``module.yaml`` are: the facts beside their
+    source, so that messages, docs and the simulated vehicle's defaults derive from it.
 
     Attributes:
         name: the parameter id (at most 16 characters).
-        default: the firmware's default value.
-        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with.
+        default: the multicopter default as the SITL builds of ``docs/design.md`` report it
+            (ArduCopter 4.7.0-dev started from ArduPilot's ``copter.parm``, PX4 v1.15.4 SIH
+            airframe 10040), in the parameter's own units.
+        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with (``PARAM_VALUE.param_type``;
+            a QGroundControl ``.params`` line of another type is skipped on load).
+        units: the units of its value (``cm``, ``m/s``, ``bitmask``, ``enum``...).
+        reboot: it takes effect only after the vehicle reboots.
+        does: what it does to a mission, in one line.
+        source: where it is declared and used in the autopilot's tree (``file:line``).
+        note: where the SITL's value differs from the firmware's own default, or the vehicle
+            hides the parameter (empty: nothing to add).
     """
 
     name: str
     default: float
     param_type: int
+    units: str = ""
+    reboot: bool = False
+    does: str = ""
+    source: str = ""
+    note: str = ""
 
 
 #: Integer MAV_PARAM_TYPEs and their struct formats (little endian, as MAVLink packs them).
@@ -184,6 +205,41 @@ _INT_PARAM_FORMATS = {
     M.MAV_PARAM_TYPE_UINT32: "<I",
     M.MAV_PARAM_TYPE_INT32: "<i",
 }
+
+
+#: The values each integer MAV_PARAM_TYPE holds, inclusive.
+PARAM_TYPE_LIMITS: dict[int, tuple[int, int]] = {
+    M.MAV_PARAM_TYPE_UINT8: (0, 0xFF),
+    M.MAV_PARAM_TYPE_INT8: (-128, 127),
+    M.MAV_PARAM_TYPE_UINT16: (0, 0xFFFF),
+    M.MAV_PARAM_TYPE_INT16: (-32768, 32767),
+    M.MAV_PARAM_TYPE_UINT32: (0, 0xFFFFFFFF),
+    M.MAV_PARAM_TYPE_INT32: (-(2**31), 2**31 - 1),
+}
+_FLOAT32_MAX = 3.4028234663852886e38
+
+
+def param_value_problem(spec: ParamSpec, value: float) -> str | None:
+    """Why ``value`` cannot be written to the parameter ``spec``, or None.
+
+    An integer type takes a whole number it can hold; a float a finite float32.
+
+    >>> param_value_problem(ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8), 300)
+    'FENCE_TYPE is an integer in [-128, 127], not 300'
+    >>> param_value_problem(ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8), 15) is None
+    True
+    """
+    value = float(value)
+    if not math.isfinite(value):
+        return f"{spec.name} must be a finite number, not {value}"
+    limits = PARAM_TYPE_LIMITS.get(spec.param_type)
+    if limits is not None:
+        if value != int(value) or not limits[0] <= value <= limits[1]:
+            shown = int(value) if value == int(value) else value
+            return f"{spec.name} is an integer in [{limits[0]}, {limits[1]}], not {shown}"
+    elif abs(value) > _FLOAT32_MAX:
+        return f"{spec.name} {value:g} does not fit a float32"
+    return None
 
 
 def encode_param_value(value: float, param_type: int, *, bytewise: bool) -> float:
@@ -282,8 +338,10 @@ class Dialect:
             ``MISSION_REQUEST``).
         param_bytewise: integer parameters travel bytewise in ``PARAM_VALUE`` /
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
+        parameters: the autopilot's parameters a mission depends on, name -> row (its
+            table module, ``docs/design.md`` "Parameters"); empty when unknown.
         fence_parameters: the parameters that decide whether the vehicle acts on an
-            uploaded fence, with their defaults (``docs/airspace.md``).
+            uploaded fence, rows of ``parameters`` (``docs/airspace.md``).
     """
 
     name: ClassVar[str]
@@ -303,6 +361,7 @@ class Dialect:
     timers: ClassVar[VehicleTimers] = VehicleTimers(0.25, 5.0)
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
+    parameters: ClassVar[Mapping[str, ParamSpec]] = MappingProxyType({})
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
 
     def upload_is_atomic(self, mission_type: int) -> bool:
@@ -317,6 +376,10 @@ class Dialect:
     def decode_param(self, raw: float, param_type: int) -> float:
         """The value in a ``PARAM_VALUE`` of this autopilot."""
         return decode_param_value(raw, param_type, bytewise=self.param_bytewise)
+
+    def parameter(self, name: str) -> ParamSpec | None:
+        """The row of ``name`` in this autopilot's parameter table, or None."""
+        return self.parameters.get(name)
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         """Why the vehicle will not act on an uploaded fence, given ``fence_parameters``'

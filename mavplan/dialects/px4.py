@@ -24,7 +24,6 @@ from mavplan.dialects.base import (
     RELATIVE_FRAMES,
     Dialect,
     M,
-    ParamSpec,
     StoredItem,
     VehicleTimers,
     WireItem,
@@ -32,6 +31,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.px4_params import PX4_PARAMS
 
 #: Commands PX4 accepts in a global frame (the first switch of parse_mavlink_mission_item).
 GLOBAL_COMMANDS = frozenset(
@@ -152,7 +152,7 @@ class Px4(Dialect):
     home_in_mission = False
     atomic_upload = True
     flies_spline_waypoints = False
-    default_mission_speed_m_s = 5.0  # MPC_XY_CRUISE
+    default_mission_speed_m_s = PX4_PARAMS["MPC_XY_CRUISE"].default
     waypoint_yaw_param = True
     rtl_altitude_m = 60.0  # RTL_RETURN_ALT
     unset_yaw_deg = math.nan  # "keep the heading mode": face the next waypoint
@@ -169,7 +169,8 @@ class Px4(Dialect):
     param_bytewise = True
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
-    fence_parameters = (ParamSpec("GF_ACTION", 2, M.MAV_PARAM_TYPE_INT32),)
+    parameters = PX4_PARAMS
+    fence_parameters = (PX4_PARAMS["GF_ACTION"],)
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         action = values.get("GF_ACTION")
