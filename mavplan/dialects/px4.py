@@ -25,7 +25,6 @@ from mavplan.dialects.base import (
     Dialect,
     M,
     MissionFeatures,
-    ParamSpec,
     StoredItem,
     VehicleRequirement,
     VehicleTimers,
@@ -35,6 +34,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.px4_params import PX4_PARAMS
 
 #: Commands PX4 accepts in a global frame (the first switch of parse_mavlink_mission_item).
 GLOBAL_COMMANDS = frozenset(
@@ -213,7 +213,7 @@ class Px4(Dialect):
     home_in_mission = False
     atomic_upload = True
     flies_spline_waypoints = False
-    default_mission_speed_m_s = 5.0  # MPC_XY_CRUISE
+    default_mission_speed_m_s = PX4_PARAMS["MPC_XY_CRUISE"].default
     waypoint_yaw_param = True
     rtl_altitude_m = 60.0  # RTL_RETURN_ALT
     unset_yaw_deg = math.nan  # "keep the heading mode": face the next waypoint
@@ -230,7 +230,8 @@ class Px4(Dialect):
     param_bytewise = True
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
-    fence_parameters = (ParamSpec("GF_ACTION", 2, M.MAV_PARAM_TYPE_INT32),)
+    parameters = PX4_PARAMS
+    fence_parameters = (PX4_PARAMS["GF_ACTION"],)
     # FeasibilityChecker::checkTakeoff: "Mission rejected: takeoff not first waypoint item"
     # for a NAV_TAKEOFF after any position item (FeasibilityChecker.cpp:320-354).
     takeoff_after_landing = False
