@@ -12,6 +12,7 @@ plotly) import it inside the function, so ``mavplan plan`` without them starts f
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import secrets
 from collections.abc import Callable, Mapping, Sequence
@@ -32,12 +33,18 @@ class OutputFormat:
         suffix: the file's suffix, with its dot.
         render: the planned mission -> the file's whole content.
         description: one line for ``--help`` and the docs.
+        also: more files the format writes, (suffix, render) each (``params`` writes
+            QGroundControl's ``.params`` and Mission Planner's ``.param``).
+        per_part: a mission split at its landings (``mission.split_at_landings``) is written
+            as one file per part, ``<name>.1<suffix>``, ``<name>.2<suffix>``, ...
     """
 
     name: str
     suffix: str
     render: Callable[[PlannedMission], bytes]
     description: str
+    also: tuple[tuple[str, Callable[[PlannedMission], bytes]], ...] = ()
+    per_part: bool = False
 
 
 def _render_plan(planned: PlannedMission) -> bytes:
@@ -80,13 +87,47 @@ def _render_html(planned: PlannedMission) -> bytes:
     return html_page(view_of_planned(planned)).encode("utf-8")
 
 
+def _requirements(planned: PlannedMission):
+    from mavplan.mission.requirements import merge_requirements
+
+    return merge_requirements(planned.vehicle_requirements)
+
+
+def _render_qgc_params(planned: PlannedMission) -> bytes:
+    from mavplan.mission.param_files import format_qgc_params
+
+    return format_qgc_params(
+        _requirements(planned), planned.mission.autopilot, mission_name=planned.plan.scenario.name
+    ).encode("utf-8")
+
+
+def _render_mp_param(planned: PlannedMission) -> bytes:
+    from mavplan.mission.param_files import format_mp_param
+
+    return format_mp_param(
+        _requirements(planned), planned.mission.autopilot, mission_name=planned.plan.scenario.name
+    ).encode("utf-8")
+
+
 #: Every output format by name, in the order their files are listed.
 FORMATS: dict[str, OutputFormat] = {
     f.name: f
     for f in (
-        OutputFormat("plan", ".plan", _render_plan, "QGroundControl plan (JSON)"),
+        OutputFormat("plan", ".plan", _render_plan, "QGroundControl plan (JSON)", per_part=True),
         OutputFormat(
-            "waypoints", ".waypoints", _render_waypoints, "Mission Planner QGC WPL 110 text"
+            "waypoints",
+            ".waypoints",
+            _render_waypoints,
+            "Mission Planner QGC WPL 110 text",
+            per_part=True,
+        ),
+        OutputFormat(
+            "params",
+            ".params",
+            _render_qgc_params,
+            "the vehicle parameters the mission needs: QGroundControl .params and Mission "
+            "Planner / MAVProxy .param",
+            also=((".param", _render_mp_param),),
         ),
         OutputFormat(
             "geojson", ".geojson", _render_geojson, "GeoJSON (RFC 7946), heights AMSL, for maps"
@@ -135,7 +176,9 @@ def render_outputs(
     """Render the planned mission in each format: ``{file name: content}``, nothing written.
 
     Every format is rendered before the caller writes any file, so one that fails (a value
-    a format cannot carry) leaves the output directory as it was.
+    a format cannot carry) leaves the output directory as it was. A mission split at its
+    landings (``planned.parts``) gives one file per part for the mission formats
+    (``<name>.1.plan``, ``<name>.2.plan``, ...); the others describe the whole flight.
 
     Raises:
         ValueError: an unknown format, a bad ``name``, or a mission a format cannot carry.
@@ -146,7 +189,15 @@ def render_outputs(
         if format_name not in FORMATS:
             raise ValueError(f"unknown format {format_name!r}; choose from {', '.join(FORMATS)}")
         output = FORMATS[format_name]
-        rendered[f"{name}{output.suffix}"] = output.render(planned)
+        files = ((output.suffix, output.render), *output.also)
+        if output.per_part and planned.parts:
+            for k, part in enumerate(planned.parts, 1):
+                one = dataclasses.replace(planned, mission=part)
+                for suffix, render in files:
+                    rendered[f"{name}.{k}{suffix}"] = render(one)
+            continue
+        for suffix, render in files:
+            rendered[f"{name}{suffix}"] = render(planned)
     return rendered
 
 

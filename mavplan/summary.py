@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mavplan.estimate import FlightEstimate, estimate_mission, format_duration
+from mavplan.mission.requirements import merge_requirements
 
 if TYPE_CHECKING:
     from mavplan.pipeline import PlannedMission
@@ -107,6 +108,8 @@ class PlanSummary:
     stages: dict = field(default_factory=dict)
     fence_items: int = 0
     rally_points: int = 0
+    vehicle_requirements: tuple = ()
+    parts: int = 0
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -142,6 +145,17 @@ class PlanSummary:
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
                 f"point{'' if self.rally_points == 1 else 's'}"
             )
+        if self.parts:
+            lines.append(
+                f"  missions          {self.parts}, one per landing (mission.split_at_landings):"
+                " upload them one after the other"
+            )
+        if self.vehicle_requirements:
+            # The checklist: what the vehicle's parameters must be (contract section 10).
+            lines.append("  vehicle set-up    (mavplan check / upload --set-params compare and set)")
+            for req in self.vehicle_requirements:
+                reboot = ", reboot" if req.reboot else ""
+                lines.append(f"    {req.param} {req.required_text()}{reboot}: {req.why}")
         if verbose:
             lines.append(
                 f"  vehicle model     {e.profile.reference}: {e.profile.mass_kg:g} kg, "
@@ -187,6 +201,8 @@ class PlanSummary:
             "waypoints": list(self.waypoints),
             "fence_items": self.fence_items,
             "rally_points": self.rally_points,
+            "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
+            "mission_parts": self.parts,
         }
 
 
@@ -445,6 +461,8 @@ def summarize(
         stages={name: report.as_json() for name, report in plan.stages.items()},
         fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
         rally_points=len(mission.airspace.rally_points),
+        vehicle_requirements=merge_requirements(getattr(planned, "vehicle_requirements", ())),
+        parts=len(getattr(planned, "parts", ())),
     )
 
 

@@ -17,7 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from mavplan.dialects.ardupilot_params import ARDUPILOT_PARAMS, FENCE_TYPE_POLYGON
+from mavplan.dialects.ardupilot_params import (
+    ARDUPILOT_PARAMS,
+    FENCE_TYPE_POLYGON,
+    MIS_OPTIONS_CONTINUE_AFTER_LAND,
+    SERVO_FUNCTION_GRIPPER,
+)
 from mavplan.dialects.base import (
     ABSOLUTE_FRAMES,
     FENCE,
@@ -42,15 +47,8 @@ from mavplan.dialects.base import (
     u16,
 )
 
-#: MIS_OPTIONS bit 2 ContinueAfterLand (AP_Mission.cpp:40-47, AP_Mission.h:735-747).
-MIS_OPTIONS_CONTINUE_AFTER_LAND = 4
-#: FENCE_TYPE bits (AC_Fence.cpp:20-26): maximum altitude, home circle, polygons and circles.
-FENCE_TYPE_ALT_MAX = 1
-FENCE_TYPE_CIRCLE = 2
 #: FENCE_MARGIN's default, metres (AC_Fence.cpp:33): the fences must hold the route this far in.
-FENCE_MARGIN_DEFAULT_M = 2.0
-#: SRV_Channel::k_gripper (SRV_Channel.h:77): the SERVOn_FUNCTION of a gripper output.
-SERVO_FUNCTION_GRIPPER = 28
+FENCE_MARGIN_DEFAULT_M = ARDUPILOT_PARAMS["FENCE_MARGIN"].default
 #: Outputs whose SERVOn_FUNCTION can drive a gripper (SERVO1..SERVO16 on a 16-output build).
 SERVO_OUTPUTS = 16
 #: Seconds on the ground of a land stop that continues, measured on ArduCopter SITL with
@@ -58,7 +56,7 @@ SERVO_OUTPUTS = 16
 LAND_STOP_GROUND_S = 8.0
 #: DISARM_DELAY's default, seconds (ArduCopter/Parameters.cpp:321-327): landed this long at
 #: idle with the throttle low, it disarms in every mode (motors.cpp:10-56).
-DISARM_DELAY_DEFAULT_S = 10.0
+DISARM_DELAY_DEFAULT_S = ARDUPILOT_PARAMS["DISARM_DELAY"].default
 #: The rally rules mavplan's return model follows (AP_Rally.cpp:15-17, Copter defaults).
 RALLY_LIMIT_KM_MODELLED = 0.3
 RALLY_INCL_HOME_MODELLED = 1

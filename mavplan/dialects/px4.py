@@ -153,7 +153,7 @@ GF_ACTION_HOLD = 2
 RTL_TYPE_CLOSEST_DIRECT = 0
 #: MIS_PD_TO (mission_params.c:135-144): a DO_GRIPPER item completes on the payload ack or
 #: after this long, and nothing sets the ack at v1.15 (mission_block.cpp:162-178, :551-566).
-MIS_PD_TO_S = 5.0
+MIS_PD_TO_S = PX4_PARAMS["MIS_PD_TO"].default
 
 # custom_mode: main mode in bits 16-23, sub mode in bits 24-31 (px4_custom_mode.h).
 MAIN_MODE_AUTO = 4
