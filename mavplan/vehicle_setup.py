@@ -38,8 +38,12 @@ def scenario_features(scenario: Scenario, mission: Mission, flown_m) -> MissionF
     dialect = autopilot_dialect(scenario.vehicle.autopilot)
     flown = np.asarray(flown_m, dtype=float).reshape(-1, 3)
     home = np.asarray(scenario.start.position_m, dtype=float)
+    # Split at its landings, each mission ends with one: nothing lands and continues.
+    split = scenario.mission.split_at_landings
     lands = tuple(
-        f"stops[{i}] lands and continues" for i, stop in enumerate(scenario.stops) if stop.land
+        f"stops[{i}] lands and continues"
+        for i, stop in enumerate(scenario.stops)
+        if stop.land and not split
     )
     wait = max(
         (LAND_RELEASE_WAIT_S for s in scenario.stops if s.land and s.action == "release"),

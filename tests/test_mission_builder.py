@@ -62,11 +62,16 @@ def test_px4_mission_flies_takeoff_speed_waypoints_and_lands_at_the_goal():
     assert mission.vehicle_type == mavlink.MAV_TYPE_QUADROTOR
 
 
-def test_ardupilot_mission_adds_condition_yaw_and_skips_a_speed_change_it_does_not_need():
+def test_ardupilot_mission_sets_its_ground_climb_and_descent_speeds_and_adds_condition_yaw():
     mission = build(autopilot="ardupilot", goal_heading_deg=90.0, end="land")
-    # ArduCopter's WPNAV_SPEED default (10 m/s) is the quad's cruise speed already.
-    assert commands(mission) == [TAKEOFF, WAYPOINT, WAYPOINT, WAYPOINT, YAW, LAND]
-    yaw = mission.items[4]
+    # Even at ArduCopter's WPNAV_SPEED default (10 m/s, the quad's cruise speed) the speeds are
+    # written, so the vehicle's own WPNAV_SPEED / _UP / _DN do not decide them.
+    assert commands(mission) == [
+        TAKEOFF, SPEED, SPEED, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, YAW, LAND
+    ]  # fmt: skip
+    speeds = [item.params[:2] for item in mission.items[1:4]]
+    assert speeds == [(1.0, 10.0), (2.0, 2.5), (3.0, 1.5)]  # ground, climb, descent
+    yaw = mission.items[7]
     assert yaw.params == (90.0, 0.0, 0.0, 0.0)  # heading, default rate, shortest way, absolute
     assert yaw.frame == mavlink.MAV_FRAME_MISSION
 
@@ -105,8 +110,11 @@ def test_speed_change_sets_ground_speed_and_leaves_throttle():
     assert mission.cruise_speed_m_s == mission.hover_speed_m_s == 12.0
 
 
-def test_scenario_cruise_speed_equal_to_the_autopilot_default_needs_no_speed_change():
-    assert SPEED not in commands(build(cruise_speed_m_s=5.0))
+def test_a_cruise_speed_equal_to_the_autopilot_default_is_still_written_as_a_speed_change():
+    # PX4: MPC_XY_CRUISE 5 m/s by default, but a vehicle set otherwise would fly its own.
+    mission = build(cruise_speed_m_s=5.0)
+    assert [item.params[:2] for item in mission.items if item.command == SPEED] == [(1.0, 5.0)]
+    assert commands(mission)[:2] == [TAKEOFF, SPEED]  # PX4 takes no climb or descent speed
     assert SPEED in commands(build(cruise_speed_m_s=None))  # the quad profile's 10 m/s
 
 
@@ -200,12 +208,12 @@ def test_ardupilot_home_item_counts_against_max_items():
             np.column_stack([np.arange(1, 10) * 50.0, np.zeros(9), np.full(9, 10.0)]),
         ]
     )
-    # ArduPilot: home + takeoff + 10 waypoints = 12 slots on the vehicle.
-    assert len(build(path, autopilot="ardupilot", max_items=12).items) == 11
+    # ArduPilot: home + takeoff + 3 speeds + 10 waypoints = 15 slots on the vehicle.
+    assert len(build(path, autopilot="ardupilot", max_items=15).items) == 14
     with pytest.raises(PlanningError) as excinfo:
-        build(path, autopilot="ardupilot", max_items=11)
+        build(path, autopilot="ardupilot", max_items=14)
     assert str(excinfo.value).startswith(
-        "the mission needs 12 items (including ArduPilot's home item at seq 0), more than max_items 11"
+        "the mission needs 15 items (including ArduPilot's home item at seq 0), more than max_items 14"
     )
 
 

@@ -205,7 +205,7 @@ STOPS = WALL.replace(
   - {position: [80, 80, 30], hold: 10, action: release, heading: 180}
   - {position: [250, -80, 12], land: true, hold: 5}
   - {position: [220, 100, 40]}
-mission: {takeoff_altitude: 15, end: land, path_tolerance: 2}""",
+mission: {takeoff_altitude: 15, end: land, path_tolerance: 2, split_at_landings: true}""",
 ).replace(
     "obstacles:\n",
     "obstacles:\n  - {type: box, name: depot roof, min: [240, -90, 0], max: [260, -70, 12]}\n",
@@ -236,17 +236,33 @@ def test_stops_are_flown_in_order_each_within_1_m_with_hold_yaw_release_and_land
             assert np.linalg.norm(flown[hit] - stop.position_m) <= 1.0
     items = list(planned.mission.items)
     cmds = commands(planned.mission)
-    # Stop 0: the waypoint holds 10 s facing south, then the gripper opens.
-    wp0 = next(
-        i
-        for i, it in enumerate(items)
-        if it.command == mavlink.MAV_CMD_NAV_WAYPOINT and it.params[0] == 10.0
-    )
-    after = cmds[wp0 + 1 : wp0 + 3]
     if autopilot == "px4":
-        assert items[wp0].params[3] == 180.0 and after[0] == mavlink.MAV_CMD_DO_GRIPPER
+        # Stop 0: the waypoint holds 10 s facing south (PX4 turns before its hold ends), then
+        # the gripper opens (PX4 waits there for MIS_PD_TO).
+        wp0 = next(
+            i
+            for i, it in enumerate(items)
+            if it.command == mavlink.MAV_CMD_NAV_WAYPOINT and it.params[0] == 10.0
+        )
+        assert items[wp0].params[3] == 180.0 and cmds[wp0 + 1] == mavlink.MAV_CMD_DO_GRIPPER
     else:
-        assert after == [mavlink.MAV_CMD_CONDITION_YAW, mavlink.MAV_CMD_DO_GRIPPER]
+        # ArduCopter runs what follows a waypoint as the next leg starts: the stop is reached
+        # (no hold), turns while a second waypoint at the same point holds 10 s + the turn,
+        # releases, and holds once more before it leaves.
+        yaw = cmds.index(mavlink.MAV_CMD_CONDITION_YAW)
+        assert cmds[yaw - 1 : yaw + 4] == [
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+            mavlink.MAV_CMD_CONDITION_YAW,
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+            mavlink.MAV_CMD_DO_GRIPPER,
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+        ]
+        reach, turn, hold, _, leave = items[yaw - 1 : yaw + 4]
+        assert (reach.params[0], hold.params[0], leave.params[0]) == (0.0, 15.0, 2.0)
+        assert turn.params[:2] == (180.0, 45.0)
+        assert {(w.lat_e7, w.lon_e7, w.alt_m) for w in (reach, hold, leave)} == {
+            (reach.lat_e7, reach.lon_e7, reach.alt_m)
+        }
     gripper = items[cmds.index(mavlink.MAV_CMD_DO_GRIPPER)]
     assert gripper.params[:2] == (1.0, float(mavlink.GRIPPER_ACTION_RELEASE))
     # Stop 1 holds 5 s at the approach point 5 m above the roof (z 12), lands on it and takes
@@ -326,13 +342,21 @@ def test_stops_through_the_cli_and_the_json_summary(tmp_path, capsys):
     summary = json.loads(out)
     assert summary["stages"]["rrt"]["legs"] == 4
     assert summary["min_clearance_m"] > 0
-    # holds (param1 10 s; 5 s above the roof), release (211), land and take off again.
-    rows = [line.split("\t") for line in (tmp_path / "wall.waypoints").read_text().splitlines()[1:]]
-    commands = [int(r[3]) for r in rows]
-    assert commands.count(211) == 1
-    assert commands.count(21) == 2 and commands.count(22) == 2
-    assert float(rows[commands.index(21) - 1][4]) == 5.0
-    assert any(int(r[3]) == 16 and float(r[4]) == 10.0 for r in rows)
+    # PX4 cannot take off within a mission: one mission per landing (split_at_landings).
+    assert not (tmp_path / "wall.waypoints").exists() and summary["mission_parts"] == 2
+    parts = [tmp_path / f"wall.{k}.waypoints" for k in (1, 2)]
+    assert [p.name for p in parts] == [Path(f).name for f in summary["files"] if "waypoints" in f]
+    # holds (param1 10 s; 5 s above the roof), release (211), land, and the second mission
+    # takes off from the roof.
+    first, second = (
+        [line.split("\t") for line in p.read_text().splitlines()[1:]] for p in parts
+    )
+    commands = [int(r[3]) for r in first]
+    assert commands.count(211) == 1 and commands[-1] == 21 and commands.count(22) == 1
+    assert float(first[commands.index(21) - 1][4]) == 5.0
+    assert any(int(r[3]) == 16 and float(r[4]) == 10.0 for r in first)
+    assert [int(r[3]) for r in second][1:3] == [22, 178]  # home, takeoff, speed
+    assert [int(r[3]) for r in second][-1] == 21
 
 
 # ------------------------------------------------------------------ rooftop landings
@@ -390,13 +414,18 @@ def test_the_mission_check_allows_the_column_close_to_its_roof_only():
     assert any('"shed"' in p for p in check.problems), check.problems
 
 
-@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
-@pytest.mark.parametrize("scene", ["STOPS", "ROOF"])
+@pytest.mark.parametrize(
+    ("scene", "autopilot"),
+    # STOPS on PX4 is written in two parts (split_at_landings): see
+    # test_a_px4_landing_stop_is_written_as_two_missions_the_second_taking_off_from_the_roof.
+    [("STOPS", "ardupilot"), ("ROOF", "px4"), ("ROOF", "ardupilot")],
+)
 def test_the_written_files_pass_the_independent_check(scene, autopilot, tmp_path, capsys):
     from tests.independent_check import check_files
 
     path = tmp_path / "job.yaml"
-    path.write_text(globals()[scene].replace("autopilot: px4", f"autopilot: {autopilot}"))
+    text = globals()[scene].replace("autopilot: px4", f"autopilot: {autopilot}")
+    path.write_text(text.replace(", split_at_landings: true", ""))  # ArduCopter: one mission
     status, out, _ = run(["plan", str(path), "-o", str(tmp_path), "--json"], capsys)
     assert status == 0, out
     report = check_files(path, tmp_path / "wall.plan", tmp_path / "wall.waypoints")
