@@ -338,3 +338,68 @@ def test_relative_altitudes_are_z_minus_the_start_z_and_positions_round_trip(
     # 1e-7 degrees is at most 1.1 cm; altitudes are whole millimetres.
     assert np.max(np.abs(back[:, :2] - path[:, :2])) < 0.012
     assert np.max(np.abs(back[:, 2] - path[:, 2])) < 1e-3 + 1e-9
+
+
+# ----------------------------------------------------------------------------- stops, in order
+
+STOP_PATH = np.array([[0.0, 0.0, 10.0], [100.0, 0.0, 20.0], [200.0, 0.0, 20.0]])
+
+
+def stop_build(autopilot, **stop):
+    from mavplan.mission.builder import StopItems
+
+    return build(STOP_PATH, autopilot=autopilot, stops=(StopItems(1, **stop),))
+
+
+def after_stop(mission):
+    """The items from the stop's waypoint (the second waypoint) to the next leg's."""
+    items = list(mission.items)
+    waypoints = [k for k, it in enumerate(items) if it.command == WAYPOINT]
+    stop = waypoints[1]
+    at_stop = (items[stop].lat_e7, items[stop].lon_e7)
+    end = next(k for k in waypoints if (items[k].lat_e7, items[k].lon_e7) != at_stop and k > stop)
+    return items[stop:end]
+
+
+GRIPPER = mavlink.MAV_CMD_DO_GRIPPER
+
+
+def test_ardupilot_turns_holds_and_releases_at_the_stop_before_it_leaves():
+    # ArduCopter runs what follows a nav command as the next one starts: each action is
+    # followed by a waypoint at the same point that holds while it runs.
+    seq = after_stop(stop_build("ardupilot", hold_s=10.0, heading_deg=180.0, release=True))
+    assert [i.command for i in seq] == [WAYPOINT, YAW, WAYPOINT, GRIPPER, WAYPOINT]
+    assert [i.params[0] for i in seq if i.command == WAYPOINT] == [0.0, 15.0, 2.0]
+    assert seq[1].params[:2] == (180.0, 45.0)  # the heading at 45 deg/s
+    assert len({(i.lat_e7, i.lon_e7, i.alt_m) for i in seq if i.command == WAYPOINT}) == 1
+
+
+def test_ardupilot_heading_only_and_release_only_stops():
+    seq = after_stop(stop_build("ardupilot", hold_s=3.0, heading_deg=90.0))
+    assert [i.command for i in seq] == [WAYPOINT, YAW, WAYPOINT]
+    assert [i.params[0] for i in seq if i.command == WAYPOINT] == [0.0, 8.0]
+    seq = after_stop(stop_build("ardupilot", hold_s=3.0, release=True))
+    assert [i.command for i in seq] == [WAYPOINT, GRIPPER, WAYPOINT]
+    assert [i.params[0] for i in seq if i.command == WAYPOINT] == [3.0, 2.0]
+    seq = after_stop(stop_build("ardupilot", hold_s=3.0))
+    assert [i.command for i in seq] == [WAYPOINT] and seq[0].params[0] == 3.0
+
+
+def test_px4_stop_keeps_its_hold_and_yaw_on_the_waypoint_then_releases():
+    # PX4 reaches the heading before the hold ends, and waits at the DO_GRIPPER (MIS_PD_TO).
+    seq = after_stop(stop_build("px4", hold_s=10.0, heading_deg=180.0, release=True))
+    assert [i.command for i in seq] == [WAYPOINT, GRIPPER]
+    assert seq[0].params[0] == 10.0 and seq[0].params[3] == 180.0
+
+
+def test_a_release_at_a_landing_stop_waits_on_the_ground_before_the_takeoff():
+    from mavplan.mission.builder import StopItems
+
+    path = np.array([[0.0, 0.0, 10.0], [100.0, 0.0, 20.0], [100.0, 0.0, 20.0], [200.0, 0.0, 20.0]])
+    landing = np.array([[100.0, 0.0, 5.0], [100.0, 0.0, 0.0]])
+    stop = StopItems(1, hold_s=4.0, release=True, landing_enu_m=landing)
+    cmds = commands(build(path, autopilot="ardupilot", stops=(stop,)))
+    land = cmds.index(LAND)
+    assert cmds[land : land + 4] == [LAND, GRIPPER, mavlink.MAV_CMD_NAV_DELAY, TAKEOFF]
+    delay = build(path, autopilot="ardupilot", stops=(stop,)).items[land + 2]
+    assert delay.params == (3.0, -1.0, -1.0, -1.0)  # seconds; no time of day
