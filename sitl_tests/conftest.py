@@ -68,3 +68,57 @@ def sim_vehicle() -> Iterator[Callable[..., SimVehicle]]:
     yield start
     for vehicle in started:
         vehicle.stop()
+
+
+# ------------------------------------------------------------------ real autopilots (SITL)
+
+_SITLS = pytest.StashKey[list]()
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    """A failed SITL test carries the autopilot's STATUSTEXT and stdout tail in its report,
+    and a copy of its logs next to the test's tmp_path (``sitl-logs-N``)."""
+    outcome = yield
+    report = outcome.get_result()
+    sitls = item.stash.get(_SITLS, [])
+    if report.failed and sitls:
+        from sitl_tests.sitl import keep_logs
+
+        for number, vehicle in enumerate(sitls):
+            kept = keep_logs(vehicle, vehicle.workdir.parent / f"sitl-logs-{number}")
+            report.sections.append(
+                (f"sitl {vehicle.autopilot} ({report.when})", f"logs kept in {kept}\n" + vehicle.log_text())
+            )
+
+
+@pytest.fixture
+def start_sitl(request: pytest.FixtureRequest, tmp_path) -> Iterator[Callable[..., object]]:
+    """Factory: ``start_sitl("ardupilot" | "px4", home, **options)`` -> a ready ``sitl.Sitl``.
+
+    Options: ArduCopter ``frame``, ``speedup``, ``defaults`` (a ``--defaults`` file's
+    NAME VALUE pairs); PX4 ``speedup``, ``params`` (set through ``px4-param``). Skips, saying
+    why, when the autopilot's launcher variable is unset. Every started SITL is stopped (its
+    process group) after the test; its logs are kept when the test fails.
+    """
+    from sitl_tests import sitl as layer
+
+    started: list = []
+    request.node.stash[_SITLS] = started
+
+    def start(autopilot: str, home: layer.Home, **options):
+        try:
+            layer.launcher(autopilot)
+        except layer.SitlUnavailable as reason:
+            pytest.skip(str(reason))
+        workdir = tmp_path / f"{autopilot}-{len(started)}"
+        if autopilot == "ardupilot":
+            vehicle = layer.start_arducopter(workdir, home, **options)
+        else:
+            vehicle = layer.start_px4(workdir, home, **options)
+        started.append(vehicle)
+        return vehicle
+
+    yield start
+    for vehicle in started:
+        vehicle.stop()
