@@ -56,7 +56,7 @@ SHIPPED = {
     },
     "rooftop-relay": {
         ("MIS_OPTIONS", "bits set", 4),
-        ("DISARM_DELAY", "zero or at least", 20.0),
+        ("DISARM_DELAY", "zero or at least", 15.0),
         ("GRIP_ENABLE", "equals", 1),
         ("GRIP_TYPE", "at least", 1),
         ("SERVOn_FUNCTION", "equals", 28),

@@ -51,9 +51,13 @@ from mavplan.dialects.base import (
 FENCE_MARGIN_DEFAULT_M = ARDUPILOT_PARAMS["FENCE_MARGIN"].default
 #: Outputs whose SERVOn_FUNCTION can drive a gripper (SERVO1..SERVO16 on a 16-output build).
 SERVO_OUTPUTS = 16
-#: Seconds on the ground of a land stop that continues, measured on ArduCopter SITL with
-#: MIS_OPTIONS 4: NAV_LAND to NAV_TAKEOFF took 8 s (touchdown detection, spool down and up).
-LAND_STOP_GROUND_S = 8.0
+#: Seconds on the ground of a land stop that continues, besides a NAV_DELAY there: on the
+#: ArduCopter SITL (sitl_tests/test_stop_order.py, MIS_OPTIONS 4) NAV_LAND, DO_GRIPPER,
+#: NAV_DELAY 3 s, NAV_TAKEOFF stood 8.2 s on the ground (touchdown detection, spool down, the
+#: wait, spool up), and did not disarm with the stock DISARM_DELAY 10 s.
+LAND_STOP_GROUND_S = 5.2
+#: The margin kept below DISARM_DELAY, seconds (a real vehicle's touchdown detection varies).
+DISARM_MARGIN_S = 2.0
 #: DISARM_DELAY's default, seconds (ArduCopter/Parameters.cpp:321-327): landed this long at
 #: idle with the throttle low, it disarms in every mode (motors.cpp:10-56).
 DISARM_DELAY_DEFAULT_S = ARDUPILOT_PARAMS["DISARM_DELAY"].default
@@ -284,7 +288,7 @@ class ArduPilot(Dialect):
             )
         ]
         ground_s = LAND_STOP_GROUND_S + ground_wait_s
-        if ground_s >= DISARM_DELAY_DEFAULT_S - 1.0:
+        if ground_s >= DISARM_DELAY_DEFAULT_S - DISARM_MARGIN_S:
             # Landed at idle for DISARM_DELAY, it disarms (motors.cpp auto_disarm_check).
             bound = round_up(ground_s + 5.0, 5.0)
             out.append(
