@@ -33,7 +33,7 @@ LAND_RELEASE_WAIT_S = 3.0
 def scenario_features(scenario: Scenario, mission: Mission, flown_m) -> MissionFeatures:
     """The features of a scenario's mission (``flown_m``: the flown geometry, ENU metres, as
     :func:`mavplan.pipeline.flown_geometry_m` gives it)."""
-    from mavplan.pipeline import rtl_altitude_m, rtl_path_m
+    from mavplan.pipeline.rtl import rtl_altitude_m, rtl_path_m
 
     dialect = autopilot_dialect(scenario.vehicle.autopilot)
     flown = np.asarray(flown_m, dtype=float).reshape(-1, 3)
