@@ -255,3 +255,29 @@ def test_mavwp_loads_a_mission_with_stops_with_the_same_items(tmp_path, autopilo
         for p, q in zip((got.param1, got.param2, got.param3, got.param4), want.params, strict=True):
             assert (math.isnan(p) and math.isnan(q)) or p == q, f"item {i}"
         assert got.z == want.alt_m, f"item {i}"
+
+
+def test_mavsdk_imports_each_mission_of_a_landing_stop_split_for_px4(
+    importer, mavsdk_log, tmp_path
+):
+    from mavplan.pipeline import plan_mission
+    from mavplan.scenario import parse_scenario
+    from tests.test_real_jobs import STOPS
+
+    autopilot, mission_raw = importer
+    planned = plan_mission(
+        parse_scenario(STOPS.replace("autopilot: px4", f"autopilot: {autopilot}"))
+    )
+    assert len(planned.parts) == 2
+    for k, part in enumerate(planned.parts, 1):
+        plan_path, waypoints_path = write_mission_files(part, tmp_path, f"part{k}")
+        imported = mission_raw.import_qgroundcontrol_mission(str(plan_path)).mission_items
+        imported = imported[1:] if autopilot == "ardupilot" else imported
+        assert len(imported) == len(part.items), mavsdk_log
+        for i, (got, want) in enumerate(zip(imported, part.items, strict=True)):
+            assert_mavsdk_item_is(got, want, f"part {k} .plan item {i}")
+        imported = mission_raw.import_mission_planner_mission(str(waypoints_path)).mission_items
+        imported = imported[2 if autopilot == "ardupilot" else 1 :]
+        assert len(imported) == len(part.items), mavsdk_log
+        # Each takes off first: PX4's feasibility check takes it.
+        assert part.items[0].command == mavlink.MAV_CMD_NAV_TAKEOFF
