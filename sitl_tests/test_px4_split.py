@@ -5,6 +5,8 @@ the second takes off from there and lands at the goal."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -58,25 +60,24 @@ def test_px4_rejects_a_takeoff_after_a_landing_and_flies_the_split_missions(star
 
     vehicle = start_sitl("px4", HOME)
     # The whole mission: PX4's feasibility check refuses it, and it does not take off.
-    mark = vehicle.recorder.mark()
     done = run_cli(
         "upload", str(tmp_path / "whole" / "whole.plan"), "--connect", vehicle.product_url
     )
     print("upload of the whole mission:", done.returncode, done.stdout[-300:], done.stderr[-300:])
     vehicle.arm()
     vehicle.command(300, 0, 0, accept=(0, 1, 2, 3, 4))  # MISSION_START: refused or ignored
-    vehicle.recorder.wait(
-        lambda r: r["mavpackettype"] == "STATUSTEXT" and "takeoff" in str(r["text"]).lower(),
-        30.0,
-        since=mark,
-        what="the rejection",
-    )
-    texts = vehicle.recorder.statustexts(mark)
-    print("PX4 said:", texts)
-    vehicle.command(400, 0)  # disarm
-    vehicle.recorder.wait(
-        lambda r: r["mavpackettype"] == "HEARTBEAT" and not r["base_mode"] & 128, 20.0
-    )
+    # PX4 says it in its log (the STATUSTEXT goes to the product's link, not the harness's).
+    deadline = 30.0
+    while deadline > 0 and "takeoff not first waypoint item" not in vehicle.log_text(400):
+        time.sleep(1.0)
+        deadline -= 1.0
+    log = vehicle.log_text(400)
+    rejected = [line for line in log.splitlines() if "rejected" in line or "denied" in line]
+    print("PX4 said:", rejected)
+    assert any("Mission rejected: takeoff not first waypoint item" in line for line in rejected)
+    assert not (vehicle.recorder.last("GLOBAL_POSITION_INT")["relative_alt"] > 1000)
+    if vehicle.armed():
+        vehicle.command(400, 0)  # disarm (PX4 disarms by itself after a while too)
 
     frame = LocalFrame(HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m)
     first = _fly(vehicle, tmp_path / "split.1.plan")
