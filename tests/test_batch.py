@@ -505,7 +505,11 @@ def test_every_format_of_the_registry_comes_back_from_a_task(tmp_path):
     task = read_manifest(manifest, tuple(FORMATS))[0]
     outcome = plan_task(task)
     assert outcome.record["exit"] == 0, outcome.record
-    assert list(outcome.files) == [f"{task.name}{f.suffix}" for f in FORMATS.values()]
+    assert list(outcome.files) == [
+        f"{task.name}{suffix}"
+        for f in FORMATS.values()
+        for suffix in (f.suffix, *(more for more, _ in f.also))
+    ]
     assert all(outcome.files.values())
 
 
