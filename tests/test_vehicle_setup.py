@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pymavlink import mavparm
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -407,3 +409,27 @@ def test_split_at_landings_leaves_a_mission_without_a_landing_stop_whole(shipped
     mission = shipped["zurich-delivery"].mission
     assert split_at_landings(mission) == (mission,)
     assert shipped["zurich-delivery"].parts == ()
+
+
+# ------------------------------------------------------------------ merging requirements
+
+_needs = st.sampled_from(["bits set", "at least", "at most", "zero or at least"])
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(
+    st.lists(
+        st.tuples(st.sampled_from(["A", "B"]), _needs, st.integers(0, 64)), min_size=1, max_size=6
+    ),
+    st.integers(0, 127),
+)
+def test_a_value_that_meets_the_merged_requirements_meets_every_one_merged(rows, found):
+    reqs = [VehicleRequirement(p, n, v, v, f"feature {k}") for k, (p, n, v) in enumerate(rows)]
+    merged = merge_requirements(reqs)
+    assert merge_requirements(merged) == merged
+    assert len({(r.param, r.need) for r in merged}) == len(merged)
+    for m in merged:
+        group = [r for r in reqs if (r.param, r.need) == (m.param, m.need)]
+        assert all(r.why in m.why.split("; ") for r in group)
+        if m.met_by(found):
+            assert all(r.met_by(found) for r in group)
