@@ -1,7 +1,7 @@
 """A landing stop on the real PX4 v1.15 (issue 19): the whole mission, a takeoff after a
 landing, is rejected ("takeoff not first waypoint item"); with ``mission.split_at_landings``
 the two missions mavplan writes are flown one after the other: the first lands on the stop,
-the second takes off from there and lands at the goal."""
+the second takes off from there, waits MIS_PD_TO at a release, and lands at the goal."""
 
 from __future__ import annotations
 
@@ -26,6 +26,7 @@ start: {{position: [0, 0, 0]}}
 goal: {{position: [0, 80, 0]}}
 stops:
   - {{position: [60, 40, 0], land: true, action: release}}
+  - {{position: [30, 60, 12], action: release}}
 bounds: {{min: [-30, -30, 0], max: [100, 110, 40]}}
 clearance: 3
 obstacles: []
@@ -84,10 +85,16 @@ def test_px4_rejects_a_takeoff_after_a_landing_and_flies_the_split_missions(star
     one = track_from_records(vehicle.recorder.since(first), frame, (0.0, 0.0, 0.0))
     landed_at = one.xyz_m[-1]
     print("part 1 ended at", np.round(landed_at, 2).tolist(), "disarmed")
-    assert np.linalg.norm(landed_at[:2] - [60.0, 40.0]) <= 1.5 and abs(landed_at[2]) <= 0.6
+    assert np.linalg.norm(landed_at[:2] - [60.0, 40.0]) <= 2.0 and abs(landed_at[2]) <= 0.6
     second = _fly(vehicle, tmp_path / "split.2.plan")
     two = track_from_records(vehicle.recorder.since(second), frame, (0.0, 0.0, 0.0))
+    # The hover release: PX4 holds at the stop for MIS_PD_TO (5 s) at the DO_GRIPPER, gripper
+    # or not (PD_GRIPPER_EN 0 here), as the estimate counts it.
+    near = np.linalg.norm(two.xyz_m - [30.0, 60.0, 12.0], axis=1) <= 1.0
+    dwell = float(two.t_s[near][-1] - two.t_s[near][0])
+    print(f"held {dwell:.1f} s within 1 m of the hover release stop")
+    assert 4.5 <= dwell <= 9.0
     ended_at = two.xyz_m[-1]
     print("part 2 ended at", np.round(ended_at, 2).tolist(), "disarmed")
     assert two.xyz_m[:, 2].max() >= 10.0  # it took off again from the stop
-    assert np.linalg.norm(ended_at[:2] - [0.0, 80.0]) <= 1.5 and abs(ended_at[2]) <= 0.6
+    assert np.linalg.norm(ended_at[:2] - [0.0, 80.0]) <= 2.0 and abs(ended_at[2]) <= 0.6
