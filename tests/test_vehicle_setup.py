@@ -433,3 +433,13 @@ def test_a_value_that_meets_the_merged_requirements_meets_every_one_merged(rows,
         assert all(r.why in m.why.split("; ") for r in group)
         if m.met_by(found):
             assert all(r.met_by(found) for r in group)
+
+
+def test_uploading_a_scenario_split_at_its_landings_says_to_upload_the_parts(tmp_path, capsys):
+    path = tmp_path / "job.yaml"
+    path.write_text(STOPS)
+    # Refused before any link is opened (nothing listens there).
+    assert main(["upload", str(path), "--connect", "udpout:127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert "mission.split_at_landings" in err and "2 missions, one per landing" in err
+    assert "upload wall.1.plan, wall.2.plan" in err

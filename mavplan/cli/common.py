@@ -88,6 +88,16 @@ def _mission_from_file(args):
     path = Path(args.file)
     if path.suffix.lower() in SCENARIO_SUFFIXES:
         scenario, planned, estimate = _load_and_plan(str(path), args.seed, None)
+        if planned.parts:
+            # One mission per landing (PX4 takes no takeoff after a landing): each is flown
+            # from where the previous one landed, so they go up one at a time.
+            raise InputError(
+                str(path),
+                "mission.split_at_landings",
+                f"the scenario is {len(planned.parts)} missions, one per landing: write them "
+                f"with mavplan plan, then upload {scenario.name}.1.plan, {scenario.name}.2.plan, "
+                "... one at a time, each once the vehicle has landed from the previous one",
+            )
         files = []
         if args.output:
             files = write_mission_files(planned.mission, Path(args.output), scenario.name)
