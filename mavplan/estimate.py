@@ -805,15 +805,12 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     for i, it in enumerate(items):
         cmd = it.command
         if cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            # A climb or descent speed (param1 2, 3) on an autopilot that takes them leaves the
-            # horizontal speed alone (the builder writes the default rates the estimate uses);
-            # PX4 reads param2 as the cruise speed whatever param1 says.
-            vertical = int(it.params[0]) in (
-                mavlink.SPEED_TYPE_CLIMB_SPEED,
-                mavlink.SPEED_TYPE_DESCENT_SPEED,
-            ) and int(it.params[0]) in dialect.change_speed_types
-            if it.params[1] > 0 and not vertical:
-                speed = float(it.params[1])
+            # A climb or descent speed on an autopilot that takes them leaves the horizontal
+            # speed alone (the builder writes the default rates the estimate uses); PX4 reads
+            # param2 as the cruise speed whatever param1 says (Dialect.speed_change).
+            change = dialect.speed_change(it.params)
+            if change is not None and change[0] == "horizontal":
+                speed = change[1]
             continue
         if cmd == mavlink.MAV_CMD_DO_GRIPPER and dialect.payload_wait_s > 0:
             # PX4 holds at the previous waypoint until the payload ack or MIS_PD_TO, and

@@ -382,6 +382,25 @@ class Dialect:
     mission_descent_m_s: ClassVar[float] = 1.5
     stop_yaw_before_leaving: ClassVar[bool] = False
 
+    def speed_change(self, params) -> tuple[str, float] | None:
+        """What a DO_CHANGE_SPEED with ``params`` changes on this autopilot: ``("horizontal" |
+        "climb" | "descent", m/s)``, or None (no change: a speed of 0 or less, -1 "unchanged").
+        A speed type the autopilot does not take as such (PX4 reads every type's param2 as
+        the cruise speed) is horizontal.
+
+        >>> from mavplan.dialects import ARDUPILOT, PX4
+        >>> ARDUPILOT.speed_change((2.0, 2.5, -1.0, 0.0)), PX4.speed_change((2.0, 2.5, -1.0, 0.0))
+        (('climb', 2.5), ('horizontal', 2.5))
+        """
+        speed_type, speed = params[0], params[1]
+        if not (math.isfinite(speed) and speed > 0):
+            return None
+        kinds = {M.SPEED_TYPE_CLIMB_SPEED: "climb", M.SPEED_TYPE_DESCENT_SPEED: "descent"}
+        kind = kinds.get(int(speed_type)) if math.isfinite(speed_type) else None
+        if kind is None or int(speed_type) not in self.change_speed_types:
+            kind = "horizontal"
+        return kind, float(speed)
+
     def flies_command(self, command: int) -> bool:
         """Whether a mission holding ``command`` is flown (PX4 rejects a whole mission with a
         command outside its list; ArduCopter skips an unknown one). The builder never writes

@@ -223,11 +223,13 @@ def mission_speed_m_s(items, autopilot) -> float:
     >>> mission_speed_m_s([speed], "px4"), mission_speed_m_s([], "ardupilot")
     (7.5, 10.0)
     """
+    dialect = dialect_for(autopilot)
     for item in items:
         if item.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            if item.params[0] in (2.0, 3.0):  # a climb or descent speed: not the cruise speed
-                continue
+            change = dialect.speed_change(item.params)
+            if change is not None and change[0] != "horizontal":
+                continue  # a climb or descent speed (ArduCopter): not the cruise speed
             if math.isfinite(item.params[1]) and item.params[1] > 0:
                 return item.params[1]
             break
-    return dialect_for(autopilot).default_mission_speed_m_s
+    return dialect.default_mission_speed_m_s
