@@ -1,7 +1,7 @@
 """Items that fly as they say, on the real ArduCopter (issue 19): at a hover stop with a heading
 and a release the vehicle turns, holds, releases AT the stop and only then leaves; a landing
 stop with a release lands, releases, waits on the ground and takes off again; the speeds are
-the mission's. Flown from the files ``mavplan plan`` writes, uploaded with ``mavplan upload``,
+the mission's; set up from the ``.param`` file mavplan writes, the fence acts and holds the route. Flown from the files ``mavplan plan`` writes, uploaded with ``mavplan upload``,
 judged from the vehicle's own telemetry (``judge.py``)."""
 
 from __future__ import annotations
@@ -32,20 +32,14 @@ stops:
 bounds: {{min: [-30, -30, 0], max: [160, 140, 60]}}
 clearance: 3
 obstacles: []
+geofence: {{inclusion: bounds, margin: 5}}
 mission: {{takeoff_altitude: 15, end: land, path_tolerance: 2}}
 """
 
-#: The gripper on output 9, as the SITL README says ArduCopter needs it (GRIP_AUTOCLOSE: it
-#: grabs again 2 s after a release, so the second release shows on the output too); the
-#: continue-after-land bit; DISARM_DELAY as mavplan requires it for the wait on the ground.
-SET_UP = {
-    "MIS_OPTIONS": 4,
-    "GRIP_ENABLE": 1,
-    "GRIP_TYPE": 1,
-    "GRIP_AUTOCLOSE": 2,
-    "SERVO9_FUNCTION": 28,
-    "DISARM_DELAY": 20,
-}
+#: The vehicle's wiring, which mavplan checks but never sets: the gripper on output 9, as the
+#: SITL README says (GRIP_AUTOCLOSE: it grabs again 2 s after a release, so the second release
+#: shows on the output too). Everything else comes from the .param file mavplan writes.
+WIRING = {"SERVO9_FUNCTION": 28, "GRIP_AUTOCLOSE": 2}
 
 
 def test_arducopter_turns_holds_and_releases_at_the_stop_then_lands_releases_and_continues(
@@ -62,10 +56,26 @@ def test_arducopter_turns_holds_and_releases_at_the_stop_then_lands_releases_and
     scenario = parse_scenario(text, str(scene))
     planned = plan_mission(scenario)
 
-    vehicle = start_sitl("ardupilot", HOME, speedup=5, defaults=SET_UP)
+    # The vehicle set up from mavplan's own .param file (read by pymavlink, as MAVProxy does):
+    # MIS_OPTIONS 4, GRIP_ENABLE 1, GRIP_TYPE 1, FENCE_ENABLE 1, FENCE_TYPE 4, FENCE_RADIUS and
+    # FENCE_ALT_MAX holding the route (the SITL's copter.parm has FENCE_RADIUS 150 m: the goal
+    # side of the route is 156 m out).
+    from pymavlink import mavparm
+
+    wanted = mavparm.MAVParmDict()
+    assert wanted.load(str(tmp_path / "stoporder.param"))
+    set_up = {**dict(wanted), **WIRING}
+    print("set up:", set_up)
+    assert set_up["FENCE_RADIUS"] > 156.0 and set_up["MIS_OPTIONS"] == 4
+    assert set_up["FENCE_TYPE"] == 7  # the stock bits kept, the polygon bit among them
+    # FENCE_ENABLE 1 before the polygon is on board fails ArduCopter's pre-arm ("polygon
+    # fence not loaded"): set it after the upload, as upload --set-params would.
+    enable = set_up.pop("FENCE_ENABLE")
+    vehicle = start_sitl("ardupilot", HOME, speedup=5, defaults=set_up)
     vehicle.request_messages({"SERVO_OUTPUT_RAW": 5.0, "GLOBAL_POSITION_INT": 10.0})
     done = run_cli("upload", str(tmp_path / "stoporder.plan"), "--connect", vehicle.product_url)
     assert done.returncode == 0, done.stdout + done.stderr
+    vehicle.set_param("FENCE_ENABLE", enable)
     mark = vehicle.start_mission()
     vehicle.wait_disarmed(600.0, since=mark)
     after = vehicle.recorder.mark()  # one more position, reported disarmed
@@ -101,6 +111,8 @@ def test_arducopter_turns_holds_and_releases_at_the_stop_then_lands_releases_and
     )
     print(report)  # kept in the test's output: what was flown
     problems = [p for p in verdict.problems if not p.startswith("stop 1: released")]
+    texts = " ".join(vehicle.recorder.statustexts(mark)).lower()
+    assert "fence" not in texts or "breach" not in texts, texts  # the fence held, no return
     assert problems == [], report
     hover, landing = verdict.stops
     assert len(releases) == 2, report

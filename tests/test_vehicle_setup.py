@@ -443,3 +443,25 @@ def test_uploading_a_scenario_split_at_its_landings_says_to_upload_the_parts(tmp
     err = capsys.readouterr().err
     assert "mission.split_at_landings" in err and "2 missions, one per landing" in err
     assert "upload wall.1.plan, wall.2.plan" in err
+
+
+def test_a_bitmask_in_a_param_file_keeps_the_firmwares_default_bits(tmp_path):
+    # FENCE_TYPE needs bit 4; the file writes 7 (stock ALT_MAX | CIRCLE | POLYGON), not 4,
+    # which would turn the vehicle's own circle and ceiling off.
+    assert (
+        main(
+            [
+                "plan",
+                str(MISSIONS / "hospital-nofly.yaml"),
+                "-o",
+                str(tmp_path),
+                "--formats",
+                "params",
+            ]
+        )
+        == 0
+    )
+    loaded = mavparm.MAVParmDict()
+    assert loaded.load(str(tmp_path / "hospital-nofly.param"))
+    assert loaded["FENCE_TYPE"] == 7 and loaded["FENCE_ENABLE"] == 1
+    assert loaded["FENCE_RADIUS"] >= 1233.3

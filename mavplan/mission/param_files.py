@@ -11,9 +11,10 @@ mission depends on, each at the value ``upload --set-params`` writes (``set_to``
 * ``.param`` (Mission Planner ``ParamFile.cs`` ``SaveParamFile``; pymavlink's
   ``MAVParmDict.load`` reads it too): ``NAME,VALUE`` a line, sorted by name, ``#`` comments.
 
-What a file cannot set is a comment in both: a ``bits set`` requirement is written as the bits
-alone (the vehicle's other bits are kept only by ``--set-params``), and a requirement on "any
-of" a family of parameters (a gripper output, ``SERVOn_FUNCTION 28``) is the vehicle's wiring.
+A file sets a whole value: a ``bits set`` requirement is written with the bits OR'ed into the
+firmware's default (``FENCE_TYPE`` 7 stays 7; ``--set-params`` ORs them into the vehicle's own
+value instead). A requirement on "any of" a family of parameters (a gripper output,
+``SERVOn_FUNCTION 28``) is the vehicle's wiring: a comment only.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def _short_value(value: float) -> str:
 
 
 def _rows(requirements: Sequence[VehicleRequirement], dialect: Dialect):
-    """(writable rows (requirement, param_type), comment lines)."""
+    """(writable rows (requirement, param_type, value), comment lines)."""
     rows, notes = [], []
     for req in requirements:
         spec = dialect.parameter(req.param)
@@ -60,12 +61,15 @@ def _rows(requirements: Sequence[VehicleRequirement], dialect: Dialect):
         elif spec is None:
             notes.append(f"{req.param} {req.required_text()} (type unknown, not set): {req.why}")
         else:
-            rows.append((req, spec.param_type))
+            # A bitmask gets the bits OR'ed into the firmware's default (FENCE_TYPE 7 stays 7,
+            # MIS_OPTIONS 0 becomes 4): a file sets the whole value.
+            value = req.value_to_set(spec.default) if req.need == "bits set" else req.set_to
+            rows.append((req, spec.param_type, value))
     return rows, notes
 
 
 def _requirement_comment(req: VehicleRequirement) -> str:
-    extra = " (the bits alone: keep the vehicle's others)" if req.need == "bits set" else ""
+    extra = " (written with the firmware's default bits)" if req.need == "bits set" else ""
     reboot = " (takes effect after a reboot)" if req.reboot else ""
     return f"{req.param} {req.required_text()}{extra}{reboot}: {req.why}"
 
@@ -89,14 +93,14 @@ def format_qgc_params(
         f"# Version: the parameters the mission {mission_name} depends on (written by mavplan)",
         "# Git Revision: ",
         "#",
-        *(f"# {_requirement_comment(req)}" for req, _ in rows),
+        *(f"# {_requirement_comment(req)}" for req, _, _ in rows),
         *(f"# {note}" for note in notes),
         "#",
         "# Vehicle-Id Component-Id Name Value Type",
     ]
-    for req, param_type in sorted(rows, key=lambda row: row[0].param):
-        value = param_value_text(req.set_to, param_type)
-        lines.append(f"{vehicle_id}\t{component_id}\t{req.param}\t{value}\t{param_type}")
+    for req, param_type, value in sorted(rows, key=lambda row: row[0].param):
+        text = param_value_text(value, param_type)
+        lines.append(f"{vehicle_id}\t{component_id}\t{req.param}\t{text}\t{param_type}")
     return "\n".join(lines) + "\n"
 
 
@@ -111,9 +115,9 @@ def format_mp_param(
     rows, notes = _rows(requirements, dialect)
     lines = [
         f"# the parameters the mission {mission_name} depends on (written by mavplan)",
-        *(f"# {_requirement_comment(req)}" for req, _ in rows),
+        *(f"# {_requirement_comment(req)}" for req, _, _ in rows),
         *(f"# {note}" for note in notes),
     ]
-    for req, _ in sorted(rows, key=lambda row: row[0].param):
-        lines.append(f"{req.param},{_short_value(req.set_to)}")
+    for req, _, value in sorted(rows, key=lambda row: row[0].param):
+        lines.append(f"{req.param},{_short_value(value)}")
     return "\n".join(lines) + "\n"
