@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from mavplan.errors import PlanningError
 from mavplan.estimate import FlightEstimate, estimate_mission, require_within_battery
@@ -24,6 +24,11 @@ class PlannedMission:
         mission: the mission items (what the files hold and the vehicle receives).
         check: contract section 4 on the written numbers.
         mission_time_s: seconds spent building and checking the mission.
+        vehicle_requirements: what the vehicle's parameters must be for it to fly the
+            mission as planned (contract section 10; :mod:`mavplan.vehicle_setup`), a list
+            later checks may append to (the failsafe returns of section 11).
+        parts: the mission split at its landings (``mission.split_at_landings``: an
+            autopilot that cannot take off again within one mission), else empty.
         estimate: flight time and battery (:func:`~mavplan.estimate.estimate_mission`), or
             None for a ``PlannedMission`` built by hand.
     """
@@ -32,6 +37,8 @@ class PlannedMission:
     mission: Mission
     check: MissionCheck
     mission_time_s: float
+    vehicle_requirements: list = field(default_factory=list)
+    parts: tuple[Mission, ...] = ()
     estimate: FlightEstimate | None = None
 
 
@@ -68,4 +75,9 @@ def plan_mission(
     estimate = estimate_mission(scenario, mission)
     if check_battery:
         require_within_battery(estimate, scenario.source)
-    return PlannedMission(plan, mission, check, mission_time, estimate)
+    from mavplan.vehicle_setup import planned_extras
+
+    requirements, parts = planned_extras(scenario, mission, check.flown_m)
+    return PlannedMission(
+        plan, mission, check, mission_time, requirements, parts, estimate=estimate
+    )
