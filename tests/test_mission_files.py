@@ -307,7 +307,7 @@ BROKEN = [
     ),
     (
         "broken_complex_item.plan",
-        "mission.items[2].type: ComplexItem (survey, corridor, structure scan, landing pattern) is not supported; only SimpleItem",
+        "mission.items[2].TransectStyleComplexItem.Items: this \"survey\" ComplexItem holds no generated items (QGroundControl stores them there when it saves a plan); open and save it in QGroundControl",
     ),
     ("broken_string_command.plan", "mission.items[0].command: must be a number, not a string"),
     ("broken_latitude.plan", "mission.items[1].params[4]: latitude 97.5 is outside [-90, 90]"),

@@ -16,6 +16,11 @@ What QGroundControl's loader (``PlanMasterController::loadFromFile``,
   (1-based: QGC numbers home 0), ``frame`` and ``params`` of exactly 7 numbers
   (param1-4, latitude, longitude, altitude) where ``null`` stands for NaN.
 
+A plan QGroundControl made may also hold ``ComplexItem`` entries: :func:`parse_plan` reads a
+survey's or a corridor scan's generated items, which QGroundControl stores in the file
+(``TransectStyleComplexItem.Items``) and uploads in their place, and refuses, naming it, any
+complex item that stores only parameters (a structure scan, a landing pattern).
+
 The home position is not one of the items, for either autopilot: QGC keeps it in
 ``plannedHomePosition`` and MAVSDK inserts it as seq 0 itself when the vehicle is ArduPilot.
 Keys are sorted and indented as QGroundControl writes them, so the same mission always gives
@@ -331,18 +336,50 @@ def _refuse_constant(name: str) -> float:
     raise ValueError(f"{name} is not JSON (QGroundControl writes null for NaN)")
 
 
+#: The complex items whose generated mission items QGroundControl stores in the file, in
+#: ``TransectStyleComplexItem.Items`` (QGroundControl's ``TransectStyleComplexItem::save``):
+#: a survey and a corridor scan. A structure scan or a landing pattern stores only its
+#: parameters, from which QGroundControl generates the items when it loads the plan.
+TRANSECT_COMPLEX_ITEMS = frozenset({"survey", "CorridorScan"})
+
+
+def _parse_items(r: _Reader, value: Any, path: str) -> list[MissionItem]:
+    """A ``SimpleItem`` as one item; a survey or corridor scan ``ComplexItem`` as the simple
+    items QGroundControl generated and stored inside it (what it uploads for it)."""
+    if isinstance(value, dict) and value.get("type") == "ComplexItem":
+        kind = value.get("complexItemType")
+        shown = json.dumps(kind) if isinstance(kind, str) else json_type_name(kind)
+        if kind not in TRANSECT_COMPLEX_ITEMS:
+            raise r.fail(
+                f"{path}.complexItemType",
+                f"a {shown} ComplexItem stores only its parameters, not the mission items "
+                "QGroundControl generates from them; mavplan reads SimpleItems and the items "
+                "stored in survey and corridor scan ComplexItems (upload the plan from "
+                "QGroundControl, then mavplan download it)",
+            )
+        transect = value.get("TransectStyleComplexItem")
+        stored = transect.get("Items") if isinstance(transect, dict) else None
+        if not isinstance(stored, list) or not stored:
+            raise r.fail(
+                f"{path}.TransectStyleComplexItem.Items",
+                f"this {shown} ComplexItem holds no generated items (QGroundControl stores "
+                "them there when it saves a plan); open and save it in QGroundControl",
+            )
+        inner = f"{path}.TransectStyleComplexItem.Items"
+        return [_parse_item(r, item, f"{inner}[{k}]") for k, item in enumerate(stored)]
+    return [_parse_item(r, value, path)]
+
+
 def _parse_item(r: _Reader, value: Any, path: str) -> MissionItem:
     if not isinstance(value, dict):
         raise r.fail(path, f"must be an object, not {json_type_name(value)}")
     item_type = r.get(value, "type", f"{path}.type")
     if item_type != "SimpleItem":
-        if item_type == "ComplexItem":
-            raise r.fail(
-                f"{path}.type",
-                "ComplexItem (survey, corridor, structure scan, landing pattern) is not supported; "
-                "only SimpleItem",
-            )
-        raise r.fail(f"{path}.type", f'must be "SimpleItem", not {json.dumps(item_type)}')
+        raise r.fail(
+            f"{path}.type",
+            f'must be "SimpleItem" (or a survey or corridor scan "ComplexItem"), not '
+            f"{json.dumps(item_type)}",
+        )
     command = r.integer(
         r.get(value, "command", f"{path}.command"), f"{path}.command", lo=0, hi=UINT16_MAX
     )
@@ -497,8 +534,16 @@ def parse_plan(text: str, source: str) -> Mission:
             "(MISSION_COUNT is 16 bits)",
         )
     items = tuple(
-        _parse_item(r, value, f"mission.items[{i}]") for i, value in enumerate(items_json)
+        item
+        for i, value in enumerate(items_json)
+        for item in _parse_items(r, value, f"mission.items[{i}]")
     )
+    if len(items) > MAX_MISSION_ITEMS:
+        raise r.fail(
+            "mission.items",
+            f"holds {len(items):,} items with those of its ComplexItems; a mission has at most "
+            f"{MAX_MISSION_ITEMS:,} (MISSION_COUNT is 16 bits)",
+        )
     return Mission(
         items=items,
         home=home,
