@@ -120,6 +120,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="FILE.png, .html, .geojson or .kml (default: the mission file's name + .png)",
     )
+    p.add_argument(
+        "--items",
+        action="store_true",
+        help="list the items instead of drawing them: seq, command, frame, latitude, "
+        "longitude, relative and AMSL altitude, hold, speed",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_show)
 

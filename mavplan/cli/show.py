@@ -21,6 +21,8 @@ def cmd_show(args: argparse.Namespace) -> dict:
     mission = read_mission_file(source)
     # A .waypoints file numbers its items by line, home being line 0.
     first_seq = 1 if source.suffix.lower() in WAYPOINTS_SUFFIXES else None
+    if getattr(args, "items", False):
+        return _show_items(args, source, mission, first_seq)
     try:
         view = view_of_mission(mission, source.name, first_seq)
     except ValueError as exc:
@@ -34,3 +36,20 @@ def cmd_show(args: argparse.Namespace) -> dict:
         "files": [str(p) for p in written],
         "positioned_items": len(view.waypoints),
     }
+
+
+def _show_items(args: argparse.Namespace, source: Path, mission, first_seq) -> dict:
+    """``show FILE --items``: the items a pilot checks before flight, nothing drawn (unless
+    ``-o`` asks for a picture too, which the caller then draws)."""
+    from mavplan.mission.describe import format_items_table, items_table
+
+    rows = items_table(mission, first_seq)
+    if not args.json:
+        home = mission.home
+        print(
+            f"{source}: {len(rows)} items; home {home.lat_deg:.7f}, {home.lon_deg:.7f}, "
+            f"{home.alt_amsl_m:.2f} m AMSL (relative altitudes are above it)"
+        )
+        for line in format_items_table(rows):
+            print(f"  {line}")
+    return {"status": "ok", "files": [], "items": rows}

@@ -22,9 +22,9 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.mission.commands import _mav_cmd_enum  # ardupilotmega's: a superset of common
 from mavplan.mission.fence import FRAME_AMSL, FRAME_TERRAIN, Airspace
-from mavplan.mission.items import MissionItem
+from mavplan.mission.items import Mission, MissionItem
 
-__all__ = ["airspace_lines", "has_position", "item_summary"]
+__all__ = ["airspace_lines", "format_items_table", "has_position", "item_summary", "items_table"]
 
 M = mavlink
 
@@ -239,4 +239,106 @@ def airspace_lines(airspace: Airspace, *, fence: bool = True, rally: bool = True
                 f"point {i}: {_lat_lon(point.lat_deg, point.lon_deg)} {point.alt_m:.2f}"
                 f"{_alt_words(point.frame)}"
             )
+    return lines
+
+
+# Commands whose param1 is a time held at the item, seconds (MAVLink common.xml).
+_HOLD_PARAM1 = frozenset(
+    {M.MAV_CMD_NAV_WAYPOINT, M.MAV_CMD_NAV_LOITER_TIME, M.MAV_CMD_NAV_DELAY}
+)
+
+
+def items_table(mission: Mission, first_seq: int | None = None) -> list[dict[str, object]]:
+    """The items a pilot checks before flight, one row each: ``seq`` (as uploaded, or as the
+    file numbers its lines), ``command`` (``NAV_WAYPOINT``), ``frame`` (``GLOBAL_RELATIVE_ALT``),
+    ``lat``/``lon`` (degrees; None for an item that is no position), ``alt_rel_m`` (above
+    home) and ``alt_amsl_m`` (None in the terrain frame: they depend on the ground),
+    ``hold_s`` (None when the command holds nowhere), ``speed_m_s`` (the horizontal speed the
+    mission has set when the vehicle flies to the item; None before any ``DO_CHANGE_SPEED``)
+    and ``what`` (:func:`item_summary`).
+
+    Args:
+        mission: the mission.
+        first_seq: the first item's number; default as uploaded (1 on ArduPilot, whose seq 0
+            is home; else 0).
+    """
+    if first_seq is None:
+        first_seq = len(mission.link_items()) - len(mission.items)
+    home_amsl = mission.home.alt_amsl_m
+    speed: float | None = None
+    rows: list[dict[str, object]] = []
+    for k, item in enumerate(mission.items):
+        # Speed types 0 (airspeed) and 1 (ground speed) set the horizontal speed; 2 and 3
+        # are ArduPilot's climb and descent speeds (MAVLink SPEED_TYPE).
+        if (
+            item.command == M.MAV_CMD_DO_CHANGE_SPEED
+            and int(item.params[0]) in (0, 1)
+            and float(item.params[1]) > 0
+        ):
+            speed = float(item.params[1])
+        located = has_position(item) and not (item.lat_e7 == 0 and item.lon_e7 == 0)
+        if not has_position(item):
+            rel = amsl = None
+        elif item.frame == FRAME_AMSL or item.frame == M.MAV_FRAME_GLOBAL_INT:
+            rel, amsl = item.alt_m - home_amsl, item.alt_m
+        elif item.frame in (FRAME_TERRAIN, M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT):
+            rel = amsl = None
+        else:
+            rel, amsl = item.alt_m, item.alt_m + home_amsl
+        frame = mavlink.enums["MAV_FRAME"].get(item.frame)
+        rows.append(
+            {
+                "seq": first_seq + k,
+                "command": _command_words(item.command),
+                "frame": frame.name.removeprefix("MAV_FRAME_") if frame else str(item.frame),
+                "lat": item.lat_deg if located else None,
+                "lon": item.lon_deg if located else None,
+                "alt_rel_m": rel,
+                "alt_amsl_m": amsl,
+                "hold_s": float(item.params[0]) if item.command in _HOLD_PARAM1 else None,
+                "speed_m_s": speed if has_position(item) else None,
+                "what": item_summary(item),
+            }
+        )
+    return rows
+
+
+def _command_words(command: int) -> str:
+    entry = _mav_cmd_enum().get(command)
+    return entry.name.removeprefix("MAV_CMD_") if entry is not None else str(command)
+
+
+def format_items_table(rows: Sequence[dict[str, object]]) -> list[str]:
+    """:func:`items_table` as aligned text lines (what ``mavplan show FILE --items`` prints).
+
+    >>> from mavplan.mission.items import HomePosition
+    >>> m = Mission((MissionItem(178, 2, (1, 8, -1, 0)),
+    ...              MissionItem(16, 3, (5, 0, 0, 0), 473977419, 85455938, 20.0)),
+    ...             HomePosition(473977419, 85455938, 488.0), 12, 2)
+    >>> print("\\n".join(format_items_table(items_table(m))))
+    seq  command               frame                   latitude     longitude   rel alt  AMSL alt   hold  speed
+      0  DO_CHANGE_SPEED       MISSION                        -             -         -         -      -      -  speed 8 m/s
+      1  NAV_WAYPOINT          GLOBAL_RELATIVE_ALT   47.3977419     8.5455938   20.00 m  508.00 m    5 s  8 m/s
+    """
+
+    def cell(value: object, unit: str = "", digits: int = 2) -> str:
+        if value is None:
+            return "-"
+        assert isinstance(value, float | int)
+        return f"{value:.{digits}f}{unit}" if digits else f"{value:g}{unit}"
+
+    lines = [
+        f"{'seq':>3}  {'command':<20}  {'frame':<19}  {'latitude':>11}  {'longitude':>12}  "
+        f"{'rel alt':>8}  {'AMSL alt':>8}  {'hold':>5}  speed"
+    ]
+    for row in rows:
+        located = row["lat"] is not None
+        lines.append(
+            f"{row['seq']:>3}  {str(row['command']):<20}  {str(row['frame']):<19}  "
+            f"{cell(row['lat'], digits=7):>11}  {cell(row['lon'], digits=7):>12}  "
+            f"{cell(row['alt_rel_m'], ' m'):>8}  {cell(row['alt_amsl_m'], ' m'):>8}  "
+            f"{cell(row['hold_s'], ' s', 0):>5}  "
+            + (f"{cell(row['speed_m_s'], ' m/s', 0):>5}" if located or row["speed_m_s"] else
+               f"{'-':>5}  {row['what']}")
+        )  # fmt: skip
     return lines
