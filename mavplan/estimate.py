@@ -63,6 +63,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mavplan.dialects import DIALECTS, FlightDefaults, dialect_for
 from mavplan.errors import PlanningError
 
 if TYPE_CHECKING:
@@ -234,50 +235,24 @@ ENERGY_PROFILES: dict[str, EnergyProfile] = {
 }  # fmt: skip
 
 
-@dataclass(frozen=True)
-class AutopilotSpeeds:
-    """The autopilot's default vertical speeds and accelerations in missions.
-
-    Attributes:
-        name: ``px4`` or ``ardupilot``.
-        climb_m_s: largest climb rate on a leg.
-        descent_m_s: largest descent rate on a leg (and of a landing above the slow zone).
-        takeoff_m_s: climb rate of NAV_TAKEOFF.
-        land_m_s: final descent rate of a landing.
-        land_slow_top_m, land_slow_bottom_m: heights above the ground between which the
-            landing's descent rate ramps linearly from ``descent_m_s`` to ``land_m_s``
-            (equal: a step).
-        horizontal_accel_m_s2: horizontal acceleration limit (also in corners).
-        vertical_accel_m_s2: vertical acceleration limit.
-        rtl_altitude_m: the return altitude above home of RETURN_TO_LAUNCH.
-    """
-
-    name: str
-    climb_m_s: float
-    descent_m_s: float
-    takeoff_m_s: float
-    land_m_s: float
-    land_slow_top_m: float
-    land_slow_bottom_m: float
-    horizontal_accel_m_s2: float
-    vertical_accel_m_s2: float
-    rtl_altitude_m: float
-
-
-#: Default parameters, from the autopilots' parameter references:
-#:
-#: * PX4 v1.15 (docs.px4.io, "Parameter Reference"): MPC_Z_V_AUTO_UP 3 m/s, MPC_Z_V_AUTO_DN
-#:   1.5 m/s, MPC_TKO_SPEED 1.5 m/s, MPC_LAND_SPEED 0.7 m/s, MPC_LAND_ALT1 10 m,
-#:   MPC_LAND_ALT2 5 m, MPC_ACC_HOR 3 m/s^2, MPC_ACC_UP_MAX 4 m/s^2 (3 taken for up and down:
-#:   MPC_ACC_DOWN_MAX 3), RTL_RETURN_ALT 60 m.
-#: * ArduCopter 4.x (libraries/AC_WPNav/AC_WPNav.cpp and .h, Copter parameters): WPNAV_SPEED_UP
-#:   250 cm/s, WPNAV_SPEED_DN 150 cm/s (auto takeoff climbs at WPNAV_SPEED_UP), LAND_SPEED
-#:   50 cm/s below LAND_ALT_LOW 1000 cm, WPNAV_ACCEL 250 cm/s^2, WPNAV_ACCEL_Z 100 cm/s^2,
-#:   RTL_ALT 1500 cm.
-AUTOPILOT_SPEEDS: dict[str, AutopilotSpeeds] = {
-    "px4": AutopilotSpeeds("px4", 3.0, 1.5, 1.5, 0.7, 10.0, 5.0, 3.0, 3.0, 60.0),
-    "ardupilot": AutopilotSpeeds("ardupilot", 2.5, 1.5, 2.5, 0.5, 10.0, 10.0, 2.5, 1.0, 15.0),
+#: The autopilot's default vertical speeds and accelerations: each dialect's
+#: :attr:`~mavplan.dialects.Dialect.flight_defaults` (the facts and their sources are there).
+AutopilotSpeeds = FlightDefaults
+AUTOPILOT_SPEEDS: dict[str, FlightDefaults] = {
+    name: d.flight_defaults for name, d in DIALECTS.items() if d.flight_defaults is not None
 }
+
+
+def flight_defaults(autopilot: str) -> FlightDefaults:
+    """The flight defaults of a scenario's ``vehicle.autopilot``.
+
+    Raises:
+        KeyError: an autopilot that has none (the message names it).
+    """
+    speeds = dialect_for(autopilot).flight_defaults
+    if speeds is None:
+        raise KeyError(f"no flight defaults for autopilot {autopilot!r}")
+    return speeds
 
 
 # --------------------------------------------------------------------------------- physics
@@ -760,13 +735,11 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     from pymavlink.dialects.v20 import common as mavlink
 
     from mavplan.pipeline import landing_surface_z_m, local_frame
-    from mavplan.vehicles import autopilot_dialect
-
     frame = local_frame(scenario)
     # Relative altitudes are heights above the home, which is the start (docs/scenario-format.md).
     home_alt = scenario.origin.alt_amsl_m + float(scenario.start.position_m[2])
-    speeds = AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
-    speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
+    speeds = flight_defaults(scenario.vehicle.autopilot)
+    speed = dialect_for(scenario.vehicle.autopilot).default_mission_speed_m_s
     items = list(mission.items)
     glob = [i for i, it in enumerate(items) if it.is_global]
     enu = {}
@@ -867,7 +840,7 @@ def estimate_mission(scenario: Scenario, mission: Mission) -> FlightEstimate:
     """
     segments, notes = mission_segments(scenario, mission)
     profile = energy_profile_for(scenario)
-    speeds = AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
+    speeds = flight_defaults(scenario.vehicle.autopilot)
     legs = [s for s in segments if s.kind == "leg"]
     return estimate_segments(
         segments,

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mavplan.dialects import BY_NAME, dialect_for
 from mavplan.estimate import FlightEstimate, estimate_mission, format_duration
 
 if TYPE_CHECKING:
@@ -112,7 +113,7 @@ class PlanSummary:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
         e = self.estimate
         lines = [
-            f"{self.name}: {self.frame} on {_AUTOPILOT_NAMES.get(self.autopilot, self.autopilot)}, "
+            f"{self.name}: {self.frame} on {_display_name(self.autopilot)}, "
             f"{self.mission_items} mission items",
             f"  distance          {_distance(self.distance_m)}",
             f"  flight time       {format_duration(e.flight_time_s)} "
@@ -190,7 +191,10 @@ class PlanSummary:
         }
 
 
-_AUTOPILOT_NAMES = {"px4": "PX4", "ardupilot": "ArduPilot"}
+def _display_name(autopilot: str) -> str:
+    """``px4`` -> ``PX4`` (the dialect's ``display_name``; an unknown name as it is)."""
+    dialect = BY_NAME.get(autopilot)
+    return autopilot if dialect is None else dialect.display_name
 
 
 def _distance(metres: float) -> str:
@@ -334,7 +338,7 @@ def plain_warnings(
         # PX4 returns RTL_RETURN_ALT above its destination: for a rally point, the surface there.
         px4_rally = (
             "; above the surface under a rally point for a return there"
-            if scenario.rally_m and scenario.vehicle.autopilot == "px4"
+            if scenario.rally_m and _rally_is_destination(scenario)
             else ""
         )
         warnings.append(
@@ -380,10 +384,16 @@ def plain_warnings(
     return warnings
 
 
+def _rally_is_destination(scenario) -> bool:
+    """The autopilot lands at a rally point and returns above it (PX4), not at the rally
+    item's altitude (ArduPilot)."""
+    return dialect_for(scenario.vehicle.autopilot).airspace.rally_alt_is_destination
+
+
 def _px4_rally_warnings(scenario) -> list[str]:
     """PX4 returns ``RTL_RETURN_ALT`` above the surface under a rally point, whatever its z
     (``docs/airspace.md``, section 9): say so where that is lower than the z given."""
-    if scenario.vehicle.autopilot != "px4":
+    if not _rally_is_destination(scenario):
         return []
     from mavplan.pipeline import rally_surface_m, rtl_altitude_m
 

@@ -44,10 +44,6 @@ FRAMES: dict[str, FrameProfile] = {
 AUTOPILOTS: dict[str, Dialect] = DIALECTS
 
 FRAME_OF_MAV_TYPE = {p.mav_type: p for p in FRAMES.values()}
-#: PX4 and ArduPilot by MAV_AUTOPILOT number (``.get`` is None for any other autopilot).
-AUTOPILOT_OF_NUMBER = {d.mav_autopilot: d for d in AUTOPILOTS.values()}
-#: The old name of :class:`mavplan.dialects.Dialect`.
-AutopilotDialect = Dialect
 
 
 def frame_profile(name: str) -> FrameProfile:
@@ -57,12 +53,3 @@ def frame_profile(name: str) -> FrameProfile:
     except KeyError:
         raise KeyError(f"unknown frame {name!r}; expected one of {sorted(FRAMES)}") from None
 
-
-def autopilot_dialect(name: str) -> Dialect:
-    """The dialect of ``px4`` or ``ardupilot``; ``KeyError`` names the choices."""
-    try:
-        return AUTOPILOTS[name]
-    except KeyError:
-        raise KeyError(
-            f"unknown autopilot {name!r}; expected one of {sorted(AUTOPILOTS)}"
-        ) from None

@@ -847,15 +847,16 @@ def written_path(mission: Mission) -> list[tuple[float, float]]:
 
 @pytest.mark.parametrize("dialect", DIALECTS)
 def test_a_written_mission_is_checked_against_the_scene_fence(dialect):
+    from mavplan.dialects import dialect_for
     from mavplan.mission.builder import build_mission
-    from mavplan.vehicles import autopilot_dialect, frame_profile
+    from mavplan.vehicles import frame_profile
 
     def mission(path):
         return build_mission(
             np.array(path, dtype=float),
             frame=FRAME,
             profile=frame_profile("quad"),
-            dialect=autopilot_dialect(dialect),
+            dialect=dialect_for(dialect),
             cruise_speed_m_s=None,
             start_enu_m=(0.0, 0.0, 0.0),
             takeoff_altitude_m=20.0,

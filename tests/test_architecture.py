@@ -223,3 +223,123 @@ def test_the_layer_checker_finds_an_upward_import():
     assert _layer_violations([["mavplan.pipeline.job"], ["mavplan.pipeline.plan"]]) == [
         ("mavplan.pipeline.job", "mavplan.pipeline.plan")
     ]
+
+
+#: Comparisons with an autopilot's name outside the dialects still tolerated, each with the
+#: issue that removes it: (module, function).
+KNOWN_AUTOPILOT_BRANCHES = {
+    # The return-to-launch rule (what each autopilot flies on RTL): the failsafe-return issue
+    # moves the return model into the dialects.
+    ("mavplan.pipeline.rtl", "rtl_path_m"),
+}
+
+
+def _autopilot_name_uses(tree, names: set[str]):
+    """(function, line, what) of each comparison with, and each dict key that is, one of
+    ``names`` as a string literal (``autopilot == "px4"``, ``name in ("px4", ...)``,
+    ``{"px4": ...}``)."""
+    import ast
+
+    def literal_names(node) -> set[str]:
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            return {node.value} & names
+        if isinstance(node, (ast.Tuple, ast.List, ast.Set)):
+            return set().union(*(literal_names(e) for e in node.elts)) if node.elts else set()
+        return set()
+
+    found = []
+
+    def visit(node, function: str) -> None:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            function = node.name
+        if isinstance(node, ast.Compare):
+            hit = set().union(*(literal_names(n) for n in [node.left, *node.comparators]))
+            if hit:
+                found.append((function, node.lineno, f"compares with {sorted(hit)}"))
+        elif isinstance(node, ast.Dict):
+            hit = set().union(*(literal_names(k) for k in node.keys if k is not None))
+            if hit:
+                found.append((function, node.lineno, f"a table keyed by {sorted(hit)}"))
+        for child in ast.iter_child_nodes(node):
+            visit(child, function)
+
+    visit(tree, "<module>")
+    return found
+
+
+def test_no_code_outside_the_dialects_compares_an_autopilot_name_or_keys_a_table_by_one():
+    """Every autopilot-specific answer is the dialect's (``docs/design.md``, "Dialects"):
+    adding an autopilot is one dialect module and one registry entry."""
+    import ast
+
+    from mavplan.dialects import BY_NAME
+
+    names = set(BY_NAME)
+    root = Path(__file__).resolve().parent.parent / "mavplan"
+    offences = []
+    for path in sorted(root.rglob("*.py")):
+        module = ".".join(path.relative_to(root.parent).with_suffix("").parts)
+        if module.startswith("mavplan.dialects"):
+            continue
+        for function, line, what in _autopilot_name_uses(ast.parse(path.read_text()), names):
+            if (module, function) not in KNOWN_AUTOPILOT_BRANCHES:
+                offences.append(f"{module}:{line} ({function}) {what}")
+    assert offences == []
+
+
+def test_the_autopilot_name_finder_sees_comparisons_and_table_keys():
+    import ast
+
+    code = (
+        "def f(a, d):\n"
+        "    if a.autopilot == 'px4': pass\n"
+        "    if d.name in ('ardupilot', 'x'): pass\n"
+        "    return {'px4': 1}, a == 'quad'\n"
+    )
+    found = _autopilot_name_uses(ast.parse(code), {"px4", "ardupilot"})
+    assert [(f, line) for f, line, _ in found] == [("f", 2), ("f", 3), ("f", 4)]
+
+
+#: The layers of ``docs/design.md``, from the bottom up: a module imports (lazily or not)
+#: only modules of its own package or of a layer below its own.
+LAYERS: list[list[str]] = [
+    ["mavplan.errors", "mavplan.validation", "mavplan.geodesy", "mavplan.atomic", "mavplan.dialects"],
+    ["mavplan.geometry"],
+    ["mavplan.planning"],
+    ["mavplan.vehicles"],
+    ["mavplan.scenario"],
+    ["mavplan.mission"],
+    ["mavplan.link", "mavplan.sim"],
+    ["mavplan.pipeline"],
+    ["mavplan.estimate"],
+    ["mavplan.summary", "mavplan.views"],
+    ["mavplan.outputs"],
+    ["mavplan.batch"],
+    ["mavplan.cli"],
+]
+
+
+def _layer_of(module: str) -> tuple[int, str] | None:
+    for k, layer in enumerate(LAYERS):
+        for package in layer:
+            if module == package or module.startswith(package + "."):
+                return k, package
+    return None
+
+
+def test_every_module_is_in_a_layer():
+    unplaced = sorted(m for m in _module_graph() if m != "mavplan" and _layer_of(m) is None)
+    assert unplaced == [], "add them to LAYERS (and to docs/design.md)"
+
+
+def test_imports_point_down_the_layers_lazy_ones_too():
+    upward = []
+    for module, imported in _module_graph().items():
+        here = _layer_of(module)
+        for other in imported:
+            there = _layer_of(other)
+            if here is None or there is None or there[1] == here[1]:
+                continue
+            if there[0] >= here[0]:
+                upward.append(f"{module} -> {other}")
+    assert sorted(upward) == []

@@ -10,11 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import dialect_for
 from mavplan.errors import PlanningError
 from mavplan.geodesy import LocalFrame
 from mavplan.mission.builder import build_mission
 from mavplan.mission.items import deg_to_e7
-from mavplan.vehicles import autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 ORIGIN = (24.1203, 120.6736, 80.0)
 PATH = np.array([[0.0, 0.0, 10.0], [1000.0, 1500.0, 400.0], [4000.0, 4000.0, 100.0]])
@@ -32,7 +33,7 @@ def build(path=PATH, **overrides):
     args = dict(
         frame=LocalFrame(*ORIGIN),
         profile=frame_profile("quad"),
-        dialect=autopilot_dialect("px4"),
+        dialect=dialect_for("px4"),
         cruise_speed_m_s=None,
         start_enu_m=(0.0, 0.0, 0.0),
         takeoff_altitude_m=10.0,
@@ -43,7 +44,7 @@ def build(path=PATH, **overrides):
         max_items=700,
     )
     if "autopilot" in overrides:
-        args["dialect"] = autopilot_dialect(overrides.pop("autopilot"))
+        args["dialect"] = dialect_for(overrides.pop("autopilot"))
     if "vehicle" in overrides:
         args["profile"] = frame_profile(overrides.pop("vehicle"))
     args.update(overrides)

@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import dialect_for
 from mavplan.errors import MissionFileError
 from mavplan.geodesy import LocalFrame
 from mavplan.mission.builder import build_mission
@@ -23,7 +24,7 @@ from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.mission.plan_file import format_plan, parse_plan
 from mavplan.mission.waypoints_file import format_waypoints, parse_waypoints
 from mavplan.validation import MAX_SPEED_M_S
-from mavplan.vehicles import autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 FIXTURES = Path(__file__).parent / "fixtures" / "missions"
 GOLDEN_PATH = np.array(
@@ -56,7 +57,7 @@ def golden_mission(autopilot: str) -> Mission:
         GOLDEN_PATH,
         frame=frame,
         profile=frame_profile(vehicle),
-        dialect=autopilot_dialect(autopilot),
+        dialect=dialect_for(autopilot),
         cruise_speed_m_s=speed,
         start_enu_m=(0.0, 0.0, 0.0),
         takeoff_altitude_m=10.0,

@@ -21,11 +21,12 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import dialect_for
 from mavplan.geodesy import LocalFrame
 from mavplan.mission.builder import build_mission
 from mavplan.mission.files import write_mission_files
 from mavplan.mission.items import FILE_FRAME_OF, Mission, MissionItem
-from mavplan.vehicles import autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.mission_raw.mission_raw import MissionRaw  # noqa: E402
@@ -41,7 +42,7 @@ def mission_for(autopilot: str, end: str, altitude_frame: str = "relative") -> M
         PATH,
         frame=LocalFrame(47.3977419, 8.5455938, 488.0),
         profile=frame_profile("octo"),
-        dialect=autopilot_dialect(autopilot),
+        dialect=dialect_for(autopilot),
         cruise_speed_m_s=11.5,
         start_enu_m=(0.0, 0.0, 0.0),
         takeoff_altitude_m=12.0,

@@ -826,9 +826,10 @@ def test_a_stop_no_path_reaches_is_named_with_its_leg(tmp_path, capsys):
 
 
 def test_the_builder_refuses_stops_out_of_order_or_a_landing_stop_that_is_not_vertical():
+    from mavplan.dialects import dialect_for
     from mavplan.geodesy import LocalFrame
     from mavplan.mission.builder import StopItems, build_mission
-    from mavplan.vehicles import autopilot_dialect, frame_profile
+    from mavplan.vehicles import frame_profile
 
     path = np.array([[0, 0, 10], [50, 0, 20], [50, 0, 25], [100, 0, 20]], dtype=float)
 
@@ -837,7 +838,7 @@ def test_the_builder_refuses_stops_out_of_order_or_a_landing_stop_that_is_not_ve
             path,
             frame=LocalFrame(47.37, 8.54, 410.0),
             profile=frame_profile("quad"),
-            dialect=autopilot_dialect("px4"),
+            dialect=dialect_for("px4"),
             cruise_speed_m_s=None,
             start_enu_m=(0, 0, 0),
             takeoff_altitude_m=10.0,

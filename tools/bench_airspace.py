@@ -84,13 +84,13 @@ def planned(path: str, autopilot: str) -> Mission:
     """The scenario's mission (with its airspace) for ``autopilot``."""
     from dataclasses import replace
 
+    from mavplan.dialects import dialect_for
     from mavplan.pipeline import plan_mission
     from mavplan.scenario import load_scenario
-    from mavplan.vehicles import autopilot_dialect
 
     scenario = load_scenario(path)
     scenario = replace(
-        scenario, vehicle=replace(scenario.vehicle, autopilot=autopilot_dialect(autopilot).name)
+        scenario, vehicle=replace(scenario.vehicle, autopilot=dialect_for(autopilot).name)
     )
     return plan_mission(scenario).mission
 

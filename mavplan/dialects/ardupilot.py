@@ -26,7 +26,9 @@ from mavplan.dialects.base import (
     RALLY_COMMANDS,
     RELATIVE_FRAMES,
     TERRAIN_FRAMES,
+    AirspaceRules,
     Dialect,
+    FlightDefaults,
     M,
     ParamSpec,
     StoredItem,
@@ -205,6 +207,7 @@ def alt_round_trip_m(alt_m: float) -> float:
 
 class ArduPilot(Dialect):
     name = "ardupilot"
+    display_name = "ArduPilot"
     mav_autopilot = M.MAV_AUTOPILOT_ARDUPILOTMEGA
     home_in_mission = True
     atomic_upload = False
@@ -220,6 +223,28 @@ class ArduPilot(Dialect):
     # The sizes depend on the board's storage: a 16 KiB Copter layout holds about 700 mission
     # items, 70 fence items and 46 rally points (StorageManager; docs/airspace.md).
     capacity = {MISSION: 700, FENCE: 70, RALLY: 46}
+    # MissionItemProtocol_Fence (vertex count uint8, any global frame),
+    # MissionItemProtocol_Rally (GLOBAL_RELATIVE_ALT only, altitude int16 m); a Copter on a
+    # 16 KB-storage board: AC_PolyFence_loader::max_items = fence storage / 8 = 70 items, and
+    # the fence must also fit that storage in bytes, 48 + 256 + 256 (StorageManager's copter
+    # layout; see mavplan.mission.airspace.ardupilot_fence_bytes). A rally altitude is the
+    # least altitude to return at. docs/airspace.md.
+    airspace = AirspaceRules(
+        "ardupilot",
+        max_polygon_vertices=0xFF,
+        rally_frames=frozenset({M.MAV_FRAME_GLOBAL_RELATIVE_ALT}),
+        rally_alt_whole_m=True,
+        typical_max_fence_items=capacity[FENCE],
+        typical_max_rally_points=capacity[RALLY],
+        fence_storage_bytes=560,
+    )
+    # ArduCopter 4.x (libraries/AC_WPNav/AC_WPNav.cpp and .h, Copter parameters):
+    # WPNAV_SPEED_UP 250 cm/s, WPNAV_SPEED_DN 150 cm/s (auto takeoff climbs at WPNAV_SPEED_UP),
+    # LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm, WPNAV_ACCEL 250 cm/s^2, WPNAV_ACCEL_Z
+    # 100 cm/s^2, RTL_ALT 1500 cm.
+    flight_defaults = FlightDefaults(
+        "ardupilot", 2.5, 1.5, 2.5, 0.5, 10.0, 10.0, 2.5, 1.0, 15.0
+    )
     timers = VehicleTimers(1.0, 8.0)
     requests_with_int = False  # ArduCopter 4.7 asks with the legacy MISSION_REQUEST
     param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)

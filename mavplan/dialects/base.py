@@ -247,12 +247,76 @@ class VehicleTimers:
     transfer_timeout_s: float
 
 
+@dataclass(frozen=True)
+class FlightDefaults:
+    """The autopilot's default vertical speeds and accelerations in missions (what the flight
+    estimate, :mod:`mavplan.estimate`, assumes the vehicle flies).
+
+    Attributes:
+        name: the dialect's name.
+        climb_m_s: largest climb rate on a leg.
+        descent_m_s: largest descent rate on a leg (and of a landing above the slow zone).
+        takeoff_m_s: climb rate of NAV_TAKEOFF.
+        land_m_s: final descent rate of a landing.
+        land_slow_top_m, land_slow_bottom_m: heights above the ground between which the
+            landing's descent rate ramps linearly from ``descent_m_s`` to ``land_m_s``
+            (equal: a step).
+        horizontal_accel_m_s2: horizontal acceleration limit (also in corners).
+        vertical_accel_m_s2: vertical acceleration limit.
+        rtl_altitude_m: the return altitude above home of RETURN_TO_LAUNCH.
+    """
+
+    name: str
+    climb_m_s: float
+    descent_m_s: float
+    takeoff_m_s: float
+    land_m_s: float
+    land_slow_top_m: float
+    land_slow_bottom_m: float
+    horizontal_accel_m_s2: float
+    vertical_accel_m_s2: float
+    rtl_altitude_m: float
+
+
+@dataclass(frozen=True)
+class AirspaceRules:
+    """What one autopilot takes for fences and rally points (``docs/airspace.md``).
+
+    Attributes:
+        name: the dialect whose rules they are (``px4`` or ``ardupilot``; a generic vehicle
+            gets PX4's: the items as QGroundControl and MAVSDK send them).
+        max_polygon_vertices: the vertex count field's range (ArduPilot keeps it in a uint8).
+        rally_frames: the frames a rally item may travel in.
+        rally_alt_whole_m: ArduPilot stores a rally altitude as int16 metres (truncating), so
+            mavplan sends it rounded to the nearest metre and the read-back is exact.
+        typical_max_fence_items: storage of a usual build (the dialect's ``capacity``); the
+            vehicle decides (MISSION_ACK NO_SPACE) and
+            :func:`~mavplan.mission.airspace.capacity_warnings` only warns.
+        typical_max_rally_points: likewise for rally points.
+        rally_alt_is_destination: the rally item's altitude is where the return ends (PX4:
+            it lands there and returns ``RTL_RETURN_ALT`` above it); else it is the least
+            altitude to return at (ArduPilot).
+        fence_storage_bytes: the fence storage of a usual build in bytes, when the fence must
+            also fit it (ArduCopter on a 16 KB board); None when only the item count counts.
+    """
+
+    name: str
+    max_polygon_vertices: int
+    rally_frames: frozenset[int]
+    rally_alt_whole_m: bool
+    typical_max_fence_items: int
+    typical_max_rally_points: int
+    rally_alt_is_destination: bool = False
+    fence_storage_bytes: int | None = None
+
+
 class Dialect:
     """One autopilot's answers. Subclasses set the class attributes and override the methods
     whose answer differs; one instance of each is registered in :mod:`mavplan.dialects`.
 
     Attributes:
         name: ``px4``, ``ardupilot``, ``generic`` (the scenario's ``vehicle.autopilot``).
+        display_name: how a person is told the autopilot's name (``PX4``, ``ArduPilot``).
         mav_autopilot: the ``MAV_AUTOPILOT`` number its HEARTBEAT carries (QGC's
             ``firmwareType``).
         home_in_mission: home is mission seq 0 (uploaded first, read back as the vehicle's
@@ -284,9 +348,14 @@ class Dialect:
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
         fence_parameters: the parameters that decide whether the vehicle acts on an
             uploaded fence, with their defaults (``docs/airspace.md``).
+        flight_defaults: its default vertical speeds and accelerations
+            (:class:`FlightDefaults`), for the flight estimate; None when not known (a
+            generic vehicle: no scenario names it).
+        airspace: what it takes for fences and rally points (:class:`AirspaceRules`).
     """
 
     name: ClassVar[str]
+    display_name: ClassVar[str]
     mav_autopilot: ClassVar[int]
     home_in_mission: ClassVar[bool] = False
     atomic_upload: ClassVar[bool] = True
@@ -304,6 +373,8 @@ class Dialect:
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
+    flight_defaults: ClassVar[FlightDefaults | None] = None
+    airspace: ClassVar[AirspaceRules]
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""

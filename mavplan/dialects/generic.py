@@ -11,11 +11,19 @@ not know that starting again is harmless on it. Not offered in scenarios or on t
 from __future__ import annotations
 
 from mavplan.dialects.base import Dialect, M
+from mavplan.dialects.px4 import PX4
 
 
 class Generic(Dialect):
     name = "generic"
+    display_name = "generic"
     mav_autopilot = M.MAV_AUTOPILOT_GENERIC
+    # Fence and rally items as QGroundControl and MAVSDK send them (PX4's rules).
+    airspace = PX4.airspace
+
+    def after_cancelled_upload(self) -> str:
+        # Not known which autopilot it is: what either of the two known ones would hold.
+        return "PX4 keeps its previous mission and ArduPilot may hold part of the new one"
 
 
 GENERIC = Generic()

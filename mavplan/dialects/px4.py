@@ -22,7 +22,9 @@ from mavplan.dialects.base import (
     RALLY,
     RALLY_COMMANDS,
     RELATIVE_FRAMES,
+    AirspaceRules,
     Dialect,
+    FlightDefaults,
     M,
     ParamSpec,
     StoredItem,
@@ -148,6 +150,7 @@ def _global_params(command: int, p: tuple[float, ...]) -> tuple[float, ...]:
 
 class Px4(Dialect):
     name = "px4"
+    display_name = "PX4"
     mav_autopilot = M.MAV_AUTOPILOT_PX4
     home_in_mission = False
     atomic_upload = True
@@ -163,6 +166,23 @@ class Px4(Dialect):
     # dataman: DM_KEY_WAYPOINTS_OFFBOARD_0_MAX 2000, DM_KEY_FENCE_POINTS_MAX 64,
     # DM_KEY_SAFE_POINTS_MAX 32 (docs/airspace.md).
     capacity = {MISSION: 2000, FENCE: 64, RALLY: 32}
+    # MavlinkMissionManager::parse_mavlink_mission_item: vertex count uint16, rally frames
+    # GLOBAL / GLOBAL_RELATIVE_ALT and their _INT twins; a rally point is where Return mode
+    # lands (RTL_RETURN_ALT above it). docs/airspace.md.
+    airspace = AirspaceRules(
+        "px4",
+        max_polygon_vertices=0xFFFF,
+        rally_frames=frozenset({M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_RELATIVE_ALT}),
+        rally_alt_whole_m=False,
+        typical_max_fence_items=capacity[FENCE],
+        typical_max_rally_points=capacity[RALLY],
+        rally_alt_is_destination=True,
+    )
+    # PX4 v1.15 (docs.px4.io, "Parameter Reference"): MPC_Z_V_AUTO_UP 3 m/s, MPC_Z_V_AUTO_DN
+    # 1.5 m/s, MPC_TKO_SPEED 1.5 m/s, MPC_LAND_SPEED 0.7 m/s, MPC_LAND_ALT1 10 m,
+    # MPC_LAND_ALT2 5 m, MPC_ACC_HOR 3 m/s^2, MPC_ACC_UP_MAX 4 m/s^2 (3 taken for up and down:
+    # MPC_ACC_DOWN_MAX 3), RTL_RETURN_ALT 60 m.
+    flight_defaults = FlightDefaults("px4", 3.0, 1.5, 1.5, 0.7, 10.0, 5.0, 3.0, 3.0, 60.0)
     timers = VehicleTimers(0.25, 5.0)
     requests_with_int = True
     # mavlink_parameters.cpp: param_get() copies an INT32's bytes into param_value.

@@ -131,10 +131,7 @@ def substitute_missing_home(mission: Mission) -> tuple[Mission, str | None]:
 
 def cancelled_upload_message(autopilot: int | str | Dialect) -> str:
     """What the vehicle holds after an upload cancelled before it ended, in words."""
-    dialect = dialect_for(autopilot)
-    if dialect.name == "generic":
-        return "PX4 keeps its previous mission and ArduPilot may hold part of the new one"
-    return dialect.after_cancelled_upload()
+    return dialect_for(autopilot).after_cancelled_upload()
 
 
 def upload_mission(

@@ -59,12 +59,6 @@ def _holds_words(holds: VehicleHolds, what: str) -> str:
     return "unknown (check with mavplan download)"
 
 
-def _airspace_dialect(dialect: Dialect) -> str:
-    """The airspace rules to make fence and rally items with: ArduPilot's, else PX4's (a
-    generic vehicle gets the items as QGroundControl and MAVSDK send them)."""
-    return "ardupilot" if dialect.name == "ardupilot" else "px4"
-
-
 def _holds_description(
     held: Sequence[MissionItem], sent: Sequence[MissionItem], autopilot: int | Dialect
 ) -> str:
@@ -179,7 +173,7 @@ class MissionClient(PreflightChecks):
         if sends_airspace and mission.mission_type == MissionType.MISSION:
             from mavplan.mission.airspace import capacity_warnings
 
-            notes.extend(capacity_warnings(mission.airspace, _airspace_dialect(self.dialect)))
+            notes.extend(capacity_warnings(mission.airspace, self.dialect))
         reports: list[PartReport] = []
         for name, part in parts:
             try:
@@ -238,7 +232,7 @@ class MissionClient(PreflightChecks):
         from mavplan.mission.airspace import airspace_items
 
         try:
-            fence, rally = airspace_items(mission.airspace, _airspace_dialect(self.dialect))
+            fence, rally = airspace_items(mission.airspace, self.dialect)
         except ValueError as exc:
             raise InputError(
                 "mission", "geoFence/rallyPoints", f"cannot be sent to {self.dialect.name}: {exc}"

@@ -7,12 +7,13 @@ from dataclasses import replace
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import named_dialect
 from mavplan.errors import InputError, MissionRejectedError
 from mavplan.link.session import _POLL_S, LinkSession
 from mavplan.link.timing import Timeouts
 from mavplan.link.wire import MissionType
 from mavplan.mission.items import HomePosition, Mission
-from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
+from mavplan.vehicles import FRAME_OF_MAV_TYPE
 
 #: Beyond these a vehicle's home is "not the planned home" (GPS home is good to a few metres
 #: horizontally, and GPS altitude wanders by several metres).
@@ -27,7 +28,7 @@ _HOME_REQUEST_INTERVAL_S = 0.1
 
 def _describe(mav_type: int, autopilot: int) -> str:
     frame = FRAME_OF_MAV_TYPE.get(mav_type)
-    dialect = AUTOPILOT_OF_NUMBER.get(autopilot)
+    dialect = named_dialect(autopilot)
     frame_s = f"{frame.name} (MAV_TYPE {mav_type})" if frame else f"MAV_TYPE {mav_type}"
     ap_s = dialect.name if dialect else f"MAV_AUTOPILOT {autopilot}"
     return f"{frame_s} on {ap_s}"

@@ -31,6 +31,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from mavplan.dialects import AirspaceRules, Dialect, dialect_for
 from mavplan.errors import InputError, MissionFileError
 from mavplan.mission.fence import (
     CMD_FENCE_CIRCLE_EXCLUSION,
@@ -73,51 +74,10 @@ RALLY_VERSIONS_READ = (2, 3)
 # ------------------------------------------------------------------------ dialects -> items
 
 
-@dataclass(frozen=True)
-class AirspaceRules:
-    """What one autopilot takes for fences and rally points (``docs/airspace.md``).
-
-    Attributes:
-        name: ``px4`` or ``ardupilot``.
-        max_polygon_vertices: the vertex count field's range (ArduPilot keeps it in a uint8).
-        rally_frames: the frames a rally item may travel in.
-        rally_alt_whole_m: ArduPilot stores a rally altitude as int16 metres (truncating), so
-            mavplan sends it rounded to the nearest metre and the read-back is exact.
-        typical_max_fence_items: storage of a usual build; the vehicle decides (MISSION_ACK
-            NO_SPACE) and :func:`capacity_warnings` only warns.
-        typical_max_rally_points: likewise for rally points.
-    """
-
-    name: str
-    max_polygon_vertices: int
-    rally_frames: frozenset[int]
-    rally_alt_whole_m: bool
-    typical_max_fence_items: int
-    typical_max_rally_points: int
-
-
-#: PX4: MavlinkMissionManager::parse_mavlink_mission_item (vertex count uint16, frames
-#: GLOBAL / GLOBAL_RELATIVE_ALT and their _INT twins), dataman DM_KEY_FENCE_POINTS_MAX 64,
-#: DM_KEY_SAFE_POINTS_MAX 32 (8 in older releases and constrained boards: 16 fence items).
-#: ArduPilot: MissionItemProtocol_Fence (vertex count uint8, any global frame),
-#: MissionItemProtocol_Rally (GLOBAL_RELATIVE_ALT only, altitude int16 m); a Copter on a
-#: 16 KB-storage board (StorageManager's copter layout: "46 rally points and 70 fence
-#: points"): AC_PolyFence_loader::max_items = fence storage / 8 = 70 items, and the fence
-#: must also fit the storage in bytes (see :func:`ardupilot_fence_bytes`).
-AIRSPACE_RULES: dict[str, AirspaceRules] = {
-    "px4": AirspaceRules("px4", 0xFFFF, frozenset({FRAME_AMSL, FRAME_RELATIVE}), False, 64, 32),
-    "ardupilot": AirspaceRules("ardupilot", 0xFF, frozenset({FRAME_RELATIVE}), True, 70, 46),
-}
-
-
-def airspace_rules(dialect_name: str) -> AirspaceRules:
-    """The rules of ``px4`` or ``ardupilot``; ``KeyError`` names the choices."""
-    try:
-        return AIRSPACE_RULES[dialect_name]
-    except KeyError:
-        raise KeyError(
-            f"unknown autopilot {dialect_name!r}; expected one of {sorted(AIRSPACE_RULES)}"
-        ) from None
+def airspace_rules(dialect: str | Dialect) -> AirspaceRules:
+    """The fence and rally rules of a dialect (or of its name; they live in the dialect:
+    :attr:`mavplan.dialects.Dialect.airspace`); ``KeyError`` names the choices."""
+    return dialect_for(dialect).airspace
 
 
 def _fence_item(
@@ -136,7 +96,7 @@ def _fence_item(
     )
 
 
-def rally_item_alt_m(point: RallyPoint, dialect_name: str) -> float:
+def rally_item_alt_m(point: RallyPoint, dialect_name: str | Dialect) -> float:
     """The altitude a rally item carries for the dialect (ArduPilot: whole metres, int16).
 
     >>> rally_item_alt_m(RallyPoint(47.0, 8.0, 30.6), "ardupilot")
@@ -156,7 +116,7 @@ def rally_item_alt_m(point: RallyPoint, dialect_name: str) -> float:
 
 
 def airspace_items(
-    airspace: Airspace, dialect_name: str
+    airspace: Airspace, dialect_name: str | Dialect
 ) -> tuple[tuple[MissionItem, ...], tuple[MissionItem, ...]]:
     """The fence and rally mission items of an airspace, as the autopilot takes them.
 
@@ -177,7 +137,8 @@ def airspace_items(
 
     Args:
         airspace: the zones and points.
-        dialect_name: ``px4`` or ``ardupilot``.
+        dialect_name: a dialect or its name (``px4``, ``ardupilot``; a generic vehicle
+            gets PX4's rules).
 
     Returns:
         ``(fence_items, rally_items)``; either may be empty.
@@ -232,11 +193,6 @@ def airspace_items(
     return tuple(fence), tuple(rally)
 
 
-#: Fence storage of an ArduCopter on a 16 KB-storage board, bytes (StorageManager layout:
-#: 48 + 256 + 256).
-ARDUPILOT_COPTER_FENCE_STORAGE_BYTES = 560
-
-
 def ardupilot_fence_bytes(airspace: Airspace) -> int:
     """Bytes ArduPilot's fence storage needs (AC_PolyFence_loader::fence_storage_space_required
     plus the end marker): a 4-byte header, per polygon 1 type + 1 count + 8 per vertex, per
@@ -252,7 +208,7 @@ def ardupilot_fence_bytes(airspace: Airspace) -> int:
     return total
 
 
-def capacity_warnings(airspace: Airspace, dialect_name: str) -> list[str]:
+def capacity_warnings(airspace: Airspace, dialect_name: str | Dialect) -> list[str]:
     """Warnings when the airspace is larger than a usual build of the autopilot stores.
 
     Only a warning: storage depends on the board (the vehicle's MISSION_ACK NO_SPACE, or
@@ -266,12 +222,12 @@ def capacity_warnings(airspace: Airspace, dialect_name: str) -> list[str]:
             f"{len(fence)} fence items; a usual {rules.name} build stores "
             f"{rules.typical_max_fence_items} (the vehicle may answer NO_SPACE)"
         )
-    if rules.name == "ardupilot":
+    if rules.fence_storage_bytes is not None:
         need = ardupilot_fence_bytes(airspace)
-        if fence and need > ARDUPILOT_COPTER_FENCE_STORAGE_BYTES:
+        if fence and need > rules.fence_storage_bytes:
             out.append(
                 f"the fence needs {need} bytes of storage; an ArduCopter on a 16 KB board has "
-                f"{ARDUPILOT_COPTER_FENCE_STORAGE_BYTES} (the upload may be refused)"
+                f"{rules.fence_storage_bytes} (the upload may be refused)"
             )
     if len(rally) > rules.typical_max_rally_points:
         out.append(
@@ -971,7 +927,6 @@ def rally_point_from_local(
 
 
 __all__ = [
-    "AIRSPACE_RULES",
     "CMD_FENCE_CIRCLE_EXCLUSION",
     "CMD_FENCE_CIRCLE_INCLUSION",
     "CMD_FENCE_POLYGON_EXCLUSION",

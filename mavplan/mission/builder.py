@@ -36,10 +36,11 @@ from dataclasses import dataclass
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import Dialect
 from mavplan.errors import PlanningError
 from mavplan.geodesy import LocalFrame
 from mavplan.mission.items import HomePosition, Mission, MissionItem, deg_to_e7
-from mavplan.vehicles import AutopilotDialect, FrameProfile
+from mavplan.vehicles import FrameProfile
 
 #: ``end`` values of the scenario's ``mission`` section.
 END_ACTIONS = ("none", "land", "rtl", "loiter")
@@ -196,7 +197,7 @@ def build_mission(
     *,
     frame: LocalFrame,
     profile: FrameProfile,
-    dialect: AutopilotDialect,
+    dialect: Dialect,
     cruise_speed_m_s: float | None,
     start_enu_m,
     takeoff_altitude_m: float,

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from mavplan.atomic import check_file_stem, write_files_atomic
 from mavplan.errors import MissionFileError
 from mavplan.mission.items import Mission
 from mavplan.mission.plan_file import format_plan, parse_plan
@@ -80,7 +81,7 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
     The text goes to a temporary file in the same directory, is flushed and fsync'ed, then
     ``os.replace``-d over ``path`` (atomic on POSIX and Windows): one file of
-    :func:`mavplan.outputs.write_files_atomic`. On any error ``path`` keeps its old content
+    :func:`mavplan.atomic.write_files_atomic`. On any error ``path`` keeps its old content
     (or stays absent) and no temporary file is left.
 
     Args:
@@ -92,8 +93,6 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
         UnicodeEncodeError: ``text`` cannot be encoded as UTF-8 (e.g. a lone surrogate);
             nothing is written.
     """
-    from mavplan.outputs import write_files_atomic
-
     target = Path(path)
     content = text.encode("utf-8")
     write_files_atomic(target.parent, {target.name: content}, make_directory=False)
@@ -103,7 +102,7 @@ def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) 
     """Write ``outdir/name.plan`` and ``outdir/name.waypoints``, both or neither.
 
     Both texts are formatted before either file is touched, and the pair is committed with
-    :func:`mavplan.outputs.write_files_atomic`, so a failure leaves both old files as they were.
+    :func:`mavplan.atomic.write_files_atomic`, so a failure leaves both old files as they were.
 
     Args:
         mission: the mission.
@@ -118,8 +117,6 @@ def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) 
             plain file name.
         OSError: the files cannot be written.
     """
-    from mavplan.outputs import check_file_stem, write_files_atomic
-
     check_file_stem(name)
     texts = {
         f"{name}.plan": format_plan(mission).encode("utf-8"),

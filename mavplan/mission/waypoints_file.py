@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import dialect_for, named_dialect
 from mavplan.errors import MissionFileError
 from mavplan.mission.commands import mission_command_problem
 from mavplan.mission.items import HomePosition, Mission, MissionItem
@@ -49,7 +50,7 @@ from mavplan.mission.plan_file import (
 )
 from mavplan.validation import INT32_MAX, MAX_NUMBER_CHARS, UINT16_MAX, Problem
 from mavplan.validation import number_text as check_number_text
-from mavplan.vehicles import AUTOPILOT_OF_NUMBER, autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 HEADER = "QGC WPL 110"
 FIELD_COUNT = 12
@@ -140,7 +141,7 @@ def _autopilot_number(autopilot: int | str | None) -> int:
         return mavlink.MAV_AUTOPILOT_GENERIC
     if isinstance(autopilot, str):
         try:
-            return autopilot_dialect(autopilot).mav_autopilot
+            return dialect_for(autopilot).mav_autopilot
         except KeyError as exc:
             raise ValueError(exc.args[0]) from None
     return int(autopilot)
@@ -378,7 +379,7 @@ def parse_waypoints(
     if home is None:
         raise MissionFileError(source, "", "no home line (index 0) after the header")
 
-    dialect = AUTOPILOT_OF_NUMBER.get(autopilot_number)
+    dialect = named_dialect(autopilot_number)
     speed_m_s = next(
         (
             item.params[1]

@@ -8,6 +8,7 @@ import threading
 
 import numpy as np
 
+from mavplan.dialects import dialect_for
 from mavplan.errors import PlanningError, ScenarioError
 from mavplan.mission.airspace import (
     Airspace,
@@ -28,7 +29,7 @@ from mavplan.pipeline.route import (
 )
 from mavplan.pipeline.rtl import rally_item_alt_rel_m
 from mavplan.scenario import Scenario
-from mavplan.vehicles import autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 
 def mission_for_plan(scenario: Scenario, plan: PlanResult) -> Mission:
@@ -43,7 +44,7 @@ def mission_for_plan(scenario: Scenario, plan: PlanResult) -> Mission:
         plan.legs_m,
         frame=local_frame(scenario),
         profile=frame_profile(scenario.vehicle.frame),
-        dialect=autopilot_dialect(scenario.vehicle.autopilot),
+        dialect=dialect_for(scenario.vehicle.autopilot),
         cruise_speed_m_s=scenario.vehicle.cruise_speed_m_s,
         start_enu_m=np.asarray(scenario.start.position_m, dtype=float),
         takeoff_altitude_m=float(plan.takeoff_column_m[1][2]),

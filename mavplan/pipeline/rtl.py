@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 
+from mavplan.dialects import dialect_for
 from mavplan.errors import PlanningError, ScenarioError
 from mavplan.scenario import Scenario, geometry_checks
 from mavplan.validation import QUANTISATION_M
-from mavplan.vehicles import autopilot_dialect
 
 
 def rtl_altitude_m(scenario: Scenario) -> float:
@@ -20,7 +20,7 @@ def rtl_altitude_m(scenario: Scenario) -> float:
         ScenarioError: neither is known (an autopilot without a default).
     """
     given = scenario.mission.rtl_altitude_m
-    default = autopilot_dialect(scenario.vehicle.autopilot).rtl_altitude_m
+    default = dialect_for(scenario.vehicle.autopilot).rtl_altitude_m
     if given is None and default is None:
         raise ScenarioError(
             scenario.source,
@@ -49,7 +49,7 @@ def rally_item_alt_rel_m(scenario: Scenario, point_m) -> float:
     to return at, so it gets the point's z. Both relative to the
     start (home)."""
     home_z = float(scenario.start.position_m[2])
-    if scenario.vehicle.autopilot == "px4":
+    if dialect_for(scenario.vehicle.autopilot).airspace.rally_alt_is_destination:
         return rally_surface_m(scenario, point_m)[0] - home_z
     return float(point_m[2]) - home_z
 

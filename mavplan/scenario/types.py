@@ -261,14 +261,14 @@ class Scenario:
         Within it the distance to a zone is the horizontal distance to its footprint; a
         finite range keeps the obstacles ordinary cylinders and prisms.
         """
+        from mavplan.dialects import dialect_for  # noqa: PLC0415
         from mavplan.scenario.geometry_checks import landing_surface  # noqa: PLC0415
-        from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
 
         lo_z = [float(self.bounds.min_m[2]), 0.0, float(self.start.position_m[2])]
         hi_z = [float(self.bounds.max_m[2]), float(self.start.position_m[2])]
         rtl = self.mission.rtl_altitude_m
         if rtl is None:
-            rtl = autopilot_dialect(self.vehicle.autopilot).rtl_altitude_m
+            rtl = dialect_for(self.vehicle.autopilot).rtl_altitude_m
         if rtl is not None:
             hi_z.append(float(self.start.position_m[2]) + float(rtl))
         for p in self.rally_m:

@@ -7,10 +7,11 @@ import socket
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import named_dialect
 from mavplan.errors import InputError
 from mavplan.mission.items import Mission
 from mavplan.sim.vehicle import SimVehicle, check_home
-from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
+from mavplan.vehicles import FRAME_OF_MAV_TYPE
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,7 @@ def start_sim_for(mission: Mission, *, signing_key=None, source: str = "mission"
             is one no vehicle can report.
     """
     frame = FRAME_OF_MAV_TYPE.get(mission.vehicle_type)
-    autopilot = AUTOPILOT_OF_NUMBER.get(mission.autopilot)
+    autopilot = named_dialect(mission.autopilot)
     if frame is None or autopilot is None:
         raise InputError(
             source,

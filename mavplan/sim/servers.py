@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-from mavplan.dialects import BY_NAME, Dialect, dialect_for
+from mavplan.dialects import ARDUPILOT, BY_NAME, GENERIC, PX4, Dialect, dialect_for
 from mavplan.sim.ardupilot_server import ArduPilotMissionServer
 from mavplan.sim.generic_server import GenericMissionServer
 from mavplan.sim.protocol import MissionServer
 from mavplan.sim.px4_server import Px4MissionServer
 
 SERVERS: dict[str, type[MissionServer]] = {
-    "px4": Px4MissionServer,
-    "ardupilot": ArduPilotMissionServer,
-    "generic": GenericMissionServer,
+    PX4.name: Px4MissionServer,
+    ARDUPILOT.name: ArduPilotMissionServer,
+    GENERIC.name: GenericMissionServer,
 }
 
 

@@ -30,13 +30,13 @@ from collections.abc import Callable
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
-from mavplan.dialects import BY_NAME
+from mavplan.dialects import dialect_for
 from mavplan.mission.items import HomePosition, MissionItem
 from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe, LinePacer
 from mavplan.sim.params import ParamServer
 from mavplan.sim.protocol import MISSION, ProtocolTimings, default_timings
 from mavplan.sim.servers import mission_server
-from mavplan.vehicles import autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 __all__ = ["SimVehicle", "DEFAULT_HOME"]
 
@@ -185,7 +185,7 @@ class SimVehicle:
         self.url = url
         self.frame = frame_profile(frame)
         # Any dialect the simulator has a server for (also "generic": the protocol as written).
-        self.dialect = BY_NAME.get(autopilot) or autopilot_dialect(autopilot)  # KeyError: choices
+        self.dialect = dialect_for(autopilot)  # KeyError: the choices
         if signing_key is not None and not isinstance(signing_key, bytes | bytearray):
             # mavplan.link.signing.SigningKey (duck-typed: sim does not import link).
             signing_key = getattr(signing_key, "secret", signing_key)
