@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib
 
+#: The version, written only here (pyproject.toml reads it: ``[tool.setuptools.dynamic]``).
 __version__ = "0.1.0"
 
 _EXPORTS = {

@@ -1,6 +1,6 @@
 """One small exception tree; each class carries its CLI exit status (README.md, "Commands").
 
-Exit statuses (``shared/spec/scenario.md`` section 3): 0 done; 2 invalid input; 3 no
+Exit statuses (``docs/design.md``, "errors.py"): 0 done; 2 invalid input; 3 no
 collision-free path within the limits; 4 link failure; 5 the vehicle refused the mission;
 1 anything else.
 """

@@ -323,6 +323,7 @@ def test_sim_without_fence_support_refuses_the_fence_and_gives_an_empty_one(
     assert "fence and rally get MAV_MISSION_UNSUPPORTED" in err[0]
 
 
+@pytest.mark.slow  # one of the suite's four slowest (--durations)
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a_fence_upload(
     tmp_path, free_udp_port, autopilot

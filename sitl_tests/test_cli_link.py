@@ -292,6 +292,7 @@ def _run_with_stderr_on_a_pty(*argv: str, timeout_s: float = 30.0) -> tuple[int,
             os.close(slave)
 
 
+@pytest.mark.slow  # one of the suite's four slowest (--durations)
 @pytest.mark.parametrize(
     ("stderr_kind", "as_json", "bar_expected"),
     [("terminal", False, True), ("terminal", True, False), ("pipe", False, False)],

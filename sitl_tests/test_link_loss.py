@@ -28,20 +28,10 @@ from mavplan.mission.compare import compare_items
 from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.sim import FaultConfig, SimVehicle, free_udp_port, mission_server
 from mavplan.sim.protocol import ProtocolTimings
+from tests.clock import FakeClock
 
 M = mavlink
 HOME = HomePosition(241203000, 1206736000, 80.0)
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-    def advance(self, dt_s: float) -> None:
-        self.t += dt_s
 
 
 def from_vehicle(msg):
@@ -311,6 +301,7 @@ SOAK_FAULTS = FaultConfig(loss_up=0.2, loss_down=0.2, duplicate=0.05, reorder=0.
 AUTOPILOT_NUMBER = {"px4": M.MAV_AUTOPILOT_PX4, "ardupilot": M.MAV_AUTOPILOT_ARDUPILOTMEGA}
 
 
+@pytest.mark.slow  # one of the suite's four slowest (--durations)
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_seeded_lossy_uploads_of_300_items_over_udp_all_end_verified_and_identical(autopilot):
     """Every upload ends verified: the read-back and the vehicle's store are exactly what was

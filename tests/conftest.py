@@ -10,19 +10,7 @@ from __future__ import annotations
 import pytest
 
 from mavplan import sim
-
-
-class FakeClock:
-    """``clock()`` returns ``t``; ``advance(dt_s)`` moves it."""
-
-    def __init__(self, start_s: float = 100.0) -> None:
-        self.t = start_s
-
-    def __call__(self) -> float:
-        return self.t
-
-    def advance(self, dt_s: float) -> None:
-        self.t += dt_s
+from tests.clock import FakeClock
 
 
 @pytest.fixture

@@ -21,16 +21,7 @@ from mavplan.mission.items import HomePosition
 from mavplan.sim import FaultConfig, mission_server
 from mavplan.sim.faults import Direction, FaultPipe
 from mavplan.sim.protocol import ProtocolTimings, default_timings
-
-
-class FakeClock:
-    """A monotonic clock that only moves when told to."""
-
-    def __init__(self, start_s: float = 100.0) -> None:
-        self.t = start_s
-
-    def __call__(self) -> float:
-        return self.t
+from tests.clock import FakeClock
 
 
 class MemoryConnection:

@@ -42,6 +42,7 @@ def mission(n: int, variant: int, autopilot: int) -> Mission:
     return Mission(items, HOME, autopilot, M.MAV_TYPE_QUADROTOR)
 
 
+@pytest.mark.slow  # one of the suite's four slowest (--durations)
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_100_seeded_lossy_uploads_of_300_items_all_end_verified_and_identical(autopilot):
     """Every upload ends verified: the read-back and the vehicle's store are exactly what was

@@ -1,7 +1,8 @@
 """Scenario files -> validated objects: what a pilot sees for good and bad files.
 
 Fixtures live in ``tests/fixtures/scenarios/{good,bad}``; every bad file is a golden fixture
-with the exact key path and problem the user must be told (contract section 2).
+with the exact key path and problem the user must be told (``docs/scenario-format.md``,
+"What is refused").
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ FIXTURES = Path(__file__).parent / "fixtures" / "scenarios"
 GOOD = FIXTURES / "good"
 BAD = FIXTURES / "bad"
 
-# file -> (key path, words the problem must contain). Marked "contract" where the contract's list
-# of refused inputs (shared/spec/scenario.md section 2) names the case.
+# file -> (key path, words the problem must contain). Marked "contract" where the list of
+# refused inputs (docs/scenario-format.md, "What is refused") names the case.
 BAD_CASES: dict[str, tuple[str, str]] = {
     # contract: unknown obstacle type
     "unknown-obstacle-type.yaml": (

@@ -18,20 +18,10 @@ from mavplan.link.transfer import (
     item_to_message,
 )
 from mavplan.mission.items import MissionItem
+from tests.clock import FakeClock
 
 PX4 = mavlink.MAV_AUTOPILOT_PX4
 ARDUPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-
-
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-    def advance(self, dt_s: float) -> None:
-        self.t += dt_s
 
 
 def from_vehicle(msg, sysid: int = 1, compid: int = 1):

@@ -449,10 +449,6 @@ def _check_simple_polygon(poly: list[tuple[float, float]]) -> None:
         raise ValueError("polygon_xy_m has zero area (its vertices are collinear)")
 
 
-def _is_convex_ccw(poly: Sequence[Sequence[float]]) -> bool:
-    return all(turn > 0 for turn in _turns(poly))
-
-
 def _drop_collinear(poly: list) -> list:
     """Remove vertices lying on the straight line between their neighbours."""
     out = list(poly)

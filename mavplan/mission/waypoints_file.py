@@ -171,12 +171,6 @@ class _LineReader:
     def fail(self, problem: str) -> MissionFileError:
         return MissionFileError(self.source, self.where, problem)
 
-    def _text(self, i: int, name: str, *, integer: bool = False) -> str:
-        try:
-            return check_number_text(self.fields[i], integer=integer)
-        except Problem as p:
-            raise self.fail(f"field {i + 1} ({name}) {p.problem}") from None
-
     def integer(self, i: int, name: str, *, lo: int, hi: int) -> int:
         text = self.fields[i]
         try:
