@@ -49,17 +49,8 @@ class VehicleLink(MissionClient, ParamClient):
     """A connected vehicle: mission upload/download/clear/set-current
     (:class:`~mavplan.link.mission_client.MissionClient`) and its parameters
     (:class:`~mavplan.link.param_client.ParamClient`), on one
-    :class:`~mavplan.link.session.LinkSession`.
-
-    Args:
-        connection: an open :class:`~mavplan.link.connection.Connection` whose vehicle is known.
-        timeouts: the default :class:`~mavplan.link.transfer.Timeouts` (per call overridable).
-        clock: monotonic clock, seconds.
-
-    Attributes:
-        rtt: the link's :class:`~mavplan.link.transfer.RttEstimator`, shared by every transfer
-            on this connection (the first transfer's COUNT waits the fixed time-out; later
-            ones start from the measured round trip).
+    :class:`~mavplan.link.session.LinkSession` (its arguments: the connection, the default
+    time-outs, the clock; its ``rtt`` is shared by every transfer on the connection).
     """
 
 

@@ -62,8 +62,23 @@ POSITION_COMMANDS = frozenset(
 )
 
 
+class _LatLonE7:
+    """``lat_deg``/``lon_deg`` of a record holding ``lat_e7``/``lon_e7`` (1e-7 degrees)."""
+
+    lat_e7: int
+    lon_e7: int
+
+    @property
+    def lat_deg(self) -> float:
+        return e7_to_deg(self.lat_e7)
+
+    @property
+    def lon_deg(self) -> float:
+        return e7_to_deg(self.lon_e7)
+
+
 @dataclass(frozen=True)
-class MissionItem:
+class MissionItem(_LatLonE7):
     """One mission item, in the file (non-``_INT``) frame numbering.
 
     Attributes:
@@ -89,14 +104,6 @@ class MissionItem:
             raise ValueError(f"a mission item has 4 params, not {len(self.params)}")
         object.__setattr__(self, "params", tuple(float(p) for p in self.params))
         object.__setattr__(self, "frame", FILE_FRAME_OF.get(self.frame, self.frame))
-
-    @property
-    def lat_deg(self) -> float:
-        return e7_to_deg(self.lat_e7)
-
-    @property
-    def lon_deg(self) -> float:
-        return e7_to_deg(self.lon_e7)
 
     @property
     def link_frame(self) -> int:
@@ -127,20 +134,12 @@ class MissionItem:
 
 
 @dataclass(frozen=True)
-class HomePosition:
+class HomePosition(_LatLonE7):
     """The planned home / launch point: the scenario's origin, altitude AMSL."""
 
     lat_e7: int
     lon_e7: int
     alt_amsl_m: float
-
-    @property
-    def lat_deg(self) -> float:
-        return e7_to_deg(self.lat_e7)
-
-    @property
-    def lon_deg(self) -> float:
-        return e7_to_deg(self.lon_e7)
 
     @property
     def known(self) -> bool:

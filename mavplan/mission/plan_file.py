@@ -160,6 +160,18 @@ def check_home_writable(alt_amsl_m: float, lat_e7: int = 0, lon_e7: int = 0) -> 
         raise ValueError(f"home {problem}")
 
 
+def check_mission_writable(mission: Mission, as_what: str) -> None:
+    """Refuse (``ValueError``) a fence or rally mission, or a home no file can hold, before a
+    file is written ``as_what`` (``as .plan items``, ``to a .waypoints file``)."""
+    if mission.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+        raise ValueError(
+            f"only flight missions (mission_type {mavlink.MAV_MISSION_TYPE_MISSION}) can be written "
+            f"{as_what}, not mission_type {mission.mission_type}"
+        )
+    home = mission.home
+    check_home_writable(home.alt_amsl_m, home.lat_e7, home.lon_e7)
+
+
 def param_problem(value: float) -> str | None:
     """Why a param (NaN allowed) cannot travel in MAVLink's float32, or ``None``."""
     try:
@@ -211,13 +223,8 @@ def format_plan(mission: Mission) -> str:
         ValueError: an item no file can hold (infinite param, unsupported frame), or a
             fence/rally mission.
     """
-    if mission.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-        raise ValueError(
-            f"only flight missions (mission_type {mavlink.MAV_MISSION_TYPE_MISSION}) can be written "
-            f"as .plan items, not mission_type {mission.mission_type}"
-        )
+    check_mission_writable(mission, "as .plan items")
     home = mission.home
-    check_home_writable(home.alt_amsl_m, home.lat_e7, home.lon_e7)
     geo_fence, rally_points = format_geofence_json(mission.airspace)
     document = {
         "fileType": "Plan",

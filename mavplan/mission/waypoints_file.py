@@ -29,6 +29,7 @@ Choices made for the readers:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from decimal import ROUND_HALF_UP, Decimal
 from typing import Any
 
@@ -42,8 +43,8 @@ from mavplan.mission.items import HomePosition, Mission, MissionItem
 from mavplan.mission.plan_file import (
     SUPPORTED_FILE_FRAMES,
     altitude_problem,
-    check_home_writable,
     check_item_writable,
+    check_mission_writable,
     command_param_problem,
     frame_name,
     param_problem,
@@ -120,12 +121,7 @@ def format_waypoints(mission: Mission) -> str:
         ValueError: an item no file can hold (infinite param, unsupported frame), or a
             fence/rally mission.
     """
-    if mission.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-        raise ValueError(
-            f"only flight missions (mission_type {mavlink.MAV_MISSION_TYPE_MISSION}) can be written "
-            f"to a .waypoints file, not mission_type {mission.mission_type}"
-        )
-    check_home_writable(mission.home.alt_amsl_m, mission.home.lat_e7, mission.home.lon_e7)
+    check_mission_writable(mission, "to a .waypoints file")
     lines = [HEADER, _line(0, 1, mission.home.as_item())]
     for seq, item in enumerate(mission.items, start=1):
         check_item_writable(item, f"item {seq - 1}")
@@ -136,26 +132,29 @@ def format_waypoints(mission: Mission) -> str:
 # ----------------------------------------------------------------------------- parsing
 
 
-def _autopilot_number(autopilot: int | str | None) -> int:
-    if autopilot is None:
-        return mavlink.MAV_AUTOPILOT_GENERIC
-    if isinstance(autopilot, str):
+def _enum_number(value: int | str | None, generic: int, number_of: Callable[[str], int]) -> int:
+    """A MAV_AUTOPILOT / MAV_TYPE given as a number or a name (``number_of`` looks it up; its
+    KeyError, which names the choices, becomes a ValueError); None is ``generic``."""
+    if value is None:
+        return generic
+    if isinstance(value, str):
         try:
-            return dialect_for(autopilot).mav_autopilot
+            return number_of(value)
         except KeyError as exc:
             raise ValueError(exc.args[0]) from None
-    return int(autopilot)
+    return int(value)
+
+
+def _autopilot_number(autopilot: int | str | None) -> int:
+    return _enum_number(
+        autopilot, mavlink.MAV_AUTOPILOT_GENERIC, lambda name: dialect_for(name).mav_autopilot
+    )
 
 
 def _vehicle_type_number(vehicle_type: int | str | None) -> int:
-    if vehicle_type is None:
-        return mavlink.MAV_TYPE_GENERIC
-    if isinstance(vehicle_type, str):
-        try:
-            return frame_profile(vehicle_type).mav_type
-        except KeyError as exc:
-            raise ValueError(exc.args[0]) from None
-    return int(vehicle_type)
+    return _enum_number(
+        vehicle_type, mavlink.MAV_TYPE_GENERIC, lambda name: frame_profile(name).mav_type
+    )
 
 
 class _LineReader:

@@ -95,6 +95,23 @@ class Planner:
     run: PlannerFn
 
 
+def _timed_search(search, world, start_m, goal_m, rng, step_m, max_iterations, deadline: Deadline):
+    """Run ``search`` under the route's deadline: (its result, the clock before, after)."""
+    clock = deadline.clock
+    t0 = clock()
+    result = search(
+        world,
+        start_m,
+        goal_m,
+        rng,
+        step_m=step_m,
+        max_iterations=max_iterations,
+        deadline=deadline.at,
+        clock=clock,
+    )
+    return result, t0, clock()
+
+
 def _refined(
     name: str,
     search: Callable[..., RrtResult],
@@ -110,18 +127,7 @@ def _refined(
     deadline: Deadline,
 ) -> PlannerResult:
     clock = deadline.clock
-    t0 = clock()
-    rrt = search(
-        world,
-        start_m,
-        goal_m,
-        rng,
-        step_m=step_m,
-        max_iterations=max_iterations,
-        deadline=deadline.at,
-        clock=clock,
-    )
-    t1 = clock()
+    rrt, t0, t1 = _timed_search(search, world, start_m, goal_m, rng, step_m, max_iterations, deadline)
     times = {"rrt": t1 - t0}
     if not rrt.success or rrt.path is None:
         return PlannerResult(
@@ -182,19 +188,9 @@ def _rrt_dijkstra(
 ) -> PlannerResult:
     from mavplan.planning.baselines import rrt_dijkstra  # scipy: only for this baseline
 
-    clock = deadline.clock
-    t0 = clock()
-    search = rrt_dijkstra(
-        world,
-        start_m,
-        goal_m,
-        rng,
-        step_m=step_m,
-        max_iterations=max_iterations,
-        deadline=deadline.at,
-        clock=clock,
+    search, t0, t1 = _timed_search(
+        rrt_dijkstra, world, start_m, goal_m, rng, step_m, max_iterations, deadline
     )
-    t1 = clock()
     rrt = search.rrt
     return PlannerResult(
         "rrt-dijkstra",
