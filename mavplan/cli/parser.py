@@ -71,17 +71,9 @@ class _LazyArgumentsParser(argparse.ArgumentParser):
         return super().format_usage()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _add_plan(sub) -> None:
+    """``mavplan plan``."""
     from mavplan.outputs import FORMATS
-    from mavplan.vehicles import AUTOPILOTS, FRAMES
-
-    parser = argparse.ArgumentParser(
-        prog="mavplan",
-        description="Obstacle-avoiding 3D MAVLink missions for PX4 and ArduPilot multirotors.",
-    )
-    parser.add_argument("--version", action="version", version=f"mavplan {__version__}")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log details on stderr")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_LazyArgumentsParser)
 
     p = sub.add_parser("plan", help="plan a scenario and write OUTDIR/<name>.plan and .waypoints")
     p.add_argument("scenario", help="scenario file (.yaml, .yml or .json)")
@@ -112,6 +104,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_plan)
 
+
+def _add_show(sub) -> None:
+    """``mavplan show``."""
     p = sub.add_parser("show", help="draw a .plan or .waypoints file (PNG, HTML, GeoJSON or KML)")
     p.add_argument("file", help="a .plan or .waypoints file, from mavplan or any ground station")
     p.add_argument(
@@ -123,48 +118,55 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(func=cmd_show)
 
-    def link_args(p: argparse.ArgumentParser, connect_required: bool) -> None:
-        p.add_argument(
-            "--connect",
-            required=connect_required,
-            metavar="URL",
-            help="pymavlink connection string: udpin:127.0.0.1:14550, udpout:HOST:PORT, "
-            "tcp:127.0.0.1:5760, or a serial device such as /dev/ttyUSB0",
-        )
-        p.add_argument("--baud", type=int, default=57600, help="serial baud rate (default 57600)")
-        p.add_argument("--source-system", type=int, default=255, help="our MAVLink system id (255)")
-        p.add_argument(
-            "--source-component",
-            type=int,
-            default=190,
-            help="our component id (190, MISSIONPLANNER)",
-        )
-        p.add_argument(
-            "--signing-key",
-            metavar="FILE_OR_PASSPHRASE",
-            help="MAVLink 2 signing: a file holding the 32-byte key (raw, hex or a passphrase line), "
-            "or a passphrase hashed as MAVProxy does (visible in the process list: prefer a file)",
-        )
-        p.add_argument(
-            "--heartbeat-timeout",
-            type=_positive_seconds,
-            default=10.0,
-            metavar="S",
-            help="seconds to wait for the vehicle (default %(default)s)",
-        )
-        p.add_argument(
-            "--slow-link",
-            action="store_true",
-            help="longer time-outs and more retries, for slow or lossy telemetry radios",
-        )
-        p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+def _link_arguments(p: argparse.ArgumentParser, connect_required: bool) -> None:
+    """The options of the commands that talk to a vehicle (upload, download)."""
+    p.add_argument(
+        "--connect",
+        required=connect_required,
+        metavar="URL",
+        help="pymavlink connection string: udpin:127.0.0.1:14550, udpout:HOST:PORT, "
+        "tcp:127.0.0.1:5760, or a serial device such as /dev/ttyUSB0",
+    )
+    p.add_argument("--baud", type=int, default=57600, help="serial baud rate (default 57600)")
+    p.add_argument("--source-system", type=int, default=255, help="our MAVLink system id (255)")
+    p.add_argument(
+        "--source-component",
+        type=int,
+        default=190,
+        help="our component id (190, MISSIONPLANNER)",
+    )
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE_OR_PASSPHRASE",
+        help="MAVLink 2 signing: a file holding the 32-byte key (raw, hex or a passphrase line), "
+        "or a passphrase hashed as MAVProxy does (visible in the process list: prefer a file)",
+    )
+    p.add_argument(
+        "--heartbeat-timeout",
+        type=_positive_seconds,
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for the vehicle (default %(default)s)",
+    )
+    p.add_argument(
+        "--slow-link",
+        action="store_true",
+        help="longer time-outs and more retries, for slow or lossy telemetry radios",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def _add_upload(sub) -> None:
+    """``mavplan upload``."""
+    from mavplan.vehicles import AUTOPILOTS, FRAMES
 
     p = sub.add_parser(
         "upload",
         help="upload a .plan, .waypoints or scenario file (mission, fence, rally), then verify",
     )
     p.add_argument("file", help=".plan, .waypoints, or a scenario (planned first)")
-    link_args(p, connect_required=False)
+    _link_arguments(p, connect_required=False)
     p.add_argument(
         "--sim", action="store_true", help="upload to a simulated vehicle started in-process"
     )
@@ -196,14 +198,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), help="autopilot of a .waypoints file")
     p.set_defaults(func=cmd_upload)
 
+
+def _add_download(sub) -> None:
+    """``mavplan download``."""
     p = sub.add_parser(
         "download",
         help="read the vehicle's mission, fence and rally points into a .plan "
         "(a .waypoints holds the mission only)",
     )
-    link_args(p, connect_required=True)
+    _link_arguments(p, connect_required=True)
     p.add_argument("-o", "--output", required=True, metavar="FILE", help=".plan or .waypoints")
     p.set_defaults(func=cmd_download)
+
+
+def _add_batch(sub) -> None:
+    """``mavplan batch``."""
+    from mavplan.outputs import FORMATS
 
     p = sub.add_parser("batch", help="plan many missions on Dask, with resume")
     p.add_argument("manifest", help="a folder of scenario files, or a JSON Lines manifest")
@@ -232,6 +242,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON summary object on stdout")
     p.set_defaults(func=cmd_batch)
 
+
+def _add_sim(sub) -> None:
+    """``mavplan sim`` (its options are added when it is the command)."""
     p = sub.add_parser(
         "sim",
         populate=_sim_arguments,
@@ -240,6 +253,18 @@ def build_parser() -> argparse.ArgumentParser:
         "protocol, with seeded link faults and scripted failures. Ctrl-C stops it.",
     )
     p.set_defaults(func=cmd_sim, json=False)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mavplan",
+        description="Obstacle-avoiding 3D MAVLink missions for PX4 and ArduPilot multirotors.",
+    )
+    parser.add_argument("--version", action="version", version=f"mavplan {__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log details on stderr")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_LazyArgumentsParser)
+    for add in (_add_plan, _add_show, _add_upload, _add_download, _add_batch, _add_sim):
+        add(sub)
     for p in sub.choices.values():
         # -v after the subcommand too; SUPPRESS keeps a -v given before it.
         p.add_argument(
