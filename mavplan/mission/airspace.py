@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from mavplan.dialects import AirspaceRules, Dialect, dialect_for
-from mavplan.errors import InputError, MissionFileError
+from mavplan.errors import InputError
 from mavplan.mission.fence import (
     CMD_FENCE_CIRCLE_EXCLUSION,
     CMD_FENCE_CIRCLE_INCLUSION,
@@ -56,6 +56,7 @@ from mavplan.mission.fence import (
     polygon_problem,
 )
 from mavplan.mission.items import MissionItem, deg_to_e7
+from mavplan.mission.json_reader import JsonReader
 from mavplan.validation import json_type_name
 
 if TYPE_CHECKING:  # only for annotations: this module imports neither pyproj nor geodesy
@@ -423,19 +424,11 @@ def _short(value: Any) -> str:
     return text if len(text) <= 24 else f"{text[:21]}..."
 
 
-@dataclass
-class _Reader:
-    """Typed look-ups into parsed JSON raising MissionFileError(source, key path, problem)."""
-
-    source: str
-
-    def fail(self, path: str, problem: str) -> MissionFileError:
-        return MissionFileError(self.source, path, problem)
+class _Reader(JsonReader):
+    """The look-ups of the fence and rally sections (:class:`JsonReader`'s, on values)."""
 
     def obj(self, value: Any, path: str) -> dict:
-        if not isinstance(value, dict):
-            raise self.fail(path, f"must be an object, not {json_type_name(value)}")
-        return value
+        return self.typed(value, dict, "an object", path)
 
     def member(self, obj: dict, key: str, path: str) -> Any:
         if key not in obj:
@@ -443,13 +436,10 @@ class _Reader:
         return obj[key]
 
     def array(self, value: Any, path: str) -> list:
-        if not isinstance(value, list):
-            raise self.fail(path, f"must be an array, not {json_type_name(value)}")
-        return value
+        return self.typed(value, list, "an array", path)
 
     def number(self, value: Any, path: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"must be a number, not {json_type_name(value)}")
+        self.is_number(value, path)
         try:
             number = float(value)
         except OverflowError:
@@ -459,9 +449,7 @@ class _Reader:
         return number
 
     def boolean(self, value: Any, path: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.fail(path, f"must be true or false, not {json_type_name(value)}")
-        return value
+        return self.typed(value, bool, "true or false", path)
 
     def version(self, obj: dict, path: str, allowed: Sequence[int], what: str) -> int:
         value = self.member(obj, "version", path)

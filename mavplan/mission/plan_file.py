@@ -30,7 +30,6 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from mavplan.errors import MissionFileError
 from mavplan.mission.airspace import format_geofence_json, parse_geofence_json
 from mavplan.mission.commands import mission_command_problem
 from mavplan.mission.items import (
@@ -40,6 +39,7 @@ from mavplan.mission.items import (
     MissionItem,
     deg_to_e7,
 )
+from mavplan.mission.json_reader import JsonReader
 from mavplan.validation import (
     ALTITUDE_RANGE_M,
     INT32_MAX,
@@ -248,18 +248,12 @@ def format_plan(mission: Mission) -> str:
 # ----------------------------------------------------------------------------- parsing
 
 
-class _Reader:
+class _Reader(JsonReader):
     """Typed look-ups into the parsed JSON that raise MissionFileError with the key path.
 
     The checks of single values are :mod:`mavplan.validation`'s, shared with the scenario
     and ``.waypoints`` readers.
     """
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key_path: str, problem: str) -> MissionFileError:
-        return MissionFileError(self.source, key_path, problem)
 
     def get(self, obj: dict, key: str, path: str, *, required: bool = True) -> Any:
         if key not in obj:
@@ -269,20 +263,13 @@ class _Reader:
         return obj[key]
 
     def object(self, obj: dict, key: str, path: str) -> dict:
-        value = self.get(obj, key, path)
-        if not isinstance(value, dict):
-            raise self.fail(path, f"must be an object, not {json_type_name(value)}")
-        return value
+        return self.typed(self.get(obj, key, path), dict, "an object", path)
 
     def array(self, obj: dict, key: str, path: str) -> list:
-        value = self.get(obj, key, path)
-        if not isinstance(value, list):
-            raise self.fail(path, f"must be an array, not {json_type_name(value)}")
-        return value
+        return self.typed(self.get(obj, key, path), list, "an array", path)
 
     def number(self, value: Any, path: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"must be a number, not {json_type_name(value)}")
+        self.is_number(value, path)
         try:
             return number(value)
         except Problem as p:
@@ -306,8 +293,7 @@ class _Reader:
         return x
 
     def integer(self, value: Any, path: str, *, lo: int, hi: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"must be a number, not {json_type_name(value)}")
+        self.is_number(value, path)
         try:
             return whole_between(value, lo, hi)
         except Problem as p:
