@@ -25,7 +25,7 @@ class PlannedMission:
         check: contract section 4 on the written numbers.
         mission_time_s: seconds spent building and checking the mission.
         vehicle_requirements: what the vehicle's parameters must be for it to fly the
-            mission as planned (contract section 10; :mod:`mavplan.vehicle_setup`), a list
+            mission as planned (contract section 10; :mod:`mavplan.pipeline.vehicle_setup`), a list
             later checks may append to (the failsafe returns of section 11).
         parts: the mission split at its landings (``mission.split_at_landings``: an
             autopilot that cannot take off again within one mission), else empty.
@@ -75,7 +75,7 @@ def plan_mission(
     estimate = estimate_mission(scenario, mission)
     if check_battery:
         require_within_battery(estimate, scenario.source)
-    from mavplan.vehicle_setup import planned_extras
+    from mavplan.pipeline.vehicle_setup import planned_extras
 
     requirements, parts = planned_extras(scenario, mission, check.flown_m)
     return PlannedMission(
