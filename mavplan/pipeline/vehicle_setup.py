@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mavplan.dialects import dialect_for
 from mavplan.mission.requirements import MissionFeatures, VehicleRequirement, merge_requirements
 from mavplan.mission.setup import _fenced_extent, requirements_for
-from mavplan.vehicles import autopilot_dialect
 
 if TYPE_CHECKING:
     from mavplan.mission.items import Mission
@@ -35,7 +35,7 @@ def scenario_features(scenario: Scenario, mission: Mission, flown_m) -> MissionF
     :func:`mavplan.pipeline.flown_geometry_m` gives it)."""
     from mavplan.pipeline.rtl import rtl_altitude_m, rtl_path_m
 
-    dialect = autopilot_dialect(scenario.vehicle.autopilot)
+    dialect = dialect_for(scenario.vehicle.autopilot)
     flown = np.asarray(flown_m, dtype=float).reshape(-1, 3)
     home = np.asarray(scenario.start.position_m, dtype=float)
     # Split at its landings, each mission ends with one: nothing lands and continues.
