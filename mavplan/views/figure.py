@@ -578,7 +578,11 @@ def figure_png(view: View) -> bytes:
     """The PNG of a view: top view and 3D view side by side, the altitude profile below."""
     fig = build_png_figure(view)
     stream = io.BytesIO()
-    fig.savefig(stream, format="png", dpi=DPI, metadata={"Software": "mavplan"})
+    # PNG text chunks (the PNG specification's Title and Description keywords), so a tool
+    # that reads them (exiftool, an image viewer, a pipeline) finds the mission and its
+    # figures without reading the picture.
+    metadata = {"Software": "mavplan", "Title": view.title, "Description": view.subtitle}
+    fig.savefig(stream, format="png", dpi=DPI, metadata=metadata)
     return stream.getvalue()
 
 
