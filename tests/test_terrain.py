@@ -414,6 +414,14 @@ def test_an_ardupilot_terrain_frame_mission_writes_heights_above_the_ground(dems
     item = MissionItem(command=16, frame=10, params=(0, 0, 0, 0), lat_e7=0, lon_e7=0, alt_m=5.0)
     (need,) = terrain_requirements("ardupilot", [item])
     assert (need.param, need.value) == ("TERRAIN_ENABLE", 1.0)
+    # The mission's requirements (section 10) carry it, from the scenario and from the file.
+    from mavplan.mission.files import read_mission_file
+    from mavplan.mission.setup import requirements_from_items
+
+    written = read_mission_file(tmp_path / "out" / "hill.plan")
+    assert "TERRAIN_ENABLE" in {r.param for r in requirements_from_items(written)}
+    report = json.loads(done.stdout)
+    assert "TERRAIN_ENABLE" in {r["param"] for r in report["vehicle_requirements"]}
 
 
 def test_px4_refuses_a_terrain_frame_mission_and_nothing_is_written(dems, tmp_path):
