@@ -48,6 +48,7 @@ def stops_scene(autopilot: str, split: bool = True):
 #: requirement, as its features say (a land stop, a release, a fence, rally points, speeds).
 SHIPPED = {
     "ardupilot-octo-windfarm": set(),  # ArduCopter takes every speed from the mission
+    "hillside": set(),  # relative altitudes over the terrain: nothing of the vehicle's
     "hospital-nofly": {
         ("RALLY_LIMIT_KM", "equals", 0.3),
         ("RALLY_INCL_HOME", "equals", 1),
@@ -365,7 +366,7 @@ def test_no_shipped_mission_holds_a_command_its_autopilot_does_not_fly(shipped, 
     mission = shipped[name].mission
     dialect = (
         PX4
-        if name not in ("ardupilot-octo-windfarm", "hospital-nofly", "rooftop-relay")
+        if name not in ("ardupilot-octo-windfarm", "hospital-nofly", "rooftop-relay", "hillside")
         else ARDUPILOT
     )
     assert all(dialect.flies_command(i.command) for i in mission.items)
