@@ -38,6 +38,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.flight import ARDUCOPTER_FLIGHT
 
 #: AP_Mission::stored_in_location: commands whose x/y/z are a Location.
 LOCATION_COMMANDS = frozenset(
@@ -229,6 +230,8 @@ class ArduPilot(Dialect):
         ParamSpec("FENCE_ENABLE", 0, M.MAV_PARAM_TYPE_INT8),
         ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8),
     )
+
+    flight_rules = ARDUCOPTER_FLIGHT
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         # MissionItemProtocol_Fence receives into _new_items and writes the fence only at

@@ -26,6 +26,8 @@ from typing import ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects.flight import FlightRules
+
 M = mavlink
 MISSION = M.MAV_MISSION_TYPE_MISSION
 FENCE = M.MAV_MISSION_TYPE_FENCE
@@ -284,6 +286,7 @@ class Dialect:
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
         fence_parameters: the parameters that decide whether the vehicle acts on an
             uploaded fence, with their defaults (``docs/airspace.md``).
+        flight_rules: how it flies a mission (the simulated vehicle's flight model).
     """
 
     name: ClassVar[str]
@@ -304,6 +307,9 @@ class Dialect:
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
+    #: How it flies a mission (``mavplan.dialects.flight``), for the simulated vehicle;
+    #: None: the simulated vehicle of this dialect does not fly.
+    flight_rules: ClassVar[FlightRules | None] = None
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""

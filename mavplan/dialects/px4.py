@@ -32,6 +32,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.flight import PX4_FLIGHT
 
 #: Commands PX4 accepts in a global frame (the first switch of parse_mavlink_mission_item).
 GLOBAL_COMMANDS = frozenset(
@@ -170,6 +171,7 @@ class Px4(Dialect):
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
     fence_parameters = (ParamSpec("GF_ACTION", 2, M.MAV_PARAM_TYPE_INT32),)
+    flight_rules = PX4_FLIGHT
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         action = values.get("GF_ACTION")

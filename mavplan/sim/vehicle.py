@@ -33,6 +33,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from mavplan.dialects import BY_NAME
 from mavplan.mission.items import HomePosition, MissionItem
 from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe, LinePacer
+from mavplan.sim.flight import FlightModel
 from mavplan.sim.params import ParamServer
 from mavplan.sim.protocol import MISSION, ProtocolTimings, default_timings
 from mavplan.sim.servers import mission_server
@@ -53,6 +54,18 @@ _CAPABILITIES = (
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+)
+
+
+#: Commands the flight model answers.
+_FLIGHT_COMMANDS = frozenset(
+    {
+        M.MAV_CMD_MISSION_START,
+        M.MAV_CMD_DO_SET_MODE,
+        M.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+        M.MAV_CMD_NAV_LAND,
+        M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN,
+    }
 )
 
 
@@ -136,9 +149,12 @@ class SimVehicle:
         on_upload: called (on the vehicle's thread) with (mission type, items held) after each
             completed upload, e.g. to log it.
         parameters: start values of the simulated parameters (name -> value) instead of the
-            autopilot's defaults (ArduCopter ``FENCE_ENABLE`` 0, ``FENCE_TYPE`` 7; PX4
-            ``GF_ACTION`` 2); they answer ``PARAM_REQUEST_READ`` and ``PARAM_SET`` in the
-            autopilot's encoding (:mod:`mavplan.sim.params`).
+            autopilot's SITL defaults (:func:`mavplan.sim.params.parameter_facts`); they
+            answer ``PARAM_REQUEST_READ``, ``PARAM_REQUEST_LIST`` and ``PARAM_SET`` in the
+            autopilot's encoding (:mod:`mavplan.sim.params`) and decide how it flies.
+        speedup: vehicle seconds per wall-clock second of the flight (as SITL's --speedup).
+        telemetry_period_s: GLOBAL_POSITION_INT period while armed (wall seconds); idle, it
+            goes out with each HEARTBEAT.
         mission_types: the ``MAV_MISSION_TYPE``s it keeps (default mission, fence and rally);
             the others are refused with ``MAV_MISSION_UNSUPPORTED``.
         ignore_unsupported_types: stay silent instead (no answer at all to a fence or rally
@@ -181,6 +197,8 @@ class SimVehicle:
         parameters: dict[str, float] | None = None,
         mission_types: tuple[int, ...] = (0, 1, 2),
         ignore_unsupported_types: bool = False,
+        speedup: float = 1.0,
+        telemetry_period_s: float = 0.2,
     ):
         self.url = url
         self.frame = frame_profile(frame)
@@ -211,10 +229,12 @@ class SimVehicle:
         self.baud = baud
         self.heartbeat_period_s = heartbeat_period_s
         self._clock = clock
-        #: Reflected in the HEARTBEAT: base_mode's SAFETY_ARMED flag and system_status.
-        self.armed = False
-        #: Reflected in the HEARTBEAT's mode (PX4 AUTO.MISSION, ArduCopter AUTO) and MISSION_CURRENT.
-        self.flying_mission = False
+        if not (math.isfinite(speedup) and speedup > 0):
+            raise ValueError(f"speedup must be a positive number, not {speedup!r}")
+        self.speedup = float(speedup)
+        self.telemetry_period_s = telemetry_period_s
+        self._armed = False
+        self._flying_mission = False
 
         self._mav = mavlink.MAVLink(_NoFile(), srcSystem=system_id, srcComponent=component_id)
         self._mav.robust_parsing = True
@@ -243,6 +263,21 @@ class SimVehicle:
             component_id=component_id,
             values=parameters,
         )
+        rules = self.dialect.flight_rules
+        #: The flight (None for a dialect that does not fly: generic).
+        self.flight: FlightModel | None = None
+        if rules is not None:
+            self.flight = FlightModel(
+                rules,
+                home,
+                self._params.get,
+                boot_param=self._params.get_at_boot,
+                mission=lambda: self._server.items(MISSION),
+                home_in_mission=self.dialect.home_in_mission,
+            )
+        self._clock_origin_s: float | None = None
+        self._rebooting_until_s: float | None = None
+        self._next_telemetry_s = 0.0
         self._up: FaultPipe = FaultPipe(self.faults, Direction.UP, seed)
         self._down: FaultPipe = FaultPipe(self.faults, Direction.DOWN, seed)
         self._pipes_lock = threading.Lock()
@@ -321,6 +356,39 @@ class SimVehicle:
         return self._error
 
     # -- state --------------------------------------------------------------------------------
+
+    @property
+    def armed(self) -> bool:
+        """Reflected in the HEARTBEAT: base_mode's SAFETY_ARMED flag and system_status."""
+        return self.flight.armed if self.flight is not None else self._armed
+
+    @armed.setter
+    def armed(self, value: bool) -> None:
+        # Set by hand (tests): the state only, no arming checks and no flight.
+        with self._server.lock:
+            if self.flight is not None:
+                self.flight.armed = bool(value)
+            self._armed = bool(value)
+
+    @property
+    def flying_mission(self) -> bool:
+        """In the mission mode (PX4 AUTO.MISSION, ArduCopter AUTO): HEARTBEAT, MISSION_CURRENT."""
+        if self.flight is not None:
+            return self.flight.mode == "auto"
+        return self._flying_mission
+
+    @flying_mission.setter
+    def flying_mission(self, value: bool) -> None:
+        with self._server.lock:
+            if self.flight is not None:
+                self.flight.mode = "auto" if value else self.flight.rules.idle_mode
+            self._flying_mission = bool(value)
+
+    def vehicle_time_s(self) -> float:
+        """Seconds of vehicle time since it started (wall time x ``speedup``)."""
+        if self._clock_origin_s is None:
+            return 0.0
+        return (self._clock() - self._clock_origin_s) * self.speedup
 
     def mission(self, mission_type: int = MISSION) -> list[MissionItem]:
         """What the vehicle holds for ``mission_type`` (0 mission, 1 fence, 2 rally).
@@ -471,10 +539,24 @@ class SimVehicle:
         if conn is None:
             raise RuntimeError("SimVehicle's link is not open")
         now = self._clock()
+        if self._clock_origin_s is None:
+            self._clock_origin_s = now
+        if self._rebooting_until_s is not None:
+            if now < self._rebooting_until_s:
+                conn.select(min(0.01, self._rebooting_until_s - now))
+                while conn.recv(4096):
+                    pass  # a rebooting vehicle hears nothing
+                return
+            self._rebooting_until_s = None
+            self._next_heartbeat_s = now
+        self._fly(now)
         if now >= self._next_heartbeat_s:
             self._send_heartbeat()
             self._next_heartbeat_s = now + self.heartbeat_period_s
             self._ready.set()
+        if self.flight is not None and self.armed and now >= self._next_telemetry_s:
+            self._send_position()
+            self._next_telemetry_s = now + self.telemetry_period_s
         wait_s = min(0.01, max(0.0, self._next_heartbeat_s - now))
         event_s = self._next_event_s()
         if event_s is not None:
@@ -514,7 +596,12 @@ class SimVehicle:
     def _handle(self, msg, now: float) -> None:
         kind = msg.get_type()
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
-            self._on_command(msg)
+            with self._server.lock:
+                self._on_command(msg)
+        elif kind == "SET_MODE":
+            with self._server.lock:
+                if msg.target_system == self.system_id and self.flight is not None:
+                    self._set_custom_mode(msg.custom_mode)
         elif kind.startswith("PARAM_"):
             with self._server.lock:
                 self._params.handle(msg)
@@ -525,17 +612,109 @@ class SimVehicle:
 
     def _mode(self) -> tuple[int, int]:
         """(base_mode, custom_mode) as the autopilot reports them (its dialect's modes)."""
-        return self.dialect.heartbeat_mode(armed=self.armed, flying_mission=self.flying_mission)
+        flight = self.flight
+        if flight is None:
+            return self.dialect.heartbeat_mode(armed=self.armed, flying_mission=self.flying_mission)
+        idle = flight.mode == flight.rules.idle_mode or flight.mode == "manual"
+        base, _ = self.dialect.heartbeat_mode(armed=flight.armed, flying_mission=not idle)
+        return base, flight.rules.modes[flight.mode]
 
     def _send_heartbeat(self) -> None:
-        base_mode, custom_mode = self._mode()
-        status = M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+        with self._server.lock:
+            base_mode, custom_mode = self._mode()
+            status = M.MAV_STATE_ACTIVE if self.armed else M.MAV_STATE_STANDBY
+            self._send(
+                self._mav.heartbeat_encode(
+                    self.frame.mav_type, self.dialect.mav_autopilot, base_mode, custom_mode, status, 3
+                )
+            )
+            self._send(self._mission_current())
+            if self.flight is not None:
+                if not self.armed:
+                    self._send_position()
+                if self.flight.rules.gripper.output_function is not None:
+                    self._send_servos()
+
+    # -- the flight -----------------------------------------------------------------------------
+
+    def _mission_current(self):
+        if self.flight is not None:
+            self._server.current_seq = self.flight.current_seq
+        return self._server.mission_current_message(flying=self.flying_mission)
+
+    def _fly(self, now: float) -> None:
+        """Advance the flight model to now and tell the ground station what happened."""
+        flight = self.flight
+        if flight is None:
+            return
+        with self._server.lock:
+            flight.step(self.vehicle_time_s())
+            events = flight.drain_events()
+            for event in events:
+                if event.kind == "text":
+                    self._send(
+                        self._mav.statustext_encode(event.severity, event.text.encode()[:50])
+                    )
+                elif event.kind == "reached":
+                    self._send(self._mav.mission_item_reached_encode(event.seq))
+                elif event.kind == "current":
+                    self._send(self._mission_current())
+                elif event.kind == "servo":
+                    self._send_servos()
+                elif event.kind in ("armed", "mode"):
+                    self._next_heartbeat_s = min(self._next_heartbeat_s, now)
+
+    def _send_position(self) -> None:
+        flight = self.flight
+        assert flight is not None
+        lat_e7, lon_e7 = flight.lat_lon_e7()
+        north, east, up = flight.position_m
+        vx, vy, vz = flight.velocity_m_s()
         self._send(
-            self._mav.heartbeat_encode(
-                self.frame.mav_type, self.dialect.mav_autopilot, base_mode, custom_mode, status, 3
+            self._mav.global_position_int_encode(
+                int(self.vehicle_time_s() * 1000) & 0xFFFFFFFF,
+                lat_e7,
+                lon_e7,
+                int(round((self.home.alt_amsl_m + up) * 1000)),
+                int(round(up * 1000)),
+                int(round(vx * 100)),
+                int(round(vy * 100)),
+                int(round(-vz * 100)),
+                int(round(flight.heading_deg() * 100)) % 36000,
             )
         )
-        self._send(self._server.mission_current_message(flying=self.flying_mission))
+
+    def _send_servos(self) -> None:
+        flight = self.flight
+        assert flight is not None
+        pwm = flight.servo_outputs()
+        self._send(
+            self._mav.servo_output_raw_encode(
+                int(self.vehicle_time_s() * 1e6) & 0xFFFFFFFF, 0, *pwm
+            )
+        )
+
+    def _set_custom_mode(self, custom_mode: int) -> bool:
+        flight = self.flight
+        if flight is None:
+            return False
+        for name, number in flight.rules.modes.items():
+            if number == custom_mode:
+                return flight.set_mode(name)
+        return False
+
+    def reboot(self) -> None:
+        """Restart the vehicle (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN): silent for the autopilot's
+        reboot pause, then heartbeats again from home, with the saved parameters in effect."""
+        with self._server.lock:
+            self._params.reboot()
+            if self.flight is not None:
+                self.flight.reboot()
+                pause_s = self.flight.rules.reboot_pause_s / self.speedup
+            else:
+                pause_s = 1.0
+            self._rebooting_until_s = self._clock() + pause_s
+            self._ready.clear()
 
     def _home_position_message(self):
         home = self.home
@@ -587,7 +766,7 @@ class SimVehicle:
             elif wanted == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
                 follow_up = self._autopilot_version_message()
             elif wanted == M.MAVLINK_MSG_ID_MISSION_CURRENT:
-                follow_up = self._server.mission_current_message(flying=self.flying_mission)
+                follow_up = self._mission_current()
             else:
                 result = M.MAV_RESULT_UNSUPPORTED
         elif command == M.MAV_CMD_GET_HOME_POSITION:
@@ -596,13 +775,44 @@ class SimVehicle:
             follow_up = self._autopilot_version_message()
         elif command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
             if self._server.set_current(int(msg.param1)):
-                follow_up = self._server.mission_current_message(flying=self.flying_mission)
+                if self.flight is not None:
+                    self.flight.current_seq = self._server.current_seq
+                follow_up = self._mission_current()
             else:
                 result = M.MAV_RESULT_DENIED
         elif command == M.MAV_CMD_COMPONENT_ARM_DISARM:
-            self.armed = msg.param1 >= 0.5
+            if self.flight is None:
+                self._armed = msg.param1 >= 0.5
+            elif msg.param1 >= 0.5:
+                result = M.MAV_RESULT_ACCEPTED if self.flight.arm() else M.MAV_RESULT_FAILED
+            elif not self.flight.disarm() and int(msg.param2) != 21196:
+                result = M.MAV_RESULT_FAILED
+            elif self.flight.armed:
+                self.flight.landed = True  # forced: the motors stop where it is
+                self.flight.disarm()
+        elif self.flight is not None and command in _FLIGHT_COMMANDS:
+            result = self._flight_command(command, msg)
         else:
             result = M.MAV_RESULT_UNSUPPORTED
         self._send(self._mav.command_ack_encode(command, result, 0, 0, partner[0], partner[1]))
         if follow_up is not None:
             self._send(follow_up)
+        if command == M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN and result == M.MAV_RESULT_ACCEPTED:
+            self.reboot()
+
+    def _flight_command(self, command: int, msg) -> int:
+        flight = self.flight
+        assert flight is not None
+        ok = True
+        if command == M.MAV_CMD_MISSION_START:
+            ok = flight.start_mission()
+        elif command == M.MAV_CMD_DO_SET_MODE:
+            ok = self._set_custom_mode(int(msg.param2))
+        elif command == M.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            ok = flight.set_mode("rtl")
+        elif command == M.MAV_CMD_NAV_LAND:
+            ok = flight.set_mode("land")
+        elif command == M.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN:
+            # Only param1 1 (reboot the autopilot), and not in flight.
+            ok = int(msg.param1) == 1 and not flight.armed
+        return M.MAV_RESULT_ACCEPTED if ok else M.MAV_RESULT_FAILED
