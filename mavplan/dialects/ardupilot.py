@@ -38,6 +38,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.returns import ARDUCOPTER_RETURN
 
 #: AP_Mission::stored_in_location: commands whose x/y/z are a Location.
 LOCATION_COMMANDS = frozenset(
@@ -212,6 +213,7 @@ class ArduPilot(Dialect):
     default_mission_speed_m_s = 10.0  # WPNAV_SPEED 1000 cm/s
     waypoint_yaw_param = False  # ignores param4: needs MAV_CMD_CONDITION_YAW
     rtl_altitude_m = 15.0  # RTL_ALT 1500 cm
+    return_model = ARDUCOPTER_RETURN
     unset_yaw_deg = 0.0  # what its ground stations write
     invalid_sequence_is_fatal = False
     error_ack_may_be_busy = False

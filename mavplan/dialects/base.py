@@ -22,9 +22,12 @@ from __future__ import annotations
 import math
 import struct
 from dataclasses import dataclass
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
+
+if TYPE_CHECKING:
+    from mavplan.dialects.returns import ReturnModel
 
 M = mavlink
 MISSION = M.MAV_MISSION_TYPE_MISSION
@@ -267,6 +270,8 @@ class Dialect:
             home on return to launch, by default (ArduCopter ``RTL_ALT`` 1500 cm, PX4
             ``RTL_RETURN_ALT`` 60 m); None when unknown. ``mission.rtl_altitude`` stands for
             the vehicle's own value.
+        return_model: how its RTL / Return mode flies home from anywhere
+            (:mod:`mavplan.dialects.returns`); None when unknown (no return is checked).
         unset_yaw_deg: what param4 says when the yaw is left to the autopilot.
         invalid_sequence_is_fatal: a ``MAV_MISSION_INVALID_SEQUENCE`` ACK ends an upload
             (ArduPilot keeps its upload open and re-requests).
@@ -294,6 +299,7 @@ class Dialect:
     default_mission_speed_m_s: ClassVar[float] = 5.0
     waypoint_yaw_param: ClassVar[bool] = True
     rtl_altitude_m: ClassVar[float | None] = None
+    return_model: ClassVar[ReturnModel | None] = None
     unset_yaw_deg: ClassVar[float] = math.nan
     invalid_sequence_is_fatal: ClassVar[bool] = True
     error_ack_may_be_busy: ClassVar[bool] = True

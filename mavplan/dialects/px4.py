@@ -32,6 +32,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.returns import PX4_RETURN
 
 #: Commands PX4 accepts in a global frame (the first switch of parse_mavlink_mission_item).
 GLOBAL_COMMANDS = frozenset(
@@ -155,6 +156,7 @@ class Px4(Dialect):
     default_mission_speed_m_s = 5.0  # MPC_XY_CRUISE
     waypoint_yaw_param = True
     rtl_altitude_m = 60.0  # RTL_RETURN_ALT
+    return_model = PX4_RETURN
     unset_yaw_deg = math.nan  # "keep the heading mode": face the next waypoint
     invalid_sequence_is_fatal = True
     error_ack_may_be_busy = True
