@@ -39,6 +39,7 @@ from mavplan.dialects.base import (
     u16,
 )
 from mavplan.dialects.flight import ARDUCOPTER_FLIGHT
+from mavplan.dialects.returns import ARDUCOPTER_RETURN
 
 #: AP_Mission::stored_in_location: commands whose x/y/z are a Location.
 LOCATION_COMMANDS = frozenset(
@@ -211,6 +212,7 @@ class ArduPilot(Dialect):
     default_mission_speed_m_s = ARDUPILOT_PARAMS["WPNAV_SPEED"].default / 100.0  # cm/s
     waypoint_yaw_param = False  # ignores param4: needs MAV_CMD_CONDITION_YAW
     rtl_altitude_m = ARDUPILOT_PARAMS["RTL_ALT"].default / 100.0  # cm
+    return_model = ARDUCOPTER_RETURN
     unset_yaw_deg = 0.0  # what its ground stations write
     invalid_sequence_is_fatal = False
     error_ack_may_be_busy = False
