@@ -96,18 +96,41 @@ class ReturnLeg:
 
 
 def return_legs(
-    rules: FlightRules, param: ParamReader, position_m: tuple[float, float, float]
+    rules: FlightRules,
+    param: ParamReader,
+    position_m: tuple[float, float, float],
+    *,
+    model=None,
+    rally_m: Sequence[tuple[float, float, float]] = (),
 ) -> list[ReturnLeg]:
-    """The return to launch from ``position_m``: climb to the return altitude (if lower),
-    straight home, loiter, land. The one place the simulated return is decided (swap it for
-    the dialect's return model once it has one).
+    """The return to launch from ``position_m``: the one place the simulated return is decided.
 
-    ArduCopter: ``max(RTL_ALT, current)`` (``mode_rtl.cpp:399-503`` without cone and rally);
-    PX4: ``max(RTL_RETURN_ALT, current)`` above home (``rtl.cpp:513-546``, home destination).
+    With the dialect's return model (``mavplan.dialects.returns``, ``model``): its destination
+    (home or one of ``rally_m``, each (north, east, item altitude above home) m), altitude,
+    path and descent, with the vehicle's parameters; the loiter before landing is the rules'
+    ``rtl_loiter``. Without one: climb to ``max(rtl_altitude, current)``, straight home, land.
     """
     north, east, up = position_m
-    rtl_up = max(_si(param, rules.rtl_altitude), up)
     hold = max(0.0, _si(param, rules.rtl_loiter))
+    if model is not None:
+        from mavplan.dialects.returns import ReturnTarget
+
+        params = dict(model.defaults)
+        for name in params:
+            value = param(name)
+            if value is not None:
+                params[name] = float(value)
+        home = ReturnTarget((0.0, 0.0), 0.0, 0.0)
+        rally = [ReturnTarget((e, n), alt, 0.0) for n, e, alt in rally_m]
+        points, _ = model.path_m((east, north, up), home, rally, 0.0, params)
+        (_, _, _), top, above, low, down = (tuple(float(v) for v in p) for p in points)
+        return [
+            ReturnLeg(top[1], top[0], top[2]),
+            ReturnLeg(above[1], above[0], above[2]),
+            ReturnLeg(low[1], low[0], low[2], hold_s=hold),
+            ReturnLeg(down[1], down[0], down[2], land=True),
+        ]
+    rtl_up = max(_si(param, rules.rtl_altitude), up)
     return [
         ReturnLeg(north, east, rtl_up),
         ReturnLeg(0.0, 0.0, rtl_up, hold_s=hold),
@@ -159,6 +182,9 @@ class FlightModel:
         param: the parameter store: name -> value, None for a parameter it does not have.
         boot_param: the values at the last boot (reboot-only parameters); default ``param``.
         mission: called for the stored mission (seq order, as a download returns it).
+        rally: called for the stored rally points (the return may go to one).
+        return_model: the dialect's return model (``mavplan.dialects.returns``), or None for
+            the simple climb, straight home, land of :func:`return_legs`.
         home_in_mission: seq 0 is home (ArduPilot): the mission starts at seq 1.
         now_s: the time it starts at.
     """
@@ -170,6 +196,8 @@ class FlightModel:
         param: ParamReader,
         *,
         mission: Callable[[], Sequence[MissionItem]] = lambda: (),
+        rally: Callable[[], Sequence[MissionItem]] = lambda: (),
+        return_model=None,
         boot_param: ParamReader | None = None,
         home_in_mission: bool = False,
         now_s: float = 0.0,
@@ -179,6 +207,8 @@ class FlightModel:
         self.param = param
         self.boot_param = boot_param or param
         self._mission_source = mission
+        self._rally_source = rally
+        self.return_model = return_model
         self.first_seq = 1 if home_in_mission else 0
         self.time_s = now_s
         self.armed = False
@@ -592,7 +622,13 @@ class FlightModel:
 
     def _start_return(self) -> None:
         self._returning = True
-        self._return = return_legs(self.rules, self.param, self.position_m)
+        rally = []
+        for item in self._rally_source():
+            north, east = self._item_ne_m(item)
+            rally.append((north, east, self._item_up_m(item)))
+        self._return = return_legs(
+            self.rules, self.param, self.position_m, model=self.return_model, rally_m=rally
+        )
         self._next_return_leg()
 
     def _next_return_leg(self) -> None:

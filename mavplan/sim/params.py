@@ -51,12 +51,11 @@ NO_INDEX = 0xFFFF
 
 
 def parameter_facts(dialect: Dialect) -> tuple[ParamSpec, ...]:
-    """The parameters a simulated ``dialect`` vehicle has, in index order: its dialect's
-    parameter table (``param_table``, each row with its SITL default) and its
-    ``fence_parameters``; a name in both is the table's."""
+    """The parameters a simulated ``dialect`` vehicle has, in index order (by name): its
+    dialect's parameter table (``Dialect.parameters``, each row with the SITL's default) and
+    its ``fence_parameters``; a name in both is the table's."""
     seen: dict[str, ParamSpec] = {}
-    for row in getattr(dialect, "param_table", ()) or ():
-        spec = _as_spec(row)
+    for spec in dialect.parameters.values():
         seen.setdefault(spec.name, spec)
     for spec in dialect.fence_parameters:
         seen.setdefault(spec.name, spec)
@@ -65,23 +64,11 @@ def parameter_facts(dialect: Dialect) -> tuple[ParamSpec, ...]:
 
 def reboot_parameters(dialect: Dialect) -> frozenset[str]:
     """The names of ``dialect``'s parameters that take effect only after a reboot."""
-    out = set()
-    for row in getattr(dialect, "param_table", ()) or ():
-        if getattr(row, "reboot", False):
-            out.add(_as_spec(row).name)
+    out = {spec.name for spec in dialect.parameters.values() if spec.reboot}
     rules = dialect.flight_rules
     if rules is not None:
         out.add(rules.gripper.enable)
     return frozenset(out)
-
-
-def _as_spec(row) -> ParamSpec:
-    if isinstance(row, ParamSpec):
-        return row
-    default = getattr(row, "sitl_default", None)
-    if default is None:
-        default = row.default
-    return ParamSpec(row.name, float(default), int(row.param_type))
 
 
 def parameter_problem(dialect: Dialect, name: str, value: float) -> str | None:

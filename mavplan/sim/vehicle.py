@@ -35,7 +35,7 @@ from mavplan.mission.items import HomePosition, MissionItem
 from mavplan.sim.faults import Direction, FaultConfig, FaultEvent, FaultPipe, LinePacer
 from mavplan.sim.flight import FlightModel
 from mavplan.sim.params import ParamServer
-from mavplan.sim.protocol import MISSION, ProtocolTimings, default_timings
+from mavplan.sim.protocol import MISSION, RALLY, ProtocolTimings, default_timings
 from mavplan.sim.servers import mission_server
 from mavplan.vehicles import autopilot_dialect, frame_profile
 
@@ -273,6 +273,8 @@ class SimVehicle:
                 self._params.get,
                 boot_param=self._params.get_at_boot,
                 mission=lambda: self._server.items(MISSION),
+                rally=lambda: self._server.items(RALLY),
+                return_model=self.dialect.return_model,
                 home_in_mission=self.dialect.home_in_mission,
             )
         self._clock_origin_s: float | None = None
