@@ -311,7 +311,7 @@ class FlightModel:
             self._return = [ReturnLeg(self.north_m, self.east_m, 0.0, land=True)]
             self._next_return_leg()
         elif name in ("guided", "loiter", "manual"):
-            self._target = _Target(self.north_m, self.east_m, self.up_m, kind="hold")
+            self._target = _Target(self.north_m, self.east_m, self.up_m, kind="hold", hold_s=math.inf)
         return True
 
     def start_mission(self, *, via_mode: bool = False) -> bool:
@@ -616,7 +616,7 @@ class FlightModel:
         else:
             self._text(self.rules.finished_text)
             self._set_mode(self.rules.mission_end_mode)
-            self._target = _Target(self.north_m, self.east_m, self.up_m, kind="hold")
+            self._target = _Target(self.north_m, self.east_m, self.up_m, kind="hold", hold_s=math.inf)
 
     # The return.
 
@@ -713,7 +713,8 @@ class FlightModel:
             self._land_step(t, dt)
             return
         if t.kind == "hold" and not math.isfinite(t.hold_s):
-            self._move_toward(t.north_m, t.east_m, t.up_m, dt)
+            if not self.landed:
+                self._move_toward(t.north_m, t.east_m, t.up_m, dt)
             if self._wait_until_s is not None and self.time_s >= self._wait_until_s:
                 self._wait_until_s = None
                 self._target_done()

@@ -406,6 +406,21 @@ class SimVehicle:
         with self._server.lock:
             return self._params.values[name]
 
+    def set_parameter(self, name: str, value: float) -> None:
+        """Set a parameter as a ground station's PARAM_SET would (saved; a reboot-only one
+        acts after :meth:`reboot`).
+
+        Raises:
+            ValueError: a name the vehicle does not have, or a value its type cannot hold.
+        """
+        from mavplan.sim.params import parameter_problem
+
+        problem = parameter_problem(self.dialect, name, float(value))
+        if problem is not None:
+            raise ValueError(problem)
+        with self._server.lock:
+            self._params.values[name] = float(value)
+
     @property
     def parameters(self) -> dict[str, float]:
         """Every simulated parameter and its value."""
@@ -771,6 +786,10 @@ class SimVehicle:
                 follow_up = self._mission_current()
             else:
                 result = M.MAV_RESULT_UNSUPPORTED
+        elif command == M.MAV_CMD_SET_MESSAGE_INTERVAL and self.flight is not None:
+            # Only the position stream's rate is modelled (vehicle-time interval, as SITL).
+            if int(msg.param1) == M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT and msg.param2 > 0:
+                self.telemetry_period_s = max(0.01, msg.param2 / 1e6 / self.speedup)
         elif command == M.MAV_CMD_GET_HOME_POSITION:
             follow_up = self._home_position_message()
         elif command == M.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
