@@ -13,6 +13,7 @@ tests read the record only from ``start_mission`` on).
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Mapping
@@ -69,10 +70,8 @@ class SimSitl(Sitl):
     def stop(self) -> None:
         self._stop.set()
         if self._link is not None:
-            try:
+            with contextlib.suppress(OSError):
                 self._link.close()
-            except OSError:
-                pass
         if self._reader is not None:
             self._reader.join(2.0)
         if self.vehicle is not None:

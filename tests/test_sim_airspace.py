@@ -119,8 +119,12 @@ def params(dialect, **values):
 
 
 def test_sim_parameters_start_at_the_firmware_defaults():
-    assert params(ARDUPILOT)[0].values == {"FENCE_ENABLE": 0.0, "FENCE_TYPE": 7.0}
-    assert params(PX4)[0].values == {"GF_ACTION": 2.0}
+    # (The store holds the dialects' whole parameter tables now; the fence ones among them.)
+    assert {k: params(ARDUPILOT)[0].values[k] for k in ("FENCE_ENABLE", "FENCE_TYPE")} == {
+        "FENCE_ENABLE": 0.0,
+        "FENCE_TYPE": 7.0,
+    }
+    assert params(PX4)[0].values["GF_ACTION"] == 2.0
 
 
 def test_ardupilot_param_set_takes_the_float_and_echoes_it_as_a_float():

@@ -135,7 +135,8 @@ def test_a_stock_arducopter_disarms_on_the_land_stop_and_the_mission_resets_to_i
     v = Vehicle(ARDUPILOT, DELIVERY).start().run()
     assert v.dialect.parameters["MIS_OPTIONS"].default == 0
     assert "Mission: 4 Land" in v.texts()
-    assert v.texts()[-1] == "Disarming motors"
+    # As on the SITL: the disarm resets the mission, and in AUTO its first item is loaded again.
+    assert v.texts()[-2:] == ["Disarming motors", "Mission: 1 Takeoff"]
     assert not v.model.armed and near(v.model.position_m, 60, 0)
     assert v.model.position_m[2] == pytest.approx(0.0)
     assert "Mission: 5 Takeoff" not in v.texts()
@@ -148,7 +149,8 @@ def test_with_mis_options_bit_2_it_lands_takes_off_again_and_finishes_at_home():
     texts = v.texts()
     assert texts.index("Mission: 4 Land") < texts.index("Mission: 5 Takeoff")
     assert texts.count("Disarming motors") == 1
-    assert v.reached()[-4:] == [4, 5, 6, 7]
+    # The landing that continues is reached; the last one is ended by the disarm (SITL).
+    assert v.reached()[-3:] == [4, 5, 6] and 7 not in v.reached()
     assert near(v.model.position_m, 0, 0) and not v.model.armed
     on_roof = [row for row in v.track if near(row[1:3], 60, 0) and row[3] < 0.01]
     assert on_roof and all(row[5] for row in on_roof)  # on the ground at the stop, still armed
@@ -157,7 +159,8 @@ def test_with_mis_options_bit_2_it_lands_takes_off_again_and_finishes_at_home():
 def test_the_continue_bit_goes_on_only_to_a_takeoff():
     items = [takeoff(10), wp(60, 0, 10), land(60, 0), wp(0, 0, 10), land(0, 0)]
     v = Vehicle(ARDUPILOT, items, MIS_OPTIONS=4).start().run()
-    assert v.texts()[-1] == "Disarming motors" and near(v.model.position_m, 60, 0)
+    assert "Disarming motors" in v.texts() and near(v.model.position_m, 60, 0)
+    assert "Mission: 4 WP" not in v.texts()
 
 
 def test_px4_stays_armed_on_a_mid_mission_landing_and_disarms_after_the_last():
@@ -238,7 +241,7 @@ def test_legs_are_flown_at_do_change_speed_else_at_the_cruise_parameter(dialect,
         ([takeoff(10), speed(4.0), wp(0, 0, 10), wp(200, 0, 10), land(200, 0)], 4.0),
     ):
         v = Vehicle(dialect, items).start().run()
-        leg = [row for row in v.track if 20 < row[1] < 180]
+        leg = [row for row in v.track if 70 < row[1] < 130]  # past the S-curve's ramps
         flown_m_s = (leg[-1][1] - leg[0][1]) / (leg[-1][0] - leg[0][0])
         assert flown_m_s == pytest.approx(expect, rel=0.02)
 
@@ -247,9 +250,10 @@ def test_arducopter_turns_to_a_condition_yaw_only_as_it_leaves_the_stop():
     items = [takeoff(10), wp(40, 0, 10), yaw(90), wp(40, 40, 10), land(40, 40)]
     v = Vehicle(ARDUPILOT, items).start().run()
     at_stop = v.when("Reached command #2")
-    assert abs(v.where(at_stop)[4] - 0.0) < 1.0  # still on the inbound heading
+    assert abs(v.where(at_stop)[4] - 0.0) <= 6.0  # still on the inbound heading (one step)
     turned = next(e.time_s for e in v.events if e.kind == "reached" and e.seq == 3)
-    assert not near(v.where(turned)[1:3], 40, 0, tol=2.0)  # the turn ended on the next leg
+    # It left the stop at once and ended the turn on the way (SITL: 0.3 m out, 0.8 m/s).
+    assert not near(v.where(turned)[1:3], 40, 0, tol=0.2)
     assert v.where(turned)[4] == pytest.approx(90, abs=ARDUPILOT.flight_rules.yaw_error_deg)
 
 

@@ -70,6 +70,10 @@ class GripperRules:
     neutral_pwm: ParamRef | None = None
     mission_wait: ParamRef | None = None
     texts: tuple[str, str] | None = None
+    #: What an enabled gripper says as it acts and when done ((release), (grab)), and the
+    #: time between (ArduPilot AP_Gripper_Servo: "Gripper load releasing" ... "released").
+    load_texts: tuple[tuple[str, str], tuple[str, str]] | None = None
+    actuation_s: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -109,6 +113,10 @@ class FlightRules:
     descent_speed: ParamRef
     land_speed: ParamRef
     takeoff_speed: ParamRef
+    #: Horizontal and vertical acceleration limits and the jerk of the speed profile.
+    accel: ParamRef
+    accel_z: ParamRef
+    jerk: ParamRef
     #: Below this height above home a landing descends at ``land_speed``.
     land_slow_below: ParamRef
     acceptance_radius: ParamRef
@@ -169,6 +177,18 @@ class FlightRules:
     #: Refused start of a mission that does not begin with a takeoff while landed, with this
     #: text (ArduCopter mode_auto.cpp:26-30); None: a climb is added (PX4 mission.cpp:296-333).
     missing_takeoff_text: str | None = None
+    #: Seconds from touching the ground to "landed" (ArduCopter SITL: 2.1 s from "SIM Hit
+    #: ground" to the next item; LAND_DETECTOR_TRIGGER_SEC 1 s after the spool-down).
+    land_detect_s: float = 2.0
+    #: The last NAV_LAND's MISSION_ITEM_REACHED is sent (PX4); ArduCopter's verify_land
+    #: never completes: the disarm ends it (seen on the SITL: no MISSION_ITEM_REACHED).
+    final_land_reached: bool = True
+    #: DO commands the mission library runs itself, with no MISSION_ITEM_REACHED
+    #: (AP_Mission::start_command: gripper, servo, relay, fence; seen on the SITL).
+    mission_library_commands: frozenset[int] = frozenset()
+    #: Seconds from the start of a NAV_TAKEOFF to the climb (the motors spool up; ArduCopter
+    #: SITL: 9.3 s for a 10 m takeoff that the climb alone flies in about 7 s).
+    takeoff_delay_s: float = 0.0
     #: After a reboot command the vehicle is silent this long (seconds of vehicle time).
     reboot_pause_s: float = 2.0
 
@@ -188,6 +208,9 @@ ARDUCOPTER_FLIGHT = FlightRules(
     land_speed=ParamRef("LAND_SPEED", 0.01, 0.5),
     # mode_auto.cpp takeoff_start: the auto takeoff climbs at WPNAV_SPEED_UP.
     takeoff_speed=ParamRef("WPNAV_SPEED_UP", 0.01, 2.5),
+    accel=ParamRef("WPNAV_ACCEL", 0.01, 2.5),  # AC_WPNav.cpp:54-102, cm/s^2
+    accel_z=ParamRef("WPNAV_ACCEL_Z", 0.01, 1.0),
+    jerk=ParamRef("WPNAV_JERK", 1.0, 1.0),  # m/s^3
     land_slow_below=ParamRef("LAND_ALT_LOW", 0.01, 10.0),  # Parameters.cpp:834-841, cm
     acceptance_radius=ParamRef("WPNAV_RADIUS", 0.01, 2.0),
     # AC_AttitudeControl ATC_SLEW_YAW (cdeg/s): the auto-yaw slew rate.
@@ -212,6 +235,10 @@ ARDUCOPTER_FLIGHT = FlightRules(
         grab_pwm=ParamRef("GRIP_GRAB", 1.0, 1900.0),
         neutral_pwm=ParamRef("GRIP_NEUTRAL", 1.0, 1500.0),
         texts=("Gripper Released", "Gripper Grabbed"),
+        load_texts=(
+            ("Gripper load releasing", "Gripper load released"),
+            ("Gripper load grabbing", "Gripper load grabbed"),
+        ),
     ),
     fence=FenceRules(
         enable="FENCE_ENABLE",  # AC_Fence.cpp:51-64
@@ -251,6 +278,19 @@ ARDUCOPTER_FLIGHT = FlightRules(
     waypoint_reached_text="Reached command #{seq}",
     reached_for_do_commands=True,
     disarm_resets_mission=True,
+    land_detect_s=2.1,
+    takeoff_delay_s=2.0,
+    final_land_reached=False,
+    mission_library_commands=frozenset(
+        {
+            M.MAV_CMD_DO_GRIPPER,
+            M.MAV_CMD_DO_SET_SERVO,
+            M.MAV_CMD_DO_SET_RELAY,
+            M.MAV_CMD_DO_REPEAT_SERVO,
+            M.MAV_CMD_DO_REPEAT_RELAY,
+            M.MAV_CMD_DO_FENCE_ENABLE,
+        }
+    ),
     missing_takeoff_text="Auto: Missing Takeoff Cmd",
 )
 
@@ -263,6 +303,9 @@ PX4_FLIGHT = FlightRules(
     descent_speed=ParamRef("MPC_Z_V_AUTO_DN", 1.0, 1.5),
     land_speed=ParamRef("MPC_LAND_SPEED", 1.0, 0.7),
     takeoff_speed=ParamRef("MPC_TKO_SPEED", 1.0, 1.5),
+    accel=ParamRef("MPC_ACC_HOR", 1.0, 3.0),  # multicopter_autonomous_params.c:88
+    accel_z=ParamRef("MPC_ACC_UP_MAX", 1.0, 4.0),
+    jerk=ParamRef("MPC_JERK_AUTO", 1.0, 4.0),  # :103
     land_slow_below=ParamRef("MPC_LAND_ALT2", 1.0, 5.0),
     acceptance_radius=ParamRef("NAV_ACC_RAD", 1.0, 2.0),  # navigator_params.c:57-70
     yaw_rate=ParamRef("MPC_YAWRAUTO_MAX", 1.0, 45.0),

@@ -42,8 +42,6 @@ EARTH_RADIUS_M = 6378137.0
 STEP_S = 0.05
 #: Vertical acceptance, metres (PX4 NAV_MC_ALT_RAD 0.8; ArduCopter's S-curve ends on the point).
 ALT_ACCEPT_M = 0.3
-#: Seconds from touching the ground to "landed" (ArduCopter LAND_DETECTOR_TRIGGER_SEC 1 s).
-LAND_DETECT_S = 1.0
 
 ParamReader = Callable[[str], "float | None"]
 
@@ -161,6 +159,7 @@ class _Target:
     reached_s: float | None = None
     ground_m: float = 0.0  # where a landing touches down
     touched_s: float | None = None
+    stop: bool = True  # the vehicle stops at the point (else it flies through)
 
 
 @dataclass
@@ -217,8 +216,9 @@ class FlightModel:
         self.north_m = self.east_m = self.up_m = 0.0
         self.yaw_deg = 0.0
         self.ground_m = 0.0
-        #: The current mission item (MISSION_CURRENT): ArduPilot's nav command.
-        self.current_seq = self.first_seq
+        #: The current mission item (MISSION_CURRENT): ArduPilot's nav command (0 until a
+        #: mission has started).
+        self.current_seq = 0
         self.mission_active = False
         self.finished = False
         self._items: list[MissionItem] = []
@@ -234,6 +234,7 @@ class FlightModel:
         self._events: list[FlightEvent] = []
         self._servo_pwm: dict[int, int] = {}
         self._fence_breached = False
+        self._pending_text: tuple[float, str] | None = None
         self.gripper_released = False
         self._boot_servos()
 
@@ -338,7 +339,7 @@ class FlightModel:
         self.north_m = self.east_m = self.up_m = 0.0
         self.ground_m = 0.0
         self._leave_mission()
-        self.current_seq = self.first_seq
+        self.current_seq = 0
         self.finished = False
         self._speed_m_s = None
         self._target = None
@@ -356,6 +357,8 @@ class FlightModel:
     # -- internals -----------------------------------------------------------------------------
 
     _last_speed = 0.0
+    _line_speed = 0.0  # m/s along the current line
+    _line_accel = 0.0  # m/s^2 along it
     _velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def _emit(self, kind: str, **kw) -> None:
@@ -480,9 +483,12 @@ class FlightModel:
                 yaw = item.params[3]
             self._target = _Target(
                 north, east, self._item_up_m(item), hold_s=max(item.params[0], 0.0),
-                accept_m=accept, yaw_deg=yaw,
+                accept_m=accept, yaw_deg=yaw, stop=self._stops_at(seq),
             )
-            self._fixed_yaw_deg = None  # wp_start: the yaw goes back to facing the next point
+            if self._do.yaw_target_deg is None:
+                # wp_start: the yaw goes back to facing the next point, unless a
+                # CONDITION_YAW runs (ModeAuto::verify_yaw keeps it fixed until reached).
+                self._fixed_yaw_deg = None
         elif command == M.MAV_CMD_NAV_LOITER_TIME:
             self._target = _Target(
                 north, east, self._item_up_m(item), hold_s=max(item.params[0], 0.0), accept_m=accept
@@ -519,6 +525,20 @@ class FlightModel:
         else:
             self._item_done(seq)  # a command it does not fly: go on (mode_auto.cpp:803-806)
 
+    def _stops_at(self, seq: int) -> bool:
+        """Whether the vehicle stops at waypoint ``seq``: a hold, a heading to take, or no
+        waypoint next to fly on to (AC_WPNav's fast waypoints; PX4 likewise)."""
+        item = self._items[seq]
+        if item.params[0] > 0 or (self.rules.waypoint_yaw and math.isfinite(item.params[3])):
+            return True
+        nxt = self._next_nav_after(seq)
+        if nxt is None or self._items[nxt].command != M.MAV_CMD_NAV_WAYPOINT:
+            return True
+        if any(self._items[n].command not in _NAV_COMMANDS for n in range(seq + 1, nxt)):
+            return True  # DO commands in between: it stops there (they run at the stop)
+        a, b = self._item_ne_m(item), self._item_ne_m(self._items[nxt])
+        return math.hypot(b[0] - a[0], b[1] - a[1]) < 1.0
+
     def _command_text(self, seq: int, item: MissionItem) -> None:
         names = self.rules.command_texts
         if names is not None and item.command in names:
@@ -529,6 +549,8 @@ class FlightModel:
         item = self._items[seq]
         if item.command in _NAV_COMMANDS or not self.rules.do_commands_with_next_leg:
             self._emit("reached", seq=seq)
+        if item.command == M.MAV_CMD_NAV_WAYPOINT and self.rules.waypoint_reached_text:
+            self._text(self.rules.waypoint_reached_text.format(seq=seq))
         if self.rules.do_commands_with_next_leg:
             self._queue_dos_and_next_nav(seq)
         else:
@@ -543,12 +565,13 @@ class FlightModel:
             dos.append(seq)
             seq += 1
         self._do = _DoQueue(seqs=dos)
+        # The loop meets the DO commands first (their "Mission:" texts come first), then
+        # starts the nav command.
+        self._run_dos()
         if seq >= len(self._items):
-            self._run_dos()
             self._mission_finished()
             return
         self._start_item(seq)
-        self._run_dos()
 
     def _run_dos(self) -> None:
         """Start DO commands until one must wait (CONDITION_YAW, CONDITION_DELAY)."""
@@ -571,10 +594,17 @@ class FlightModel:
                 q.running, q.yaw_target_deg = seq, target % 360.0
             elif command == M.MAV_CMD_CONDITION_DELAY:
                 q.running, q.wait_until_s = seq, self.time_s + max(item.params[0], 0.0)
-            if q.running is None and self.rules.reached_for_do_commands:
+            if (
+                q.running is None
+                and self.rules.reached_for_do_commands
+                and command not in self.rules.mission_library_commands
+            ):
                 self._emit("reached", seq=seq)
 
     def _verify_do(self) -> None:
+        if self._pending_text is not None and self.time_s >= self._pending_text[0]:
+            self._text(self._pending_text[1])
+            self._pending_text = None
         q = self._do
         if q.running is None:
             return
@@ -600,6 +630,11 @@ class FlightModel:
         if not self._gripper_enabled():
             return  # AP_Gripper::release returns at once; PX4: no module handles it
         self.gripper_released = release
+        g = self.rules.gripper
+        if g.load_texts is not None:
+            going, done = g.load_texts[0 if release else 1]
+            self._text(going)
+            self._pending_text = (self.time_s + g.actuation_s, done)
         channel = self._gripper_channel()
         pwm_ref = self.rules.gripper.release_pwm if release else self.rules.gripper.grab_pwm
         if channel is not None and pwm_ref is not None:
@@ -668,21 +703,58 @@ class FlightModel:
         )
 
     def _move_toward(self, north: float, east: float, up: float, dt: float, *,
-                     vertical_m_s: float | None = None) -> float:
-        """Move along the straight line to the point; returns the horizontal distance left."""
+                     vertical_m_s: float | None = None, stop: bool = True) -> float:
+        """Move along the straight line to the point; returns the horizontal distance left.
+
+        The speed along the line follows a jerk- and acceleration-limited profile (the
+        autopilots' S-curves, ArduCopter ``AC_WPNav``/``SCurve``, PX4 ``MPC_JERK_AUTO``): it
+        is limited so that neither the horizontal nor the vertical component exceeds its
+        speed or acceleration, and (``stop``) it slows down to stop at the point.
+        """
         dn, de, du = north - self.north_m, east - self.east_m, up - self.up_m
         horizontal = math.hypot(dn, de)
+        length = math.sqrt(horizontal * horizontal + du * du)
+        if length < 1e-6:
+            self._line_speed = self._line_accel = 0.0
+            return 0.0
+        h_frac, v_frac = horizontal / length, abs(du) / length
         v_h = self._speed()
-        v_up = vertical_m_s if vertical_m_s is not None else (
+        v_v = vertical_m_s if vertical_m_s is not None else (
             self._si(self.rules.climb_speed) if du > 0 else self._si(self.rules.descent_speed)
         )
-        # The time the leg needs at the horizontal and vertical limits; both scaled to it.
-        need_s = max(horizontal / v_h if v_h > 0 else 0.0, abs(du) / v_up if v_up > 0 else 0.0)
-        if need_s <= dt or need_s == 0.0:
+        a_h, a_v = self._si(self.rules.accel), self._si(self.rules.accel_z)
+        v_max = min(v_h / h_frac if h_frac > 1e-9 else math.inf,
+                    v_v / v_frac if v_frac > 1e-9 else math.inf)
+        a_max = min(a_h / h_frac if h_frac > 1e-9 else math.inf,
+                    a_v / v_frac if v_frac > 1e-9 else math.inf)
+        jerk = self._si(self.rules.jerk)
+        v_want = v_max
+        if stop:
+            # The fastest speed from which a jerk-limited stop ends at the point: from
+            # d = 2 j T^3 and v = j T^2 (acceleration limit: v^2 = 2 a d).
+            # Looking ahead by the distance flown while the acceleration is brought to zero.
+            ahead = self._line_speed * (max(self._line_accel, 0.0) / jerk + dt) if jerk > 0 else 0.0
+            room = max(length - ahead, 0.0)
+            v_jerk = jerk * (room / (2.0 * jerk)) ** (2.0 / 3.0) if jerk > 0 else math.inf
+            v_want = min(v_want, math.sqrt(2.0 * a_max * length), v_jerk)
+        # Acceleration toward the wanted speed, its change limited by the jerk.
+        a_want = max(-a_max, min(a_max, (v_want - self._line_speed) / max(dt, 0.25)))
+        step = jerk * dt
+        self._line_accel += max(-step, min(step, a_want - self._line_accel))
+        speed = max(0.0, self._line_speed + self._line_accel * dt)
+        if speed > v_max:
+            speed, self._line_accel = v_max, 0.0
+        if stop and speed < 0.05 and length < 0.5:
+            speed = length / dt  # the last centimetres
+        self._line_speed = speed
+        travel = speed * dt
+        if travel >= length:
             self.north_m, self.east_m, self.up_m = north, east, up
-            self._last_speed = horizontal / dt if dt > 0 else 0.0
+            self._last_speed = horizontal / dt
+            if stop:
+                self._line_speed = self._line_accel = 0.0
             return 0.0
-        frac = dt / need_s
+        frac = travel / length
         self.north_m += dn * frac
         self.east_m += de * frac
         self.up_m += du * frac
@@ -704,6 +776,10 @@ class FlightModel:
         if t is None:
             return
         if t.kind == "takeoff":
+            if t.reached_s is None:
+                t.reached_s = self.time_s  # when the spool-up began
+            if self.time_s - t.reached_s < self.rules.takeoff_delay_s:
+                return
             self._move_toward(self.north_m, self.east_m, t.up_m, dt,
                               vertical_m_s=self._si(self.rules.takeoff_speed))
             if abs(self.up_m - t.up_m) <= ALT_ACCEPT_M:
@@ -719,9 +795,14 @@ class FlightModel:
                 self._wait_until_s = None
                 self._target_done()
             return
-        left = self._move_toward(t.north_m, t.east_m, t.up_m, dt)
+        left = self._move_toward(t.north_m, t.east_m, t.up_m, dt, stop=t.stop)
         if t.reached_s is None:
-            if left <= t.accept_m and abs(self.up_m - t.up_m) <= ALT_ACCEPT_M + 0.5:
+            # A stopping point counts once the vehicle has (nearly) stopped on it; a point
+            # flown through, once it is within the acceptance radius.
+            close = self._line_speed < 0.3 and left < max(0.2, t.accept_m / 10) if t.stop else (
+                left <= t.accept_m
+            )
+            if close and abs(self.up_m - t.up_m) <= ALT_ACCEPT_M + 0.5:
                 if t.yaw_deg is not None:
                     self._turn_toward(t.yaw_deg, dt)
                     if abs(_wrap_deg(self.yaw_deg - t.yaw_deg)) > self.rules.yaw_error_deg:
@@ -732,9 +813,6 @@ class FlightModel:
         if t.yaw_deg is not None:
             self._turn_toward(t.yaw_deg, dt)
         if self.time_s - t.reached_s >= t.hold_s:
-            if self.mission_active and not self._returning and self.rules.waypoint_reached_text:
-                if self._items[self.current_seq].command == M.MAV_CMD_NAV_WAYPOINT:
-                    self._text(self.rules.waypoint_reached_text.format(seq=self.current_seq))
             self._target_done()
 
     def _land_step(self, t: _Target, dt: float) -> None:
@@ -753,7 +831,7 @@ class FlightModel:
         self.ground_m = t.ground_m
         if t.touched_s is None:
             t.touched_s = self.time_s
-        if self.time_s - t.touched_s < LAND_DETECT_S:
+        if self.time_s - t.touched_s < self.rules.land_detect_s:
             return
         self.landed = True
         self._landed_since_s = self.time_s
@@ -779,7 +857,8 @@ class FlightModel:
         next_nav = self._next_nav_after(seq)
         if next_nav is None:
             # The last item: the mission is over.
-            self._emit("reached", seq=seq)
+            if self.rules.final_land_reached:
+                self._emit("reached", seq=seq)
             self._queue_final_dos(seq)
             self._mission_finished()
             if self.rules.disarm_after_final_land is None:
@@ -826,8 +905,11 @@ class FlightModel:
         self._target = None
         self._final_land_s = None
         if self.rules.disarm_resets_mission and was_mission:
-            # ArduCopter: the disarm resets the mission to its first item.
+            # ArduCopter: the disarm resets the mission (AP_Arming_Copter.cpp:838-841); still
+            # in AUTO, the mission library loads its first command again.
             self._set_current(self.first_seq)
+            if self.mode == "auto" and len(self._items) > self.first_seq:
+                self._command_text(self.first_seq, self._items[self.first_seq])
         # The mode stays what it was (a landed ArduCopter in AUTO is still in AUTO).
 
     def _auto_disarm(self) -> None:
