@@ -285,7 +285,7 @@ def test_sim_param_starts_the_vehicle_with_its_fence_enabled(tmp_path, free_udp_
         up = run_cli("upload", str(plan_file(tmp_path, "ardupilot")), "--connect", url)
     assert up.returncode == 0, up.stderr
     assert "fence: the vehicle will act on it (FENCE_ENABLE 1, FENCE_TYPE 4)" in up.stdout
-    assert "its fence parameters: FENCE_ENABLE 1, FENCE_TYPE 4" in err[0]
+    assert "its parameters: FENCE_ENABLE 1, FENCE_TYPE 4" in err[0]
 
 
 @pytest.mark.parametrize(

@@ -49,6 +49,7 @@ def cmd_sim(args: argparse.Namespace) -> dict:
             parameters=parameters,
             mission_types=(0,) if mission_only else (0, 1, 2),
             ignore_unsupported_types=args.ignore_fence_requests,
+            speedup=args.speedup,
         )
     except ValueError as exc:
         raise InputError("mavplan sim", "", str(exc)) from None
@@ -64,8 +65,10 @@ def cmd_sim(args: argparse.Namespace) -> dict:
         answer = "no answer" if args.ignore_fence_requests else "MAV_MISSION_UNSUPPORTED"
         print(f"it keeps the mission only: fence and rally get {answer}", file=sys.stderr)
     if parameters:
-        values = ", ".join(f"{k} {v:g}" for k, v in sim.parameters.items())
-        print(f"its fence parameters: {values}", file=sys.stderr)
+        values = ", ".join(f"{k} {sim.parameter(k):g}" for k in parameters)
+        print(f"its parameters: {values} (the others at the SITL defaults)", file=sys.stderr)
+    if args.speedup != 1:
+        print(f"it flies {args.speedup:g} times faster than real time", file=sys.stderr)
     try:
         sim.run_forever()
     except OSError as exc:
@@ -145,8 +148,16 @@ def _sim_arguments(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="start with this fence parameter value (repeatable): ardupilot FENCE_ENABLE "
-        "(default 0), FENCE_TYPE (7); px4 GF_ACTION (2)",
+        help="start with this parameter value instead of the autopilot's SITL default "
+        "(repeatable), e.g. MIS_OPTIONS=4, GRIP_ENABLE=1, FENCE_ENABLE=1 (ardupilot) or "
+        "PD_GRIPPER_EN=1, GF_ACTION=3 (px4); the simulated flight obeys them",
+    )
+    p.add_argument(
+        "--speedup",
+        type=_positive_factor,
+        default=1.0,
+        metavar="N",
+        help="fly N times faster than real time, as SITL's --speedup (default 1)",
     )
     support = p.add_mutually_exclusive_group()
     support.add_argument(
@@ -161,6 +172,19 @@ def _sim_arguments(p: argparse.ArgumentParser) -> None:
         help="keep the flight mission only and never answer fence or rally messages, as an "
         "old mission-only vehicle",
     )
+
+
+def _positive_factor(text: str) -> float:
+    """argparse type: a speed-up factor, a finite number > 0 (at most 1000)."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 1000):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number in (0, 1000]")
+    return value
 
 
 def _parameter_setting(text: str) -> tuple[str, float]:

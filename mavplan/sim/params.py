@@ -33,6 +33,7 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import common as mavlink
 
 from mavplan.dialects import Dialect, ParamSpec
+from mavplan.dialects.base import param_value_problem
 
 M = mavlink
 
@@ -87,15 +88,8 @@ def parameter_problem(dialect: Dialect, name: str, value: float) -> str | None:
     if name not in specs:
         close = sorted(n for n in specs if n.split("_")[0] == name.split("_")[0])[:6]
         hint = f" (it has {', '.join(close)}, ...)" if close else ""
-        return f"a simulated {dialect.name} vehicle has no parameter {name!r}{hint}"
-    if not math.isfinite(value):
-        return f"{name} must be a finite number, not {value}"
-    limits = _INT_LIMITS.get(specs[name].param_type)
-    if limits is not None and (value != int(value) or not limits[0] <= value <= limits[1]):
-        return f"{name} is an integer in [{limits[0]}, {limits[1]}], not {value:g}"
-    if limits is None and abs(value) > 3.4e38:
-        return f"{name} is a float32, not {value:g}"
-    return None
+        return f"{dialect.name} simulates no parameter {name!r}{hint}"
+    return param_value_problem(specs[name], value)
 
 
 class ParamServer:
