@@ -155,3 +155,37 @@ def test_with_mis_options_4_and_a_gripper_it_lands_takes_off_again_and_releases_
     assert stop_done and stop_done[0]["_t"] <= at
     where = min(positions, key=lambda p: abs(p["_t"] - at))
     print(f"released {dist_m(ne_m(where), STOP1_NE_M):.1f} m from the stop")
+
+
+def test_a_gripper_enabled_over_the_link_works_only_after_a_reboot_of_the_built_in_vehicle(
+    tmp_path,
+):
+    """GRIP_ENABLE takes effect only after MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: the vehicle goes
+    silent, comes back with its heartbeat and home, and then the release moves the output."""
+    v = start_sim("ardupilot", HOME, speedup=SPEEDUP, params={"MIS_OPTIONS": 4}, workdir=tmp_path)
+    try:
+        for name, value in GRIPPER.items():
+            mark = v.recorder.mark()
+            v.send("param_set", 1, 1, name.encode(), float(value), 9)  # type ignored (C cast)
+            echo = v.recorder.wait(
+                lambda r, n=name: r["mavpackettype"] == "PARAM_VALUE" and r["param_id"] == n,
+                5.0,
+                since=mark,
+                what=f"the echo of {name}",
+            )
+            assert echo["param_value"] == value and echo["param_index"] == 65535
+        assert v.vehicle.flight.servo_outputs()[8] == 0  # not yet: set, not booted with
+        mark = v.recorder.mark()
+        v.command(246, 1)  # MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: reboot the autopilot
+        ack = v.recorder.wait(lambda r: r["mavpackettype"] == "COMMAND_ACK", 5.0, since=mark)
+        after = v.recorder.wait(lambda r: r["_t"] > ack["_t"], 10.0, since=mark)
+        # Silent for the reboot (a slow machine only makes the pause longer).
+        pause_s = v.vehicle.flight.rules.reboot_pause_s / SPEEDUP
+        assert after["_t"] - ack["_t"] >= 0.9 * pause_s
+        assert after["mavpackettype"] == "HEARTBEAT" and not after["base_mode"] & 128
+        assert v.command(410, timeout_s=5.0) == 0  # MAV_CMD_GET_HOME_POSITION answers again
+        records = fly(v, tmp_path)
+        servo = {r["servo9_raw"] for r in records if r["mavpackettype"] == "SERVO_OUTPUT_RAW"}
+        assert GRIP_RELEASE_PWM in servo
+    finally:
+        v.stop()

@@ -189,6 +189,11 @@ class FlightRules:
     #: Seconds from the start of a NAV_TAKEOFF to the climb (the motors spool up; ArduCopter
     #: SITL: 9.3 s for a 10 m takeoff that the climb alone flies in about 7 s).
     takeoff_delay_s: float = 0.0
+    #: Only the latest MISSION_ITEM_REACHED of a navigator cycle goes out, and it is sent
+    #: again with each MISSION_CURRENT (PX4 MavlinkMissionManager::send; seen on the SITL:
+    #: no MISSION_ITEM_REACHED for a takeoff followed at once by a DO item and a waypoint on
+    #: the same spot, and the last one repeated about once a second).
+    reached_latest_only: bool = False
     #: After a reboot command the vehicle is silent this long (seconds of vehicle time).
     reboot_pause_s: float = 2.0
 
@@ -353,4 +358,7 @@ PX4_FLIGHT = FlightRules(
     landed_text="Landing detected",
     finished_landed_text="Mission finished, landed",
     finished_text="Mission finished, loitering",
+    reached_latest_only=True,
+    final_land_reached=False,  # seen on the SITL: none for the last NAV_LAND
+    land_detect_s=1.5,
 )

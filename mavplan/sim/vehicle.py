@@ -278,6 +278,7 @@ class SimVehicle:
                 home_in_mission=self.dialect.home_in_mission,
             )
         self._clock_origin_s: float | None = None
+        self._last_reached: int | None = None
         self._rebooting_until_s: float | None = None
         self._next_telemetry_s = 0.0
         self._up: FaultPipe = FaultPipe(self.faults, Direction.UP, seed)
@@ -647,6 +648,8 @@ class SimVehicle:
             )
             self._send(self._mission_current())
             if self.flight is not None:
+                if self.flight.rules.reached_latest_only and self._last_reached is not None:
+                    self._send(self._mav.mission_item_reached_encode(self._last_reached))
                 if not self.armed:
                     self._send_position()
                 if self.flight.rules.gripper.output_function is not None:
@@ -667,12 +670,16 @@ class SimVehicle:
         with self._server.lock:
             flight.step(self.vehicle_time_s())
             events = flight.drain_events()
+            if flight.rules.reached_latest_only:
+                reached = [e for e in events if e.kind == "reached"]
+                events = [e for e in events if e.kind != "reached" or e is reached[-1]]
             for event in events:
                 if event.kind == "text":
                     self._send(
                         self._mav.statustext_encode(event.severity, event.text.encode()[:50])
                     )
                 elif event.kind == "reached":
+                    self._last_reached = event.seq
                     self._send(self._mav.mission_item_reached_encode(event.seq))
                 elif event.kind == "current":
                     self._send(self._mission_current())
@@ -725,6 +732,7 @@ class SimVehicle:
         reboot pause, then heartbeats again from home, with the saved parameters in effect."""
         with self._server.lock:
             self._params.reboot()
+            self._last_reached = None
             if self.flight is not None:
                 self.flight.reboot()
                 pause_s = self.flight.rules.reboot_pause_s / self.speedup
