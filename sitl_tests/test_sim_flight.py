@@ -83,9 +83,9 @@ def dist_m(a, b) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
-def upload(v, tmp_path: Path) -> None:
+def upload(v, tmp_path: Path, text: str = SCENARIO) -> None:
     scenario = tmp_path / "delivery.yaml"
-    scenario.write_text(SCENARIO)
+    scenario.write_text(text)
     args = ["upload", str(scenario), "--connect", v.product_url]
     help_text = run_cli("upload", "--help").stdout
     if "--ignore-params" in help_text:
@@ -94,8 +94,8 @@ def upload(v, tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
 
 
-def fly(v, tmp_path: Path, timeout_s: float = 240.0) -> list[dict]:
-    upload(v, tmp_path)
+def fly(v, tmp_path: Path, timeout_s: float = 240.0, text: str = SCENARIO) -> list[dict]:
+    upload(v, tmp_path, text)
     mark = v.start_mission()
     v.wait_disarmed(timeout_s, since=mark)
     return v.recorder.since(mark)
@@ -189,3 +189,92 @@ def test_a_gripper_enabled_over_the_link_works_only_after_a_reboot_of_the_built_
         assert GRIP_RELEASE_PWM in servo
     finally:
         v.stop()
+
+
+FAR_SCENARIO = """\
+name: sim-vs-sitl-fence
+vehicle: {frame: quad, autopilot: ardupilot}
+origin: {lat: -35.363261, lon: 149.16523, alt: 584.09}
+start: {position: [0, 0, 0]}
+goal: {position: [0, 220, 0]}
+bounds: {min: [-20, -20, 0], max: [20, 240, 40]}
+clearance: 3
+obstacles: []
+mission: {takeoff_altitude: 20, end: land}
+"""
+
+
+def test_an_enabled_circle_fence_turns_a_far_leg_into_a_return_at_fence_radius(
+    vehicle, tmp_path
+):
+    """FENCE_ENABLE 1 with the stock FENCE_TYPE 7 and the SITL's FENCE_RADIUS 150: the copter
+    switches to RTL about 150 m from home, flies back and lands there."""
+    v = vehicle({"FENCE_ENABLE": 1})
+    records = fly(v, tmp_path, timeout_s=300.0, text=FAR_SCENARIO)
+    beats = [r for r in records if r["mavpackettype"] == "HEARTBEAT" and r["_src"][1] == 1]
+    rtl = [b for b in beats if b["custom_mode"] == 6]
+    assert rtl, sorted({b["custom_mode"] for b in beats})
+    positions = [r for r in records if r["mavpackettype"] == "GLOBAL_POSITION_INT"]
+    at_switch = min(positions, key=lambda p: abs(p["_t"] - rtl[0]["_t"]))
+    farthest = max(math.hypot(*ne_m(p)) for p in positions)
+    print(f"RTL at {math.hypot(*ne_m(at_switch)):.1f} m, farthest {farthest:.1f} m")
+    assert 140 < math.hypot(*ne_m(at_switch)) < 175
+    assert farthest < 185
+    assert math.hypot(*ne_m(positions[-1])) < 3.0 and positions[-1]["relative_alt"] < 1000
+
+
+PX4_SCENARIO = SCENARIO.replace("autopilot: ardupilot", "autopilot: px4").replace(
+    "  - {position: [40, 40, 0], land: true}\n", "  - {position: [40, 40, 10]}\n"
+)
+
+
+@pytest.fixture(
+    params=["sim", pytest.param("sitl", marks=[pytest.mark.sitl, pytest.mark.slow])]
+)
+def px4_vehicle(request, start_sitl, tmp_path):
+    started = []
+
+    def start(params: dict[str, float]):
+        if request.param == "sim":
+            v = start_sim("px4", HOME, speedup=4.0, params=params, workdir=tmp_path)
+            started.append(v)
+            return v
+        return start_sitl("px4", HOME, speedup=4.0, params=params)
+
+    yield start
+    for v in started:
+        v.stop()
+
+
+def test_px4_holds_at_a_do_gripper_for_mis_pd_to_and_takes_the_stop_heading(
+    px4_vehicle, tmp_path
+):
+    v = px4_vehicle({})
+    records = fly(v, tmp_path, timeout_s=300.0, text=PX4_SCENARIO)
+    positions = [r for r in records if r["mavpackettype"] == "GLOBAL_POSITION_INT"]
+
+    def first_reached(seq):
+        hit = next(r for r in records if r["mavpackettype"] == "MISSION_ITEM_REACHED" and r["seq"] == seq)
+        return min(positions, key=lambda p: abs(p["_t"] - hit["_t"]))
+
+    items = v_items(tmp_path)
+    stop = next(i for i, it in enumerate(items) if it.command == 16 and it.params[0] > 0)
+    gripper = next(i for i, it in enumerate(items) if it.command == 211)
+    at_stop, after = first_reached(stop), first_reached(gripper)
+    assert dist_m(ne_m(at_stop), STOP1_NE_M) < 2.0
+    assert abs((at_stop["hdg"] / 100 - 90 + 180) % 360 - 180) < 15
+    waited_s = (after["time_boot_ms"] - at_stop["time_boot_ms"]) / 1000
+    print(f"waited {waited_s:.1f} s at the DO_GRIPPER")
+    assert waited_s >= 4.5  # MIS_PD_TO 5 s (vehicle time)
+    assert dist_m(ne_m(after), STOP1_NE_M) < 2.0  # held at the stop meanwhile
+    assert dist_m(ne_m(positions[-1]), GOAL_NE_M) < 3.0
+
+
+def v_items(tmp_path: Path):
+    """The items ``mavplan upload`` sent (planned again into a .plan, read back)."""
+    from mavplan.mission.files import read_mission_file
+
+    done = run_cli("plan", str(tmp_path / "delivery.yaml"), "-o", str(tmp_path), "--formats", "plan")
+    assert done.returncode == 0, done.stderr
+    (plan,) = tmp_path.glob("*.plan")
+    return list(read_mission_file(plan).items)
