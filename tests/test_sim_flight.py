@@ -302,3 +302,11 @@ def test_a_mode_change_to_rtl_mid_leg_returns_home():
     v.run()
     assert near(v.model.position_m, 0, 0) and not v.model.armed
     assert "Disarming motors" in v.texts()
+
+
+def test_set_mission_current_in_flight_flies_that_item_next():
+    v = Vehicle(ARDUPILOT, FAR).start()
+    v.run(stop=lambda v: v.model.position_m[0] > 50)
+    v.model.jump_to(4)  # straight to the landing item, 400 m out
+    v.run()
+    assert "Mission: 4 Land" in v.texts() and near(v.model.position_m, 400, 0)

@@ -331,6 +331,13 @@ class FlightModel:
             self._begin_mission()
         return True
 
+    def jump_to(self, seq: int) -> None:
+        """MAV_CMD_DO_SET_MISSION_CURRENT: fly item ``seq`` next (at once when flying it)."""
+        self.current_seq = seq
+        if self.mission_active and self.armed and not self.landed and seq < len(self._items):
+            self._do = _DoQueue()
+            self._start_item(seq)
+
     def reboot(self) -> None:
         """The vehicle restarts: on the ground at home, disarmed, reboot-only values read."""
         self.armed = False

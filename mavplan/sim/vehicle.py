@@ -805,7 +805,7 @@ class SimVehicle:
         elif command == M.MAV_CMD_DO_SET_MISSION_CURRENT:
             if self._server.set_current(int(msg.param1)):
                 if self.flight is not None:
-                    self.flight.current_seq = self._server.current_seq
+                    self.flight.jump_to(self._server.current_seq)
                 follow_up = self._mission_current()
             else:
                 result = M.MAV_RESULT_DENIED
