@@ -663,13 +663,25 @@ class FlightModel:
     # The return.
 
     def _start_return(self) -> None:
+        """A return from wherever the vehicle is: it brakes to its stopping point first and
+        the return is planned from there (ArduCopter ``build_path``: "climb over the stopping
+        point"; seen on the SITL: 22 m past the fence at 10 m/s)."""
         self._returning = True
+        start = self.position_m
+        vn, ve, _ = self._velocity
+        speed = math.hypot(vn, ve)
+        braking = []
+        if speed > 0.5:
+            reach_m = speed * speed / (2.0 * self._si(self.rules.accel))
+            start = (self.north_m + vn / speed * reach_m, self.east_m + ve / speed * reach_m,
+                     self.up_m)
+            braking = [ReturnLeg(*start)]
         rally = []
         for item in self._rally_source():
             north, east = self._item_ne_m(item)
             rally.append((north, east, self._item_up_m(item)))
-        self._return = return_legs(
-            self.rules, self.param, self.position_m, model=self.return_model, rally_m=rally
+        self._return = braking + return_legs(
+            self.rules, self.param, start, model=self.return_model, rally_m=rally
         )
         self._next_return_leg()
 
