@@ -14,6 +14,10 @@ tests read the record only from ``start_mission`` on).
 from __future__ import annotations
 
 import contextlib
+import os
+import signal
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Mapping
@@ -76,6 +80,12 @@ class SimSitl(Sitl):
             self._reader.join(2.0)
         if self.vehicle is not None:
             self.vehicle.stop()
+        if self.process is not None:  # a `mavplan sim` process: Ctrl-C, as a user stops it
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(30)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
 
     def log_text(self, tail_lines: int = 200) -> str:
         texts = self.recorder.statustexts()
@@ -119,3 +129,58 @@ def start_sim(
         _port=port,
         _connect_lock=threading.Lock(),
     )
+
+
+def start_sim_process(
+    autopilot: str, home: Home, *args: str, speedup: float = 5.0, workdir: Path | None = None
+) -> SimSitl:
+    """``mavplan sim --connect udpin:127.0.0.1:PORT --autopilot A --home ... --speedup N ARGS``
+    as a process (stopped with SIGINT), behind the same harness."""
+    port = free_udp_port()
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": f"{root}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    process = subprocess.Popen(
+        [
+            sys.executable, "-m", "mavplan.cli", "sim",
+            "--connect", f"udpin:127.0.0.1:{port}",
+            "--autopilot", autopilot,
+            f"--home={home.lat_deg},{home.lon_deg},{home.alt_amsl_m}",  # "-35,...": not an option
+            "--speedup", str(speedup),
+            *args,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )  # fmt: skip
+    _wait_listening(process, port)
+    return SimSitl(
+        autopilot=autopilot,
+        workdir=workdir or Path("."),
+        home=home,
+        product_url=f"udpout:127.0.0.1:{port}",
+        process=process,
+        stdout_path=Path("/dev/null"),
+        recorder=Recorder(),
+        speedup=speedup,
+        _port=port,
+        _connect_lock=threading.Lock(),
+    )
+
+
+def _wait_listening(process: subprocess.Popen, port: int, timeout_s: float = 60.0) -> None:
+    """Until the ``mavplan sim`` process answers on its port (a probe heartbeat, repeated)."""
+    from pymavlink import mavutil
+
+    probe = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=250)
+    deadline = time.monotonic() + timeout_s
+    try:
+        while time.monotonic() < deadline:
+            if process.poll() is not None:
+                raise AssertionError(f"mavplan sim exited: {process.stderr.read() if process.stderr else ''}")
+            probe.mav.heartbeat_send(6, 8, 0, 0, 4, 3)
+            if probe.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5) is not None:
+                return
+        raise AssertionError("mavplan sim did not answer")
+    finally:
+        probe.close()

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from sitl_tests.sim_harness import start_sim
+from sitl_tests.sim_harness import start_sim, start_sim_process
 from sitl_tests.sitl import Home, run_cli
 
 HOME = Home(-35.363261, 149.16523, 584.09, 0.0)
@@ -278,3 +278,21 @@ def v_items(tmp_path: Path):
     assert done.returncode == 0, done.stderr
     (plan,) = tmp_path.glob("*.plan")
     return list(read_mission_file(plan).items)
+
+
+def test_mavplan_sim_with_param_mis_options_4_flies_the_delivery_to_its_end(tmp_path):
+    """The command a user runs: ``mavplan sim --param MIS_OPTIONS=4 --speedup 5``, a
+    ``mavplan upload``, then arm and start from a pymavlink ground station."""
+    v = start_sim_process("ardupilot", HOME, "--param", "MIS_OPTIONS=4", workdir=tmp_path)
+    try:
+        records = fly(v, tmp_path)
+        texts = [str(r["text"]) for r in records if r["mavpackettype"] == "STATUSTEXT"]
+        first_land = land_seq(records)
+        assert f"Mission: {first_land + 1} Takeoff" in texts
+        last = [r for r in records if r["mavpackettype"] == "GLOBAL_POSITION_INT"][-1]
+        assert dist_m(ne_m(last), GOAL_NE_M) < 3.0
+    finally:
+        v.stop()
+    _, err = v.process.communicate(timeout=30)
+    assert v.process.returncode == 0, err
+    assert "its parameters: MIS_OPTIONS 4" in err
