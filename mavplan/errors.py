@@ -2,7 +2,7 @@
 
 Exit statuses (``shared/spec/scenario.md`` section 3): 0 done; 2 invalid input; 3 no
 collision-free path within the limits; 4 link failure; 5 the vehicle refused the mission;
-1 anything else.
+6 the vehicle is not set up for the mission (a parameter it depends on); 1 anything else.
 """
 
 from __future__ import annotations
@@ -59,12 +59,41 @@ class MissionRejectedError(MavplanError):
     exit_status = 5
 
 
+class VehicleSetupError(MavplanError):
+    """The vehicle is not set up for the mission: a parameter it depends on is not as
+    required, or could not be set (contract section 10). Exit status 6.
+
+    Args:
+        message: what is wrong, one line per parameter.
+        unmet: the parameters not as required, each ``{param, found, required, why}``
+            (``found`` None: the vehicle did not report it), as ``--json`` gives them.
+        changed: what was set before the failure, ``(name, old, new)`` each, in order.
+        reboot: parameters set that take effect only after a reboot.
+    """
+
+    exit_status = 6
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        unmet: tuple[dict[str, object], ...] = (),
+        changed: tuple[tuple[str, float, float], ...] = (),
+        reboot: tuple[str, ...] = (),
+    ):
+        self.unmet = tuple(unmet)
+        self.changed = tuple(changed)
+        self.reboot = tuple(reboot)
+        super().__init__(message)
+
+
 #: ``status`` of a ``--json`` object (and of a batch result line) for each error class.
 STATUS_OF_ERROR: tuple[tuple[type[MavplanError], str], ...] = (
     (InputError, "invalid_input"),
     (PlanningError, "no_path"),
     (LinkError, "link_failure"),
     (MissionRejectedError, "rejected"),
+    (VehicleSetupError, "not_set_up"),
 )
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -266,6 +267,23 @@ class Connection:
         if self.signing:
             hint += "; signing is on, so unsigned or wrongly signed messages are dropped"
         raise LinkError(f"no autopilot HEARTBEAT on {self.url} within {timeout_s:.1f} s{hint}")
+
+    @contextlib.contextmanager
+    def restarting(self, reconnect_delay_s: float = 0.2):
+        """While the vehicle restarts (a reboot): a TCP link that the vehicle closes is opened
+        again as it listens once more (ArduPilot SITL re-executes itself), and pymavlink's
+        notes about it go to stderr, not to our stdout (``--json``)."""
+        mav = self._mav
+        saved = {k: getattr(mav, k) for k in ("autoreconnect", "reconnect_delay", "retries")
+                 if hasattr(mav, k)}  # fmt: skip
+        if "autoreconnect" in saved:
+            mav.autoreconnect, mav.reconnect_delay, mav.retries = True, reconnect_delay_s, 1
+        try:
+            with contextlib.redirect_stdout(sys.stderr):
+                yield
+        finally:
+            for key, value in saved.items():
+                setattr(mav, key, value)
 
     def close(self) -> None:
         """Stop the heartbeat thread and close the port (idempotent)."""

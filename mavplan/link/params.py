@@ -73,16 +73,16 @@ class ParamValue(NamedTuple):
         name: its id.
         value: its value, decoded in the autopilot's encoding.
         param_type: the ``MAV_PARAM_TYPE`` the vehicle gave.
-        index: ``param_index`` (-1: ArduPilot's answer to a read by name, 65535 on the wire).
-        count: ``param_count``, the vehicle's number of parameters.
+        param_index: ``param_index`` (-1: ArduPilot's answer to a read by name, 65535 on the wire).
+        param_count: ``param_count``, the vehicle's number of parameters.
         raw: the ``param_value`` float as it travelled.
     """
 
     name: str
     value: float
     param_type: int
-    index: int
-    count: int
+    param_index: int
+    param_count: int
     raw: float
 
 
@@ -306,8 +306,8 @@ class ParamExchange:
             name=param_id_text(msg.param_id),
             value=self.dialect.decode_param(msg.param_value, param_type),
             param_type=param_type,
-            index=-1 if index == 0xFFFF else index,  # uint16 on the wire
-            count=int(msg.param_count),
+            param_index=-1 if index == 0xFFFF else index,  # uint16 on the wire
+            param_count=int(msg.param_count),
             raw=float(msg.param_value),
         )
 
@@ -373,7 +373,7 @@ class ParamRead(ParamExchange):
             f"{self.name} = {value.value:g}",
             name=self.name,
             value=value,
-            count=value.count,
+            count=value.param_count,
         )
 
     def _give_up(self) -> None:
@@ -442,7 +442,7 @@ class ParamSet(ParamExchange):
                 f"{self.name} set to {value.value:g}",
                 name=self.name,
                 value=value,
-                count=value.count,
+                count=value.param_count,
             )
             return
         # Another value: a late answer to an earlier read, or the vehicle's own answer. Count
@@ -459,7 +459,7 @@ class ParamSet(ParamExchange):
                 f"{self.name} = {value.value:g} ({self._others} times)",
                 name=self.name,
                 value=value,
-                count=value.count,
+                count=value.param_count,
             )
 
     def _give_up(self) -> None:
@@ -470,7 +470,7 @@ class ParamSet(ParamExchange):
                 f"{self.name} = {self._other.value:g}",
                 name=self.name,
                 value=self._other,
-                count=self._other.count,
+                count=self._other.param_count,
             )
             return
         outcome = self._silence()
@@ -543,12 +543,12 @@ class ParamList(ParamExchange):
         return "list the parameters"
 
     def _on_value(self, value: ParamValue) -> None:
-        if value.count <= 0 or not 0 <= value.index < value.count:
+        if value.param_count <= 0 or not 0 <= value.param_index < value.param_count:
             return  # an answer to someone's read by name (index -1), not part of the list
-        self._count = value.count if self._count is None else max(self._count, value.count)
+        self._count = value.param_count if self._count is None else max(self._count, value.param_count)
         self._listed = True
-        new = value.index not in self._by_index
-        self._by_index[value.index] = value
+        new = value.param_index not in self._by_index
+        self._by_index[value.param_index] = value
         self._by_name[value.name] = value
         if not new:
             return
