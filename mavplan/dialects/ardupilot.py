@@ -46,6 +46,8 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.flight import ARDUCOPTER_FLIGHT
+from mavplan.dialects.returns import ARDUCOPTER_RETURN
 
 #: FENCE_MARGIN's default, metres (AC_Fence.cpp:33): the fences must hold the route this far in.
 FENCE_MARGIN_DEFAULT_M = ARDUPILOT_PARAMS["FENCE_MARGIN"].default
@@ -232,6 +234,7 @@ class ArduPilot(Dialect):
     default_mission_speed_m_s = ARDUPILOT_PARAMS["WPNAV_SPEED"].default / 100.0  # cm/s
     waypoint_yaw_param = False  # ignores param4: needs MAV_CMD_CONDITION_YAW
     rtl_altitude_m = ARDUPILOT_PARAMS["RTL_ALT"].default / 100.0  # cm
+    return_model = ARDUCOPTER_RETURN
     unset_yaw_deg = 0.0  # what its ground stations write
     invalid_sequence_is_fatal = False
     error_ack_may_be_busy = False
@@ -400,6 +403,7 @@ class ArduPilot(Dialect):
     def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
         # A terrain-frame item needs the terrain database (libraries/AP_Terrain: TERRAIN_ENABLE).
         return [VehicleRequirement("TERRAIN_ENABLE", "equals", 1, 1, why)]
+    flight_rules = ARDUCOPTER_FLIGHT
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         # MissionItemProtocol_Fence receives into _new_items and writes the fence only at

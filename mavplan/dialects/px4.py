@@ -34,7 +34,9 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.flight import PX4_FLIGHT
 from mavplan.dialects.px4_params import PX4_PARAMS
+from mavplan.dialects.returns import PX4_RETURN
 
 #: Commands PX4 accepts in a global frame (the first switch of parse_mavlink_mission_item).
 GLOBAL_COMMANDS = frozenset(
@@ -216,6 +218,7 @@ class Px4(Dialect):
     default_mission_speed_m_s = PX4_PARAMS["MPC_XY_CRUISE"].default
     waypoint_yaw_param = True
     rtl_altitude_m = 60.0  # RTL_RETURN_ALT
+    return_model = PX4_RETURN
     unset_yaw_deg = math.nan  # "keep the heading mode": face the next waypoint
     invalid_sequence_is_fatal = True
     error_ack_may_be_busy = True
@@ -325,6 +328,7 @@ class Px4(Dialect):
                     VehicleRequirement(name, "equals", float(speed_m_s), float(speed_m_s), why)
                 )
         return out
+    flight_rules = PX4_FLIGHT
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         action = values.get("GF_ACTION")
