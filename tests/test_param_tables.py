@@ -33,9 +33,8 @@ def test_every_default_and_type_is_what_the_sitl_reported(autopilot):
     assert set(seen) == set(dialect.parameters)
     for name, spec in dialect.parameters.items():
         got = seen[name]
-        if got is None:  # hidden on a stock vehicle: the table says so
-            assert "hidden" in spec.note, name
-            continue
+        if name in taken.get("read_by_name", ()):  # not listed on a stock vehicle
+            assert "not listed" in spec.note, name
         assert got["param_type"] == spec.param_type, name
         expected = spec.default
         if "PX4_SIM_SPEED_FACTOR" in spec.note:  # the snapshot ran at a speed-up

@@ -180,13 +180,13 @@ _ROWS = (
         "GRIP_ENABLE", 0, INT8, "bool", True,
         "the gripper exists; 0: DO_GRIPPER in a mission is a silent no-op",
         f"{_GRIP}:18-23, :102-125; libraries/AP_Vehicle/AP_Vehicle.cpp:418-421",
-        "the other GRIP_* parameters are hidden until GRIP_ENABLE is 1",
+        "the other GRIP_* are left out of PARAM_REQUEST_LIST until GRIP_ENABLE is 1",
     ),
     ParamSpec(
         "GRIP_TYPE", 0, INT8, "enum", True,
         "0 none, 1 servo, 2 EPM; the backend is made once, at boot",
         f"{_GRIP}:25-30, :102-125",
-        "hidden (no answer) until GRIP_ENABLE is 1",
+        "not listed until GRIP_ENABLE is 1; read by name, it answers all the same",
     ),
     ParamSpec(
         "SERVO9_FUNCTION", 0, INT16, "enum", False,

@@ -55,6 +55,11 @@ _POLL_S = 0.05
 _IN_FLIGHT = 8
 #: How long a vehicle may take to come back after MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, seconds.
 REBOOT_TIMEOUT_S = 90.0
+#: A gap between two heartbeats at least this long is the restart, seconds (1 Hz normally).
+_REBOOT_GAP_S = 1.8
+#: Before a reboot, time for the autopilot to write what was set to its storage (ArduCopter
+#: SITL rebooted a few milliseconds after a PARAM_SET came back without it), seconds.
+_SAVE_SETTLE_S = 1.0
 #: Rounds of read-compare-set (a parameter may appear only once another is set: ArduCopter
 #: shows GRIP_TYPE once GRIP_ENABLE is 1).
 _ROUNDS = 4
@@ -440,18 +445,37 @@ def meet_requirements(
             if reboots_left <= 0:
                 break
             reboots_left -= 1
+            _wait(link, _SAVE_SETTLE_S)
             reboot_vehicle(link, timeout_s=reboot_timeout_s, timeouts=timeouts)
             rebooted = True
             pending_reboot = []
             checks = check_requirements(link, requirements, timeouts=timeouts)
+            lost = [
+                c
+                for c in checks
+                if c.status == "FAIL" and any(n == c.requirement.param for n, _, _ in changed)
+            ]
+            if lost:
+                raise VehicleSetupError(
+                    "the vehicle did not keep what was set across its reboot: "
+                    + "; ".join(f"{c.requirement.param} is {c.found_text()} again" for c in lost)
+                    + f"; {_changed_text(changed)}; nothing was uploaded",
+                    unmet=unmet_rows(checks),
+                    changed=tuple(changed),
+                )
+    if pending_reboot:
+        raise VehicleSetupError(
+            f"{', '.join(pending_reboot)} set but not yet in effect: the vehicle needs "
+            f"another reboot; {_changed_text(changed)}; nothing was uploaded",
+            unmet=unmet_rows(checks),
+            changed=tuple(changed),
+            reboot=tuple(pending_reboot),
+        )
     warnings = missing_warnings(checks, dialect)
     unmet = [c for c in checks if c.status == "FAIL"]
     if unmet and not ignore:
-        lost = [c.requirement.param for c in unmet if any(n == c.requirement.param for n, _, _ in changed)]
         intro = "the vehicle is not set up for this mission"
-        if lost and rebooted:
-            intro += f" ({', '.join(lost)} did not keep the value set across the reboot)"
-        elif set_params and any(not c.settable for c in unmet):
+        if set_params and any(not c.settable for c in unmet):
             intro += " (mavplan does not set the vehicle's wiring)"
         raise VehicleSetupError(
             intro + ":\n  " + "\n  ".join(c.line() for c in unmet) + f"\n{_changed_text(changed)}",
@@ -469,7 +493,8 @@ def reboot_vehicle(
 ) -> None:
     """Reboot the autopilot (MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN, param1 1) and wait until it is
     back: its COMMAND_ACK, then a ``time_boot_ms`` that went backwards (SYSTEM_TIME, asked for
-    twice a second: the reboot happened), its heartbeat, and its home position.
+    twice a second) or a gap in its heartbeat (the reboot happened), its heartbeat, and its
+    home position.
 
     A TCP link the vehicle closes as it restarts is opened again
     (:meth:`~mavplan.link.connection.Connection.restarting`).
@@ -492,6 +517,17 @@ def reboot_vehicle(
     ask_time = command_long(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_SYSTEM_TIME)
     deadline = clock() + timeout_s
     boot_ms: float = -1.0  # the largest time_boot_ms heard before the reboot
+    # The clock to compare with after the reboot: asked for until it comes (a vehicle without
+    # SYSTEM_TIME leaves the heartbeat gap to tell the restart).
+    asks, next_ask = 0, clock()
+    while boot_ms < 0 and asks <= timeouts.retries and clock() < deadline:
+        if clock() >= next_ask:
+            _send_quietly(conn, ask_time)
+            asks += 1
+            next_ask = clock() + timeouts.handshake_s
+        msg = _recv_quietly(conn, _POLL_S)
+        if msg is not None and msg.get_srcSystem() == target[0]:
+            boot_ms = max(boot_ms, float(getattr(msg, "time_boot_ms", -1)))
     with conn.restarting():
         acked, sends, next_send = False, 0, clock()
         while not acked and clock() < deadline and sends <= timeouts.retries:
@@ -517,15 +553,20 @@ def reboot_vehicle(
         log.info("reboot acknowledged; waiting for the vehicle to come back")
         back = False
         next_ask = clock()
+        beats, last_beat_s = conn.heartbeats_heard, clock()
         while clock() < deadline and not back:
             if clock() >= next_ask:
                 _send_quietly(conn, ask_time)
                 next_ask = clock() + 0.5
             msg = _recv_quietly(conn, _POLL_S)
+            if conn.heartbeats_heard != beats:
+                # A gap in its 1 Hz heartbeat is the restart (when no clock tells it).
+                back = clock() - last_beat_s >= _REBOOT_GAP_S
+                beats, last_beat_s = conn.heartbeats_heard, clock()
             if msg is None or msg.get_srcSystem() != target[0]:
                 continue
             now_ms = getattr(msg, "time_boot_ms", None)
-            back = now_ms is not None and boot_ms >= 0 and float(now_ms) < boot_ms
+            back = back or (now_ms is not None and boot_ms >= 0 and float(now_ms) < boot_ms)
         if not back:
             raise LinkError(f"{conn.url}: the vehicle did not come back within {timeout_s:.0f} s")
         beats = conn.heartbeats_heard
@@ -537,6 +578,13 @@ def reboot_vehicle(
     if conn.home_position is None:
         raise LinkError(f"{conn.url}: the vehicle came back but reports no home position")
     log.info("the vehicle is back after its reboot")
+
+
+def _wait(link, seconds: float) -> None:
+    """Let ``seconds`` pass, reading (and so keeping the link's state up to date)."""
+    end = link._clock() + seconds
+    while link._clock() < end:
+        _recv_quietly(link.connection, min(_POLL_S, max(0.0, end - link._clock())))
 
 
 def _recv_quietly(conn, timeout_s: float):
