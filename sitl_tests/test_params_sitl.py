@@ -214,3 +214,20 @@ def test_arducopter_reboots_and_comes_back_but_the_test_launcher_wipes_what_was_
         assert "did not keep what was set across its reboot" in str(lost.value)
         assert lost.value.changed == (("MIS_OPTIONS", 0.0, 4.0), ("GRIP_ENABLE", 0.0, 1.0))
         assert link.connection.home_position is not None  # it came back, home and all
+
+
+def test_px4_sitl_denies_the_reboot_so_a_gripper_set_up_stops_saying_what_was_set(px4):
+    needs = (
+        VehicleRequirement("RTL_RETURN_ALT", "equals", 40, 40, "end: rtl at 40 m"),
+        VehicleRequirement("PD_GRIPPER_EN", "equals", 1, 1, "stops[0] releases", reboot=True),
+    )
+    with connect(px4.product_url) as link:
+        with pytest.raises(VehicleSetupError) as denied:
+            meet_requirements(link, needs, set_params=True, reboot=True)
+        message = str(denied.value)
+        assert "the vehicle refused to reboot: MAV_RESULT_DENIED" in message
+        assert "already changed on the vehicle: RTL_RETURN_ALT 30 -> 40, PD_GRIPPER_EN 0 -> 1" in (
+            message
+        )
+        assert denied.value.reboot == ("PD_GRIPPER_EN",)
+        _put_back(link, {"RTL_RETURN_ALT": (30, 9), "PD_GRIPPER_EN": (0, 6)})

@@ -446,7 +446,17 @@ def meet_requirements(
                 break
             reboots_left -= 1
             _wait(link, _SAVE_SETTLE_S)
-            reboot_vehicle(link, timeout_s=reboot_timeout_s, timeouts=timeouts)
+            try:
+                reboot_vehicle(link, timeout_s=reboot_timeout_s, timeouts=timeouts)
+            except VehicleSetupError as exc:
+                raise VehicleSetupError(
+                    f"{exc} ({', '.join(pending_reboot)} take effect only after a reboot: "
+                    f"reboot it by hand and run again); {_changed_text(changed)}; "
+                    "nothing was uploaded",
+                    unmet=unmet_rows(checks),
+                    changed=tuple(changed),
+                    reboot=tuple(pending_reboot),
+                ) from exc
             rebooted = True
             pending_reboot = []
             checks = check_requirements(link, requirements, timeouts=timeouts)
