@@ -33,13 +33,17 @@ LAND_RELEASE_WAIT_S = 3.0
 def scenario_features(scenario: Scenario, mission: Mission, flown_m) -> MissionFeatures:
     """The features of a scenario's mission (``flown_m``: the flown geometry, ENU metres, as
     :func:`mavplan.pipeline.flown_geometry_m` gives it)."""
-    from mavplan.pipeline import rtl_altitude_m, rtl_path_m
+    from mavplan.pipeline.rtl import rtl_altitude_m, rtl_path_m
 
     dialect = autopilot_dialect(scenario.vehicle.autopilot)
     flown = np.asarray(flown_m, dtype=float).reshape(-1, 3)
     home = np.asarray(scenario.start.position_m, dtype=float)
+    # Split at its landings, each mission ends with one: nothing lands and continues.
+    split = scenario.mission.split_at_landings
     lands = tuple(
-        f"stops[{i}] lands and continues" for i, stop in enumerate(scenario.stops) if stop.land
+        f"stops[{i}] lands and continues"
+        for i, stop in enumerate(scenario.stops)
+        if stop.land and not split
     )
     wait = max(
         (LAND_RELEASE_WAIT_S for s in scenario.stops if s.land and s.action == "release"),
