@@ -4,13 +4,10 @@ built on them."""
 
 from __future__ import annotations
 
-import math
-
-from pymavlink.dialects.v20 import common as mavlink
-
 from mavplan.errors import LinkError, MissionRejectedError
+from mavplan.link.params import ParamOutcome, ParamRead, ParamSet
 from mavplan.link.reports import FenceCheck
-from mavplan.link.session import _POLL_S, LinkSession
+from mavplan.link.session import LinkSession
 from mavplan.link.timing import Timeouts
 
 
@@ -18,24 +15,27 @@ class ParamClient(LinkSession):
     """Parameters: read, set (checked against the echo), and the fence check."""
 
     # -- parameters ------------------------------------------------------------------------
+    # The exchanges are the pure machines of mavplan.link.params (ParamRead, ParamSet), run by
+    # mavplan.link.param_setup; the set-up of a mission's requirements is there too.
     def read_parameter(self, name: str, *, timeouts: Timeouts | None = None) -> tuple[float, int]:
-        """A parameter's value and ``MAV_PARAM_TYPE`` (PARAM_REQUEST_READ, re-sent after the
-        RTO until ``(retries + 1)`` handshake time-outs passed), decoded in the autopilot's
-        encoding (PX4 bytewise, ArduPilot C cast).
+        """A parameter's value and ``MAV_PARAM_TYPE`` (PARAM_REQUEST_READ by name, re-sent after
+        the RTO until ``(retries + 1)`` handshake time-outs passed without an answer), decoded
+        in the autopilot's encoding (PX4 bytewise, ArduPilot C cast).
 
         Raises:
-            LinkError: no PARAM_VALUE for it (the parameter named).
+            LinkError: no PARAM_VALUE for it (the parameter named, and whether the vehicle
+                kept talking: then it has no such parameter).
         """
-        request = mavlink.MAVLink_param_request_read_message(
-            self.info.system_id, self.info.component_id, name.encode("ascii"), -1
-        )
-        answer = self._param_exchange(request, name, lambda value: True, timeouts)
-        if answer is None:
+        from mavplan.link.param_setup import machine_kwargs, run_exchanges
+
+        timeouts = timeouts or self.timeouts
+        (result,) = run_exchanges(self, [ParamRead(name, **machine_kwargs(self, timeouts))])
+        if not result.ok or result.value is None:
             raise LinkError(
                 f"{self.connection.url}: no PARAM_VALUE for {name} after "
-                f"{(timeouts or self.timeouts).retries + 1} requests"
+                f"{timeouts.retries + 1} requests ({result.message})"
             )
-        return answer
+        return result.value.value, result.value.param_type
 
     def set_parameter(
         self,
@@ -45,13 +45,16 @@ class ParamClient(LinkSession):
         param_type: int | None = None,
         timeouts: Timeouts | None = None,
     ) -> float:
-        """Set a parameter (PARAM_SET) and check the value the vehicle echoes (PARAM_VALUE).
+        """Set a parameter (PARAM_SET) and check the value the vehicle echoes (PARAM_VALUE),
+        compared as the vehicle stores it (a float32, or the whole number of an integer type).
 
-        The PARAM_SET is re-sent until the echo shows ``value`` (a lost message, or a late
-        answer to an earlier request carrying the old value) or the patience runs out.
+        The PARAM_SET is re-sent after the RTO until the echo shows the value; an echo of
+        another value (a late answer to an earlier read) does not end it, the same answer to
+        :attr:`~mavplan.link.params.ParamSet.REJECT_AFTER` sends does.
 
         Args:
-            param_type: its ``MAV_PARAM_TYPE`` (read from the vehicle when None).
+            param_type: its ``MAV_PARAM_TYPE`` (read from the vehicle when None: PX4 drops a
+                PARAM_SET of another type without an answer).
 
         Returns:
             The value the vehicle now holds.
@@ -60,58 +63,20 @@ class ParamClient(LinkSession):
             LinkError: no PARAM_VALUE came back (the parameter named).
             MissionRejectedError: the vehicle echoes another value (both named).
         """
+        from mavplan.link.param_setup import machine_kwargs, run_exchanges
+
         if param_type is None:
             _, param_type = self.read_parameter(name, timeouts=timeouts)
-        message = mavlink.MAVLink_param_set_message(
-            self.info.system_id,
-            self.info.component_id,
-            name.encode("ascii"),
-            self.dialect.encode_param(value, param_type),
-            param_type,
-        )
-        answer = self._param_exchange(message, name, lambda got: got == value, timeouts)
-        if answer is None:
+        machine = ParamSet(name, value, param_type, **machine_kwargs(self, timeouts))
+        (result,) = run_exchanges(self, [machine])
+        if result.outcome is ParamOutcome.REJECTED:
+            raise MissionRejectedError(result.message)
+        if not result.ok or result.value is None:
             raise LinkError(
-                f"{self.connection.url}: set {name} to {value:g}, but no PARAM_VALUE came back"
+                f"{self.connection.url}: set {name} to {value:g}, but no PARAM_VALUE came back "
+                f"({result.message})"
             )
-        if answer[0] != value:
-            raise MissionRejectedError(
-                f"set {name} to {value:g}, but the vehicle answers {name} = {answer[0]:g}"
-            )
-        return answer[0]
-
-    def _param_exchange(self, message, name: str, good, timeouts: Timeouts | None):
-        """Send ``message`` until a PARAM_VALUE for ``name`` passes ``good(value)``.
-
-        Returns:
-            (value, type) of the good answer, else of the last answer, else None.
-        """
-        timeouts = timeouts or self.timeouts
-        deadline = self._clock() + (timeouts.retries + 1) * timeouts.handshake_s
-        last = None
-        next_send = self._clock()
-        sent_at = None
-        while self._clock() < deadline:
-            now = self._clock()
-            if now >= next_send:
-                self.connection.send(message)
-                sent_at = now if sent_at is None else math.inf  # Karn: a re-send gives no sample
-                next_send = now + self.rtt.rto_s(timeouts.handshake_s)
-            msg = self.connection.recv(min(_POLL_S, max(0.0, next_send - self._clock())))
-            if (
-                msg is None
-                or msg.get_type() != "PARAM_VALUE"
-                or msg.get_srcSystem() != self.info.system_id
-                or str(msg.param_id).split("\0", 1)[0] != name
-            ):
-                continue
-            value = self.dialect.decode_param(msg.param_value, msg.param_type)
-            last = (value, int(msg.param_type))
-            if good(value):
-                if sent_at is not None and math.isfinite(sent_at):
-                    self.rtt.observe(self._clock() - sent_at)
-                return last
-        return last
+        return result.value.value
 
     def fence_check(self, *, enable: bool = False, timeouts: Timeouts | None = None) -> FenceCheck:
         """Whether the vehicle will act on an uploaded fence, from its parameters

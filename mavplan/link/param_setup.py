@@ -41,6 +41,7 @@ __all__ = [
     "RequirementCheck",
     "SetupReport",
     "check_requirements",
+    "machine_kwargs",
     "meet_requirements",
     "read_parameters",
     "reboot_vehicle",
@@ -188,7 +189,8 @@ class SetupReport:
 
 
 # -- running exchanges over the link ---------------------------------------------------------
-def _machine_kwargs(link, timeouts: Timeouts | None) -> dict:
+def machine_kwargs(link, timeouts: Timeouts | None = None) -> dict:
+    """The keyword arguments of a parameter machine on ``link``'s vehicle and clock."""
     timeouts = timeouts or link.timeouts
     return dict(
         target_system=link.info.system_id,
@@ -240,7 +242,7 @@ def read_parameters(
         LinkError: the vehicle went silent (nothing at all came while waiting).
     """
     wanted = list(dict.fromkeys(names))
-    kwargs = _machine_kwargs(link, timeouts)
+    kwargs = machine_kwargs(link, timeouts)
     results = run_exchanges(link, [ParamRead(name, **kwargs) for name in wanted])
     out: dict[str, ParamValue | None] = {}
     for name, result in zip(wanted, results, strict=True):
@@ -261,7 +263,7 @@ def set_parameter_checked(
         LinkError: the link went silent.
     """
     (result,) = run_exchanges(
-        link, [ParamSet(name, value, param_type, **_machine_kwargs(link, timeouts))]
+        link, [ParamSet(name, value, param_type, **machine_kwargs(link, timeouts))]
     )
     if result.ok and result.value is not None:
         return result.value
