@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from mavplan.errors import PlanningError
 from mavplan.mission.items import Mission
@@ -15,12 +15,21 @@ from mavplan.scenario import Scenario
 
 @dataclass(frozen=True)
 class PlannedMission:
-    """A scenario's plan, its mission and the mission's check, as :func:`plan_mission` returns."""
+    """A scenario's plan, its mission and the mission's check, as :func:`plan_mission` returns.
+
+    ``vehicle_requirements``: what the vehicle's parameters must be for it to fly the mission
+    as planned (contract section 10; :mod:`mavplan.vehicle_setup`), a list later checks may
+    append to (the failsafe returns of section 11); ``parts``: the mission split at its
+    landings (``mission.split_at_landings``: an autopilot that cannot take off again within
+    one mission), else empty.
+    """
 
     plan: PlanResult
     mission: Mission
     check: MissionCheck
     mission_time_s: float
+    vehicle_requirements: list = field(default_factory=list)
+    parts: tuple[Mission, ...] = ()
 
 
 def plan_mission(
@@ -49,4 +58,7 @@ def plan_mission(
             f"{scenario.source}: the built mission fails its checks, nothing written: "
             + "; ".join(check.problems)
         )
-    return PlannedMission(plan, mission, check, mission_time)
+    from mavplan.vehicle_setup import planned_extras
+
+    requirements, parts = planned_extras(scenario, mission, check.flown_m)
+    return PlannedMission(plan, mission, check, mission_time, requirements, parts)
