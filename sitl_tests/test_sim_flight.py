@@ -149,11 +149,19 @@ def test_with_mis_options_4_and_a_gripper_it_lands_takes_off_again_and_releases_
     released = [r for r in servo if r["servo9_raw"] == GRIP_RELEASE_PWM]
     assert released, sorted({r["servo9_raw"] for r in servo})
     at = released[0]["_t"]
+
+    def where_at(t):
+        return min(positions, key=lambda p: abs(p["_t"] - t))
+
     stop_done = [
-        r for r in records if r["mavpackettype"] == "STATUSTEXT" and str(r["text"]) == "Reached command #3"
+        r
+        for r in records
+        if r["mavpackettype"] == "STATUSTEXT"
+        and str(r["text"]).startswith("Reached command #")
+        and dist_m(ne_m(where_at(r["_t"])), STOP1_NE_M) < 2.0
     ]
     assert stop_done and stop_done[0]["_t"] <= at
-    where = min(positions, key=lambda p: abs(p["_t"] - at))
+    where = where_at(at)
     print(f"released {dist_m(ne_m(where), STOP1_NE_M):.1f} m from the stop")
 
 

@@ -194,6 +194,10 @@ class FlightRules:
     #: no MISSION_ITEM_REACHED for a takeoff followed at once by a DO item and a waypoint on
     #: the same spot, and the last one repeated about once a second).
     reached_latest_only: bool = False
+    #: DO_CHANGE_SPEED's param1 speed types it takes: horizontal, climb or descent
+    #: (ArduCopter mode_auto.cpp do_change_speed: 0/1 air/ground, 2 climb, 3 descent; PX4
+    #: mission_block.cpp: air/ground only).
+    speed_types: dict[int, str] = field(default_factory=lambda: {0: "horizontal", 1: "horizontal"})
     #: After a reboot command the vehicle is silent this long (seconds of vehicle time).
     reboot_pause_s: float = 2.0
 
@@ -283,6 +287,7 @@ ARDUCOPTER_FLIGHT = FlightRules(
     waypoint_reached_text="Reached command #{seq}",
     reached_for_do_commands=True,
     disarm_resets_mission=True,
+    speed_types={0: "horizontal", 1: "horizontal", 2: "climb", 3: "descent"},
     land_detect_s=2.1,
     takeoff_delay_s=2.0,
     final_land_reached=False,

@@ -224,7 +224,10 @@ class FlightModel:
         self._items: list[MissionItem] = []
         self._target: _Target | None = None
         self._speed_m_s: float | None = None  # DO_CHANGE_SPEED (None: the parameter)
+        self._climb_m_s: float | None = None
+        self._descent_m_s: float | None = None
         self._fixed_yaw_deg: float | None = None
+        self._fixed_yaw_rate: float | None = None  # CONDITION_YAW param2, deg/s
         self._do = _DoQueue()
         self._wait_until_s: float | None = None  # PX4: an item that waits (DO_GRIPPER)
         self._return: list[ReturnLeg] = []
@@ -348,7 +351,7 @@ class FlightModel:
         self._leave_mission()
         self.current_seq = 0
         self.finished = False
-        self._speed_m_s = None
+        self._speed_m_s = self._climb_m_s = self._descent_m_s = None
         self._target = None
         self._boot_servos()
 
@@ -598,6 +601,7 @@ class FlightModel:
                     direction = -1.0 if item.params[2] < 0 else 1.0
                     target = self.yaw_deg + direction * target
                 self._fixed_yaw_deg = target % 360.0
+                self._fixed_yaw_rate = item.params[1] if item.params[1] > 0 else None
                 q.running, q.yaw_target_deg = seq, target % 360.0
             elif command == M.MAV_CMD_CONDITION_DELAY:
                 q.running, q.wait_until_s = seq, self.time_s + max(item.params[0], 0.0)
@@ -626,8 +630,16 @@ class FlightModel:
         self._run_dos()
 
     def _change_speed(self, item: MissionItem) -> None:
-        if item.params[1] > 0:
+        """DO_CHANGE_SPEED: param1 the speed type, param2 the speed (-1: unchanged)."""
+        if item.params[1] <= 0:
+            return
+        kind = self.rules.speed_types.get(int(item.params[0]))
+        if kind == "horizontal":
             self._speed_m_s = item.params[1]
+        elif kind == "climb":
+            self._climb_m_s = item.params[1]
+        elif kind == "descent":
+            self._descent_m_s = item.params[1]
 
     def _gripper(self, item: MissionItem) -> None:
         release = item.params[1] == M.GRIPPER_ACTION_RELEASE
@@ -706,6 +718,16 @@ class FlightModel:
             return self._speed_m_s
         return self._si(self.rules.cruise_speed)
 
+    def _climb_speed(self) -> float:
+        if self._climb_m_s is not None and self.mode == "auto":
+            return self._climb_m_s
+        return self._si(self.rules.climb_speed)
+
+    def _descent_speed(self) -> float:
+        if self._descent_m_s is not None and self.mode == "auto":
+            return self._descent_m_s
+        return self._si(self.rules.descent_speed)
+
     def _tick(self, dt: float) -> None:
         self._last_speed = 0.0
         before = self.position_m
@@ -739,7 +761,7 @@ class FlightModel:
         h_frac, v_frac = horizontal / length, abs(du) / length
         v_h = self._speed()
         v_v = vertical_m_s if vertical_m_s is not None else (
-            self._si(self.rules.climb_speed) if du > 0 else self._si(self.rules.descent_speed)
+            self._climb_speed() if du > 0 else self._descent_speed()
         )
         a_h, a_v = self._si(self.rules.accel), self._si(self.rules.accel_z)
         v_max = min(v_h / h_frac if h_frac > 1e-9 else math.inf,
@@ -782,15 +804,15 @@ class FlightModel:
             self._turn_toward(math.degrees(math.atan2(de, dn)), dt)
         return horizontal * (1 - frac)
 
-    def _turn_toward(self, heading_deg: float, dt: float) -> None:
-        rate = self._si(self.rules.yaw_rate)
+    def _turn_toward(self, heading_deg: float, dt: float, rate_deg_s: float | None = None) -> None:
+        rate = rate_deg_s if rate_deg_s is not None else self._si(self.rules.yaw_rate)
         error = _wrap_deg(heading_deg - self.yaw_deg)
         turn = max(-rate * dt, min(rate * dt, error))
         self.yaw_deg = (self.yaw_deg + turn) % 360.0
 
     def _fly(self, dt: float) -> None:
         if self._fixed_yaw_deg is not None:
-            self._turn_toward(self._fixed_yaw_deg, dt)
+            self._turn_toward(self._fixed_yaw_deg, dt, self._fixed_yaw_rate)
         t = self._target
         if t is None:
             return
@@ -844,7 +866,7 @@ class FlightModel:
             # rangefinder: ArduCopter LAND_ALT_LOW 10 m, PX4 MPC_LAND_ALT2 5 m), so a roof
             # higher than that is met at the fast descent rate.
             slow = self.up_m <= self._si(self.rules.land_slow_below)
-            rate = self._si(self.rules.land_speed if slow else self.rules.descent_speed)
+            rate = self._si(self.rules.land_speed) if slow else self._descent_speed()
             self.up_m = max(t.ground_m, self.up_m - rate * dt)
             return
         self.ground_m = t.ground_m
