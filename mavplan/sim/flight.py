@@ -575,18 +575,24 @@ class FlightModel:
             dos.append(seq)
             seq += 1
         self._do = _DoQueue(seqs=dos)
-        # The loop meets the DO commands first (their "Mission:" texts come first), then
-        # starts the nav command.
-        self._run_dos()
+        # advance_current_nav_cmd meets the first DO command first and starts it, then the
+        # nav command; the DO slot takes the others one at a time after (the SITL's order:
+        # "Mission: 2 ChangeSpeed", "Mission: 5 WP", "Mission: 3 ChangeSpeed", ...).
+        self._run_dos(limit=1)
         if seq >= len(self._items):
+            self._run_dos()
             self._mission_finished()
             return
         self._start_item(seq)
+        self._run_dos()
 
-    def _run_dos(self) -> None:
-        """Start DO commands until one must wait (CONDITION_YAW, CONDITION_DELAY)."""
+    def _run_dos(self, limit: int | None = None) -> None:
+        """Start DO commands until one must wait (CONDITION_YAW, CONDITION_DELAY), at most
+        ``limit`` of them."""
         q = self._do
-        while q.running is None and q.seqs:
+        started = 0
+        while q.running is None and q.seqs and (limit is None or started < limit):
+            started += 1
             seq = q.seqs.pop(0)
             item = self._items[seq]
             self._command_text(seq, item)
