@@ -58,6 +58,8 @@ _NAV_COMMANDS = frozenset(
         M.MAV_CMD_NAV_DELAY,
     }
 )
+#: Turns sharper than this at a pass-through waypoint are flown as a stop (degrees).
+_SHARP_TURN_DEG = 30.0
 _POSITION_COMMANDS = _NAV_COMMANDS - {M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_DELAY}
 
 
@@ -160,6 +162,56 @@ class _Target:
     ground_m: float = 0.0  # where a landing touches down
     touched_s: float | None = None
     stop: bool = True  # the vehicle stops at the point (else it flies through)
+
+
+class _Brake:
+    """A jerk-limited stop from ``v0`` (deceleration at most ``a_max``): the speed falls as
+    the autopilots' S-curves end a leg, symmetric in jerk (triangular, or trapezoidal once
+    the deceleration reaches ``a_max``)."""
+
+    @staticmethod
+    def _shape(v0: float, a_max: float, jerk: float) -> tuple[float, float, float]:
+        """(peak deceleration, ramp time, plateau time)."""
+        if jerk <= 0:
+            return a_max, 0.0, v0 / a_max
+        if v0 < a_max * a_max / jerk:
+            peak = math.sqrt(v0 * jerk)
+            return peak, peak / jerk, 0.0
+        return a_max, a_max / jerk, v0 / a_max - a_max / jerk
+
+    @classmethod
+    def distance_m(cls, v0: float, a_max: float, jerk: float) -> float:
+        _, ramp_s, plateau_s = cls._shape(v0, a_max, jerk)
+        return v0 * (2 * ramp_s + plateau_s) / 2.0  # symmetric: the mean speed is v0 / 2
+
+    def __init__(self, key, v0: float, a_max: float, jerk: float, length0: float) -> None:
+        self.key = key
+        self.v0, self.jerk = v0, jerk
+        self.peak, self.ramp_s, self.plateau_s = self._shape(v0, a_max, jerk)
+        self.total_s = 2 * self.ramp_s + self.plateau_s
+        self.total_m = max(self.distance_m(v0, a_max, jerk), 1e-6)
+        self.length0 = length0
+        self.t_s = 0.0
+        self.speed_m_s = v0
+        self.travelled_m = 0.0
+        self.done = False
+
+    def _speed_at(self, t: float) -> float:
+        if t >= self.total_s:
+            return 0.0
+        if t < self.ramp_s:
+            return self.v0 - self.jerk * t * t / 2
+        if t < self.ramp_s + self.plateau_s:
+            return self.v0 - self.peak * self.ramp_s / 2 - self.peak * (t - self.ramp_s)
+        u = self.total_s - t
+        return self.jerk * u * u / 2 if self.jerk > 0 else self.peak * u
+
+    def advance(self, dt: float) -> None:
+        before = self.speed_m_s
+        self.t_s += dt
+        self.speed_m_s = max(0.0, self._speed_at(self.t_s))
+        self.travelled_m += (before + self.speed_m_s) / 2 * dt
+        self.done = self.t_s >= self.total_s
 
 
 @dataclass
@@ -367,6 +419,7 @@ class FlightModel:
     # -- internals -----------------------------------------------------------------------------
 
     _last_speed = 0.0
+    _brake: _Brake | None = None  # the stop being flown, if braking
     _line_speed = 0.0  # m/s along the current line
     _line_accel = 0.0  # m/s^2 along it
     _velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -547,7 +600,14 @@ class FlightModel:
         if any(self._items[n].command not in _NAV_COMMANDS for n in range(seq + 1, nxt)):
             return True  # DO commands in between: it stops there (they run at the stop)
         a, b = self._item_ne_m(item), self._item_ne_m(self._items[nxt])
-        return math.hypot(b[0] - a[0], b[1] - a[1]) < 1.0
+        if math.hypot(b[0] - a[0], b[1] - a[1]) < 1.0:
+            return True
+        # A sharp corner is flown slowly (the S-curve's corner speed); the model stops there.
+        inbound = math.atan2(a[1] - self.east_m, a[0] - self.north_m)
+        outbound = math.atan2(b[1] - a[1], b[0] - a[0])
+        turn_deg = abs(_wrap_deg(math.degrees(outbound - inbound)))
+        far = math.hypot(a[0] - self.north_m, a[1] - self.east_m) > 1.0
+        return far and turn_deg > _SHARP_TURN_DEG
 
     def _command_text(self, seq: int, item: MissionItem) -> None:
         names = self.rules.command_texts
@@ -776,14 +836,18 @@ class FlightModel:
                     a_v / v_frac if v_frac > 1e-9 else math.inf)
         jerk = self._si(self.rules.jerk)
         v_want = v_max
-        if stop:
-            # The fastest speed from which a jerk-limited stop ends at the point: from
-            # d = 2 j T^3 and v = j T^2 (acceleration limit: v^2 = 2 a d).
-            # Looking ahead by the distance flown while the acceleration is brought to zero.
-            ahead = self._line_speed * (max(self._line_accel, 0.0) / jerk + dt) if jerk > 0 else 0.0
-            room = max(length - ahead, 0.0)
-            v_jerk = jerk * (room / (2.0 * jerk)) ** (2.0 / 3.0) if jerk > 0 else math.inf
-            v_want = min(v_want, math.sqrt(2.0 * a_max * length), v_jerk)
+        key = (north, east, up)
+        if self._brake is not None and (self._brake.key != key or not stop):
+            self._brake = None
+        if stop and self._brake is None and self._line_speed > 0.05:
+            # Brake when the jerk-limited stop from this speed (after the acceleration is
+            # brought to zero) needs the distance that is left.
+            v = self._line_speed
+            ahead = v * (max(self._line_accel, 0.0) / jerk + dt) if jerk > 0 else v * dt
+            if length <= _Brake.distance_m(v, a_max, jerk) + ahead:
+                self._brake = _Brake(key, v, a_max, jerk, length)
+        if self._brake is not None:
+            return self._brake_step(north, east, up, dt, horizontal)
         # Acceleration toward the wanted speed, its change limited by the jerk.
         a_want = max(-a_max, min(a_max, (v_want - self._line_speed) / max(dt, 0.25)))
         step = jerk * dt
@@ -809,6 +873,31 @@ class FlightModel:
         if horizontal > 0.5 and self._fixed_yaw_deg is None:
             self._turn_toward(math.degrees(math.atan2(de, dn)), dt)
         return horizontal * (1 - frac)
+
+    def _brake_step(self, north: float, east: float, up: float, dt: float,
+                    horizontal: float) -> float:
+        """One step of the planned stop: the vehicle stays on the braking profile, scaled so
+        that it ends on the point."""
+        b = self._brake
+        assert b is not None
+        b.advance(dt)
+        remaining = b.length0 * (1.0 - min(b.travelled_m / b.total_m, 1.0))
+        if b.done or remaining < 1e-3:
+            self.north_m, self.east_m, self.up_m = north, east, up
+            self._line_speed = self._line_accel = 0.0
+            self._brake = None
+            self._last_speed = 0.0
+            return 0.0
+        dn, de, du = north - self.north_m, east - self.east_m, up - self.up_m
+        length = math.sqrt(dn * dn + de * de + du * du)
+        frac = max(0.0, 1.0 - remaining / length) if length > 0 else 1.0
+        self.north_m += dn * frac
+        self.east_m += de * frac
+        self.up_m += du * frac
+        self._line_speed = b.speed_m_s * b.length0 / b.total_m
+        self._line_accel = 0.0
+        self._last_speed = horizontal * frac / dt
+        return horizontal * (1.0 - frac)
 
     def _turn_toward(self, heading_deg: float, dt: float, rate_deg_s: float | None = None) -> None:
         rate = rate_deg_s if rate_deg_s is not None else self._si(self.rules.yaw_rate)
