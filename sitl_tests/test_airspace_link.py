@@ -228,7 +228,7 @@ def test_ardupilot_fence_is_reported_not_enabled_and_enable_fence_turns_it_on():
         assert "fence uploaded but not enabled (FENCE_ENABLE 0)" in report.warnings
         assert any("FENCE_TYPE 3 has no polygon bit (4)" in w for w in report.warnings)
         enabled = link.upload(scene_mission("ardupilot"), enable_fence=True, timeouts=FAST)
-        assert vehicle.parameters == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
+        assert fence_values(vehicle) == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
     assert enabled.fence.active is True and enabled.fence.problems == ()
     assert enabled.fence.changed == {"FENCE_ENABLE": (0.0, 1.0), "FENCE_TYPE": (3.0, 7.0)}
 
@@ -441,3 +441,8 @@ def test_an_upload_whose_fence_gets_no_answer_fails_naming_the_part_with_the_mis
     assert "it may keep the mission only" in message
     assert f"mission: sent and verified ({len(mission.link_items())} items)" in message
     assert "rally: not sent, its previous rally points kept" in message
+
+
+def fence_values(vehicle) -> dict[str, float]:
+    """The simulated vehicle's fence parameters (its store holds the whole parameter table)."""
+    return {k: v for k, v in vehicle.parameters.items() if k in ("FENCE_ENABLE", "FENCE_TYPE")}

@@ -141,13 +141,13 @@ def test_ardupilot_fence_not_enabled_is_said_and_enable_fence_sets_it(tmp_path, 
     assert up.returncode == 0, up.stderr
     assert "fence: uploaded but not enabled (FENCE_ENABLE 0)" in up.stdout
     assert "FENCE_TYPE 3 has no polygon bit (4)" in up.stdout
-    assert sim.parameters == {"FENCE_ENABLE": 0.0, "FENCE_TYPE": 3.0}
+    assert fence_values(sim) == {"FENCE_ENABLE": 0.0, "FENCE_TYPE": 3.0}
     up = run_cli("upload", path, "--connect", url, "--enable-fence")
     assert up.returncode == 0, up.stderr
     assert "fence: set FENCE_ENABLE 0 -> 1 (the vehicle confirmed it)" in up.stdout
     assert "fence: set FENCE_TYPE 3 -> 7 (the vehicle confirmed it)" in up.stdout
     assert "fence: the vehicle will act on it (FENCE_ENABLE 1, FENCE_TYPE 7)" in up.stdout
-    assert sim.parameters == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
+    assert fence_values(sim) == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
 
 
 def test_px4_gf_action_0_is_said_and_enable_fence_sets_hold(tmp_path, vehicle):
@@ -355,3 +355,8 @@ def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a
     assert "it may keep the mission only" in with_fence.stderr
     assert "mission: sent and verified" in with_fence.stderr
     assert "fence and rally get no answer" in err[0]
+
+
+def fence_values(vehicle) -> dict[str, float]:
+    """The simulated vehicle's fence parameters (its store holds the whole parameter table)."""
+    return {k: v for k, v in vehicle.parameters.items() if k in ("FENCE_ENABLE", "FENCE_TYPE")}
