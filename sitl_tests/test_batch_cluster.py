@@ -25,6 +25,10 @@ import pytest
 from mavplan.batch import plan_task, read_manifest, run
 from tests.batch_scenes import SLOW_WALL, result_lines, write_manifest, write_scenes
 
+# Each test starts Dask clusters and kills workers: tens of seconds alone, minutes on a busy
+# machine. Under the slow marker, with a time-out that holds with both cores loaded.
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1200)]
+
 REPO = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
 WAIT_S = 180.0  # the machine is shared: a cluster may take long to start

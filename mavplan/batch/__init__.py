@@ -29,7 +29,7 @@ from mavplan.batch.runner import (
     Progress,
     format_progress,
 )
-from mavplan.batch.task import MissionTask, TaskOutcome, merge_overrides, plan_task
+from mavplan.batch.task import MissionTask, TaskOutcome, merge_overrides, plan_task, plan_tasks
 
 __all__ = [
     "RESULTS_NAME",
@@ -60,6 +60,8 @@ def iter_results(
     retry_failed: bool = False,
     progress: Callable[[Progress], None] | None = None,
     connect_timeout_s: float = 30.0,
+    retries: int = 2,
+    task_function: Callable[[list[MissionTask]], list[TaskOutcome]] = plan_tasks,
 ) -> Iterator[MissionResult]:
     """Run a batch and yield each :class:`MissionResult` once its files and line are written.
 
@@ -80,6 +82,8 @@ def iter_results(
         retry_failed=retry_failed,
         progress=progress,
         connect_timeout_s=connect_timeout_s,
+        retries=retries,
+        task_function=task_function,
     )
 
 
@@ -93,6 +97,8 @@ def run(
     retry_failed: bool = False,
     progress: Callable[[Progress], None] | None = None,
     connect_timeout_s: float = 30.0,
+    retries: int = 2,
+    task_function: Callable[[list[MissionTask]], list[TaskOutcome]] = plan_tasks,
 ) -> BatchReport:
     """Run a whole batch: plan every mission of ``manifest`` without a result line yet.
 
@@ -108,6 +114,10 @@ def run(
         retry_failed: plan again the missions whose last result line has ``exit`` != 0.
         progress: called with a :class:`Progress` after each mission (and at the start).
         connect_timeout_s: how long to try reaching ``scheduler``, seconds.
+        retries: Dask re-runs of a task whose worker raised instead of answering.
+        task_function: what a worker runs on a chunk of missions (default
+            :func:`~mavplan.batch.task.plan_tasks`): a module-level function the workers
+            can import, e.g. one that wraps it with logging.
 
     Returns:
         The :class:`BatchReport`; its ``exit_status`` is 0 when every mission of the manifest
@@ -127,6 +137,8 @@ def run(
         retry_failed=retry_failed,
         progress=progress,
         connect_timeout_s=connect_timeout_s,
+        retries=retries,
+        task_function=task_function,
     )
     for _ in batch:
         pass
