@@ -52,17 +52,8 @@ class VehicleLink(MissionClient, ParamClient):
     """A connected vehicle: mission upload/download/clear/set-current
     (:class:`~mavplan.link.mission_client.MissionClient`) and its parameters
     (:class:`~mavplan.link.param_client.ParamClient`), on one
-    :class:`~mavplan.link.session.LinkSession`.
-
-    Args:
-        connection: an open :class:`~mavplan.link.connection.Connection` whose vehicle is known.
-        timeouts: the default :class:`~mavplan.link.transfer.Timeouts` (per call overridable).
-        clock: monotonic clock, seconds.
-
-    Attributes:
-        rtt: the link's :class:`~mavplan.link.transfer.RttEstimator`, shared by every transfer
-            on this connection (the first transfer's COUNT waits the fixed time-out; later
-            ones start from the measured round trip).
+    :class:`~mavplan.link.session.LinkSession` (its arguments: the connection, the default
+    time-outs, the clock; its ``rtt`` is shared by every transfer on the connection).
     """
 
 
@@ -140,10 +131,7 @@ def substitute_missing_home(mission: Mission) -> tuple[Mission, str | None]:
 
 def cancelled_upload_message(autopilot: int | str | Dialect) -> str:
     """What the vehicle holds after an upload cancelled before it ended, in words."""
-    dialect = dialect_for(autopilot)
-    if dialect.name == "generic":
-        return "PX4 keeps its previous mission and ArduPilot may hold part of the new one"
-    return dialect.after_cancelled_upload()
+    return dialect_for(autopilot).after_cancelled_upload()
 
 
 def _check_arguments(method, what: str, *args: Any, **kwargs: Any) -> None:

@@ -11,6 +11,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from mavplan.atomic import check_file_stem, write_files_atomic
 from mavplan.errors import InputError, MissionFileError
 from mavplan.inputs import FileProblem, read_regular_file
 from mavplan.mission.items import Mission
@@ -81,7 +82,7 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
     The text goes to a temporary file in the same directory, is flushed and fsync'ed, then
     ``os.replace``-d over ``path`` (atomic on POSIX and Windows): one file of
-    :func:`mavplan.outputs.write_files_atomic`. On any error ``path`` keeps its old content
+    :func:`mavplan.atomic.write_files_atomic`. On any error ``path`` keeps its old content
     (or stays absent) and no temporary file is left.
 
     Args:
@@ -93,8 +94,6 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
         UnicodeEncodeError: ``text`` cannot be encoded as UTF-8 (e.g. a lone surrogate);
             nothing is written.
     """
-    from mavplan.outputs import write_files_atomic
-
     target = Path(path)
     content = text.encode("utf-8")
     write_files_atomic(target.parent, {target.name: content}, make_directory=False)
@@ -104,7 +103,7 @@ def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) 
     """Write ``outdir/name.plan`` and ``outdir/name.waypoints``, both or neither.
 
     Both texts are formatted before either file is touched, and the pair is committed with
-    :func:`mavplan.outputs.write_files_atomic`, so a failure leaves both old files as they were.
+    :func:`mavplan.atomic.write_files_atomic`, so a failure leaves both old files as they were.
 
     Args:
         mission: the mission.
@@ -119,8 +118,6 @@ def write_mission_files(mission: Mission, outdir: str | os.PathLike, name: str) 
         ValueError: the mission cannot be written (see the formats).
         OSError: the files cannot be written.
     """
-    from mavplan.outputs import check_file_stem, write_files_atomic
-
     try:
         check_file_stem(name)
     except ValueError as exc:
