@@ -24,11 +24,15 @@ import struct
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects.flight import FlightRules
 from mavplan.mission.requirements import MissionFeatures, VehicleRequirement
+
+if TYPE_CHECKING:
+    from mavplan.dialects.returns import ReturnModel
 
 M = mavlink
 MISSION = M.MAV_MISSION_TYPE_MISSION
@@ -389,6 +393,8 @@ class Dialect:
             home on return to launch, by default (ArduCopter ``RTL_ALT`` 1500 cm, PX4
             ``RTL_RETURN_ALT`` 60 m); None when unknown. ``mission.rtl_altitude`` stands for
             the vehicle's own value.
+        return_model: how its RTL / Return mode flies home from anywhere
+            (:mod:`mavplan.dialects.returns`); None when unknown (no return is checked).
         unset_yaw_deg: what param4 says when the yaw is left to the autopilot.
         invalid_sequence_is_fatal: a ``MAV_MISSION_INVALID_SEQUENCE`` ACK ends an upload
             (ArduPilot keeps its upload open and re-requests).
@@ -423,6 +429,7 @@ class Dialect:
         stop_yaw_before_leaving: at a stop with a heading, the builder writes the turn so that
             it ends at the stop before the next leg (ArduCopter, whose CONDITION_YAW after a
             waypoint runs as the next leg starts); else the waypoint's param4 does it.
+        flight_rules: how it flies a mission (the simulated vehicle's flight model).
     """
 
     name: ClassVar[str]
@@ -434,6 +441,7 @@ class Dialect:
     default_mission_speed_m_s: ClassVar[float] = 5.0
     waypoint_yaw_param: ClassVar[bool] = True
     rtl_altitude_m: ClassVar[float | None] = None
+    return_model: ClassVar[ReturnModel | None] = None
     unset_yaw_deg: ClassVar[float] = math.nan
     invalid_sequence_is_fatal: ClassVar[bool] = True
     error_ack_may_be_busy: ClassVar[bool] = True
@@ -536,6 +544,9 @@ class Dialect:
     def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
         """What makes it fly items in the terrain frame."""
         return []
+    #: How it flies a mission (``mavplan.dialects.flight``), for the simulated vehicle;
+    #: None: the simulated vehicle of this dialect does not fly.
+    flight_rules: ClassVar[FlightRules | None] = None
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""
