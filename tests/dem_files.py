@@ -59,7 +59,8 @@ def write_geotiff(
     height = int(math.ceil((y1 - y0) / res))
     transform = from_origin(x0, y1, res, res)
     cols, rows = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
-    px, py = transform * (cols, rows)
+    px = transform.c + transform.a * cols + transform.b * rows
+    py = transform.f + transform.d * cols + transform.e * rows
     lon, lat = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True).transform(px, py)
     data = hill_amsl_m(lat, lon, **hill).astype("float32")
     if nodata_box is not None:
