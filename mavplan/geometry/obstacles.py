@@ -7,7 +7,10 @@ Every obstacle is a closed solid. Each one is also a union of *convex pieces*
 over a convex polygon); the exact distance kernels work on those pieces, and the
 distance to an obstacle is the minimum over its pieces (exact, because the distance to a
 union of sets is the minimum of the distances to the sets). A non-convex prism footprint is
-split by ear clipping into triangles.
+split by ear clipping into triangles; one of more than :data:`LARGE_FOOTPRINT_VERTICES`
+vertices (a building traced from a map, a city block) by GEOS's constrained Delaunay
+triangulation (O(n log n), where ear clipping costs O(n^2) and more), its triangles merged back
+into convex pieces of up to 8 vertices.
 
 Constructors raise :class:`ValueError` with a message that says exactly what is wrong; the
 scenario loader adds the file and key path.
@@ -35,6 +38,13 @@ from mavplan.geometry.pieces import (
 __all__ = ["Obstacle", "Box", "Cylinder", "Sphere", "Prism", "Bounds", "ConvexPiece"]
 
 _AXES = "xyz"
+#: Footprints with more vertices are split by GEOS's constrained Delaunay triangulation and a
+#: convex merge; smaller ones keep ear clipping (the pieces the shipped missions were planned
+#: among, float for float).
+LARGE_FOOTPRINT_VERTICES = 16
+#: Footprints with more vertices are checked simple by GEOS (a C sweep) before the exact
+#: pure-Python pair test, which then only runs to name the edges of a ring GEOS refuses.
+GEOS_CHECK_VERTICES = 8
 
 Vec3 = tuple[float, float, float]
 
@@ -423,6 +433,12 @@ def _turns(poly: Sequence[Sequence[float]]) -> list[float]:
 
 def _check_simple_polygon(poly: list[tuple[float, float]]) -> None:
     n = len(poly)
+    if n > LARGE_FOOTPRINT_VERTICES:
+        _check_simple_large(poly)
+        return
+    # GEOS refuses the same rings as the pair test below (crossing, touching or folding
+    # edges) in O(n log n); the O(n^2) pairs then only run to name where a ring fails.
+    pairs = n <= GEOS_CHECK_VERTICES or not _geos_simple(poly)
     scale = max(max(abs(c) for v in poly for c in v), 1.0)
     for i in range(n):
         a, b = poly[i], poly[(i + 1) % n]
@@ -436,7 +452,7 @@ def _check_simple_polygon(poly: list[tuple[float, float]]) -> None:
                 f"polygon_xy_m edges {i}-{(i + 1) % n} and {(i + 1) % n}-{(i + 2) % n} "
                 "fold back over each other"
             )
-        for j in range(i + 2, n):
+        for j in range(i + 2, n if pairs else i + 2):
             if i == 0 and j == n - 1:
                 continue  # neighbours through vertex 0
             c, d = poly[j], poly[(j + 1) % n]
@@ -446,6 +462,31 @@ def _check_simple_polygon(poly: list[tuple[float, float]]) -> None:
                     f"({a} to {b}) meets edge {j}-{(j + 1) % n} ({c} to {d})"
                 )
     if abs(signed_area(poly)) <= 1e-12 * scale * scale:
+        raise ValueError("polygon_xy_m has zero area (its vertices are collinear)")
+
+
+def _geos_simple(poly: list[tuple[float, float]]) -> bool:
+    import shapely  # noqa: PLC0415 - a dependency, loaded when a footprint needs it
+
+    return bool(shapely.LinearRing(poly).is_simple)
+
+
+def _check_simple_large(poly: list[tuple[float, float]]) -> None:
+    """:func:`_check_simple_polygon` for a large footprint: GEOS's ``is_simple`` of the ring
+    (O(n log n): a sweep over the edges; it refuses the same rings: edges that cross, touch,
+    or fold back over each other), with the first offending place named."""
+    import shapely  # noqa: PLC0415 - a dependency; loaded only for large footprints
+    from shapely.validation import explain_validity  # noqa: PLC0415
+
+    xy = np.asarray(poly, dtype=float)
+    ring = shapely.LinearRing(xy)
+    if not ring.is_simple:
+        reason = explain_validity(shapely.Polygon(xy))
+        raise ValueError(f"polygon_xy_m is not simple: {reason}")
+    x, y = xy[:, 0], xy[:, 1]
+    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    scale = max(float(np.abs(xy).max()), 1.0)
+    if abs(area2) / 2 <= 1e-12 * scale * scale:
         raise ValueError("polygon_xy_m has zero area (its vertices are collinear)")
 
 
@@ -553,6 +594,8 @@ def convex_decomposition(poly: Sequence[Sequence[float]]) -> list[list[tuple]]:
 def _convex_parts(pts: list[tuple[float, ...]]) -> list[list[tuple]]:
     """:func:`convex_decomposition` of vertices that are already float pairs (``pts`` is
     consumed)."""
+    if len(pts) > LARGE_FOOTPRINT_VERTICES:
+        return _large_convex_parts(pts)
     if signed_area(pts) < 0:
         pts.reverse()
     turns = _turns(pts)
@@ -573,3 +616,97 @@ def _convex_parts(pts: list[tuple[float, ...]]) -> list[list[tuple]]:
     for k in range(1, len(pts) - 1, step):
         chunks.append([pts[0], *pts[k : min(k + step + 1, len(pts))]])
     return chunks
+
+
+def _large_convex_parts(pts: list[tuple[float, ...]]) -> list[list[tuple]]:
+    """The convex pieces of a large simple footprint: GEOS's constrained Delaunay
+    triangulation (its triangles' corners are the footprint's own vertices, their union the
+    footprint), then neighbouring pieces merged while the union stays convex and within
+    :data:`MAX_PIECE_VERTICES` (Hertel and Mehlhorn's greedy merge: at most 4x the fewest
+    convex pieces). Fewer pieces make every distance query cheaper."""
+    import shapely  # noqa: PLC0415 - a dependency; loaded only for large footprints
+
+    xy = np.asarray(pts, dtype=float)
+    if _turns_all_left(xy):  # convex: a fan of chunks, as for a small one
+        return _fan(pts if signed_area(pts) > 0 else pts[::-1])
+    triangles = shapely.constrained_delaunay_triangles(shapely.Polygon(xy))
+    corners = shapely.get_coordinates(shapely.get_parts(triangles)).reshape(-1, 4, 2)[:, :3]
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    turn = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+    corners = corners[turn != 0]  # a flat triangle (collinear vertices) covers nothing
+    clockwise = turn[turn != 0] < 0
+    corners[clockwise] = corners[clockwise][:, ::-1]
+    # Back to the footprint's own floats, by vertex number.
+    number = {v: k for k, v in enumerate(pts)}
+    vertices = list(pts)
+    pieces = [
+        [number[(float(p[0]), float(p[1]))] for p in tri] for tri in corners.tolist()
+    ]
+    return [[vertices[k] for k in piece] for piece in _merge_convex(pieces, vertices)]
+
+
+def _turns_all_left(xy: np.ndarray) -> bool:
+    """Whether every turn of the ring goes one way (a convex footprint, either winding)."""
+    o, a, b = np.roll(xy, 1, axis=0), xy, np.roll(xy, -1, axis=0)
+    turn = (a[:, 0] - o[:, 0]) * (b[:, 1] - o[:, 1]) - (a[:, 1] - o[:, 1]) * (b[:, 0] - o[:, 0])
+    return bool(np.all(turn > 0) or np.all(turn < 0))
+
+
+def _fan(pts: list) -> list[list[tuple]]:
+    """A convex counter-clockwise footprint in chunks of <= MAX_PIECE_VERTICES around
+    vertex 0."""
+    if len(pts) <= MAX_PIECE_VERTICES:
+        return [list(pts)]
+    step = MAX_PIECE_VERTICES - 2
+    return [[pts[0], *pts[k : min(k + step + 1, len(pts))]] for k in range(1, len(pts) - 1, step)]
+
+
+def _merge_convex(pieces: list[list[int]], xy: list) -> list[list[int]]:
+    """Merge counter-clockwise convex pieces (vertex numbers into ``xy``) across their shared
+    edges while each union stays convex with at most :data:`MAX_PIECE_VERTICES` vertices."""
+    alive = [True] * len(pieces)
+    owner: dict[tuple[int, int], int] = {}  # directed edge -> the piece that holds it
+    for p, piece in enumerate(pieces):
+        for i, u in enumerate(piece):
+            owner[(u, piece[i + 1] if i + 1 < len(piece) else piece[0])] = p
+    most = MAX_PIECE_VERTICES
+
+    def left(o: int, a: int, b: int) -> bool:
+        (ox, oy), (ax, ay), (bx, by) = xy[o], xy[a], xy[b]
+        return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) > 0
+
+    for p in range(len(pieces)):
+        if not alive[p]:
+            continue
+        i = 0
+        while i < len(pieces[p]):
+            piece = pieces[p]
+            n = len(piece)
+            u, v = piece[i], piece[(i + 1) % n]
+            q = owner.get((v, u))
+            if q is None or q == p or not alive[q]:
+                i += 1
+                continue
+            other = pieces[q]
+            m = len(other)
+            if n + m - 2 > most:
+                i += 1
+                continue
+            j = other.index(v)  # other runs v -> u -> ... -> v
+            # The union turns left at u (piece's vertex before u, u, other's vertex after u)
+            # and at v (other's vertex before v, v, piece's vertex after v); every other
+            # corner is a corner of one convex piece.
+            if not (
+                left(piece[i - 1], u, other[(j + 2) % m])
+                and left(other[j - 1], v, piece[(i + 2) % n])
+            ):
+                i += 1
+                continue
+            between = [other[(j + 2 + k) % m] for k in range(m - 2)]
+            union = [*piece[: i + 1], *between, *piece[i + 1 :]]
+            pieces[p] = union
+            alive[q] = False
+            for k in range(len(union)):
+                owner[(union[k], union[(k + 1) % len(union)])] = p
+            i = 0  # new edges: look again from the start
+    return [piece for p, piece in enumerate(pieces) if alive[p]]
