@@ -438,7 +438,8 @@ def test_the_zurich_town_loads_as_prisms_and_cylinders_with_names_and_heights():
     assert by_name["Hottingerhof"][0].point_distance((670, 275, 10)) == 0.0
     # The L's notch is not.
     assert by_name["Kunsthaus"][0].point_distance((610, 470, 10)) > 10.0
-    assert any("Briefkasten Zeltweg" in w and "ignored" in w for w in sc.warnings)
+    # The address Point (no radius) is skipped, counted in one warning (contract section 12).
+    assert any("1 feature that is not an area skipped (Points without a radius: 1)" in w for w in sc.warnings)
     assert sc.obstacle_label(0) == (
         'obstacles[0] (zurich-town.geojson) features[0] "Kunsthaus" (prism)'
     )
@@ -543,7 +544,9 @@ def _feature(geometry_, **props):
 def test_a_bad_geojson_file_is_refused_naming_the_file_the_feature_and_the_problem(
     tmp_path, features, where, problem
 ):
-    path = _geojson_scene(tmp_path, features)
+    # strict: true keeps the first reader's refusals (the tolerant reader skips a LineString
+    # and reads an unusable height as absent: tests/test_map_data.py).
+    path = _geojson_scene(tmp_path, features, strict="true")
     with pytest.raises(ScenarioError) as caught:
         load_scenario(path)
     message = str(caught.value)
@@ -567,7 +570,7 @@ def test_geojson_height_and_base_by_property_name_or_number_and_levels(tmp_path)
         _feature(
             {"type": "Polygon", "coordinates": [_square(lat=47.3712)]}, **{"building:levels": 4}
         ),
-        _feature({"type": "Point", "coordinates": [8.5405, 47.3715]}, radius=3, roof=50),
+        _feature({"type": "Point", "coordinates": [8.5405, 47.3705]}, radius=3, roof=50),
     ]
     sc = load_scenario(_geojson_scene(tmp_path, features, height="roof", base="floor"))
     a, b, c, wall = sc.obstacles
@@ -577,7 +580,7 @@ def test_geojson_height_and_base_by_property_name_or_number_and_levels(tmp_path)
     unlocated = {"type": "Feature", "properties": {"name": "Bank"}, "geometry": None}
     sc = load_scenario(_geojson_scene(tmp_path, [*features[:1], unlocated], height=40, base=0))
     assert any(
-        'features[1] "Bank": a feature without a geometry is ignored' in w for w in sc.warnings
+        "1 feature that is not an area skipped (without a geometry: 1)" in w for w in sc.warnings
     )
     assert (sc.obstacles[0].z_min_m, sc.obstacles[0].z_max_m) == (0.0, 40.0)
     assert sc.obstacles[0].name == "Haus Sonne"

@@ -24,6 +24,7 @@ from typing import Any
 
 from mavplan import geometry
 from mavplan.errors import ScenarioError
+from mavplan.scenario import bounds as bounds_forms
 from mavplan.scenario import geometry_checks, schema
 from mavplan.scenario.schema import (
     ALGORITHMS,
@@ -226,6 +227,46 @@ def _no_fly_zones(c: Collector, zones: list[Any], points: _Points) -> list[NoFly
     return out
 
 
+def _metric_bounds(form: Any) -> Any:
+    """The checked ``bounds`` as ``{min, max}`` (metres), ``{min: None, max: None}`` for the
+    forms that need the frame and the points (degrees, auto), or BAD."""
+    if form is BAD:
+        return BAD
+    kind, values = form
+    if kind == "metres":
+        return {"min": values[0], "max": values[1]}
+    return {"min": None, "max": None}
+
+
+def _derived_bounds(form: Any, points: _Points, route: list[Any], zones: list[Any]) -> Any:
+    """``bounds`` in degrees or ``auto`` -> ``{min, max}`` metres (BAD when what they are
+    computed from is wrong: its own problem is reported)."""
+    kind, values = form
+    if not ok(points._origin) or not ok(*points._origin.values()):
+        return BAD
+    if kind == "degrees":
+        lat, lon, z = values
+        (x0, y0), (x1, y1) = bounds_forms.degrees_box_m(points.frame(), lat, lon)
+        return {"min": (x0, y0, z[0]), "max": (x1, y1, z[1])}
+    if any(q is BAD for q in route) or any(zone is BAD for zone in zones):
+        return BAD
+    lo, hi = bounds_forms.auto_box_m(route, bounds_forms.zone_extents_xy_m(zones), values)
+    return {"min": lo, "max": hi}
+
+
+def _map_obstacles(kind, fields, i, source, base_dir, frame, files, bounds) -> Any:
+    """The obstacles of a ``type: geojson`` or ``type: osm`` entry (modules loaded lazily)."""
+    if kind == "osm":
+        from mavplan.scenario.osm import load_osm_obstacles  # noqa: PLC0415
+
+        return load_osm_obstacles(fields, f"obstacles[{i}]", source, base_dir, frame, bounds)
+    from mavplan.scenario.geojson import load_geojson_obstacles  # noqa: PLC0415
+
+    return load_geojson_obstacles(
+        fields, f"obstacles[{i}]", source, base_dir, frame, files.get(fields["file"]), bounds
+    )
+
+
 def _cross_checks(c: Collector, top: dict, v: dict, b: dict, p: dict, m: dict) -> None:
     """Rules between keys, each run only when the keys it reads are valid."""
     if ok(v) and ok(v["frame"], v["cruise_speed"]) and v["cruise_speed"] is not None:
@@ -325,11 +366,13 @@ def parse_scenario_data(
     o = schema.section(c, top["origin"], "origin", schema.ORIGIN_KEYS)
     start = schema.section(c, top["start"], "start", schema.POSE_KEYS)
     goal = schema.section(c, top["goal"], "goal", schema.POSE_KEYS)
-    b = schema.section(c, top["bounds"], "bounds", schema.BOUNDS_KEYS)
+    bounds_form = bounds_forms.form(c, top["bounds"])
+    b = _metric_bounds(bounds_form)
     obstacles = schema.obstacles(c, top["obstacles"])
     p = schema.section(c, top["planner"], "planner", schema.PLANNER_KEYS)
     m = schema.section(c, top["mission"], "mission", schema.MISSION_KEYS)
-    _cross_checks(c, top, v, b, p, m)
+    if b is BAD or b["min"] is not None:  # metres (or wrong): checked as before
+        _cross_checks(c, top, v, b, p, m)
     points = _Points(o)
     start_xyz = points.resolve(c, start, "start")
     goal_xyz = points.resolve(c, goal, "goal")
@@ -343,23 +386,18 @@ def parse_scenario_data(
     )
     rally_fields = schema.rally(c, top["rally"])
     rally_xyz = [points.resolve(c, f, f"rally[{i}]") for i, f in enumerate(rally_fields)]
+    if b is not BAD and b["min"] is None:  # degrees or auto: from the frame and the points
+        b = _derived_bounds(bounds_form, points, [start_xyz, goal_xyz, *stop_xyz, *rally_xyz], zones)
+        _cross_checks(c, top, v, b, p, m)
     _raise_collected(c, source)
 
+    bounds = geometry.Bounds(b["min"], b["max"])
     built: list[Any] = []
     label_list: list[str] = []
     warnings: list[str] = []
     for i, (kind, fields) in enumerate(obstacles):
-        if kind == "geojson":
-            from mavplan.scenario.geojson import load_geojson_obstacles  # noqa: PLC0415
-
-            found = load_geojson_obstacles(
-                fields,
-                f"obstacles[{i}]",
-                source,
-                base_dir,
-                points.frame(),
-                files.get(fields["file"]),
-            )
+        if kind in schema.MAP_SOURCES:
+            found = _map_obstacles(kind, fields, i, source, base_dir, points.frame(), files, bounds)
             built.extend(found.obstacles)
             label_list.extend(found.labels)
             warnings.extend(found.warnings)
@@ -369,7 +407,9 @@ def parse_scenario_data(
         except ValueError as exc:  # the geometry's own assertions; validation should have said
             raise ScenarioError(source, f"obstacles[{i}]", str(exc)) from None
         label_list.append(geometry_checks.obstacle_label(f"obstacles[{i}]", built[-1]))
-    bounds = geometry.Bounds(b["min"], b["max"])
+    built, label_list, merged_note = geometry_checks.merge_identical(built, label_list)
+    if merged_note:
+        warnings.append(merged_note)
     scene = Scenario(  # the airspace part, for the zones' obstacles and labels
         name="",
         source=source,
@@ -495,6 +535,7 @@ def parse_scenario_data(
         no_fly=scene.no_fly,
         geofence=fence,
         rally_m=scene.rally_m,
+        bounds_given_as=bounds_form[0],
     )
     if zone_obstacles and scenario.no_fly_z_range_m() == scene.no_fly_z_range_m():
         object.__setattr__(scenario, "_no_fly_obstacles", zone_obstacles)  # built once

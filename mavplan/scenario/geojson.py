@@ -10,8 +10,15 @@ origin. The structure is checked explicitly on plain ``json`` data; footprints a
 their holes dropped with shapely; positions convert with the scenario's
 :class:`mavplan.geodesy.LocalFrame` (aeqd).
 
+Real exports are read as contract section 12 says (:mod:`mavplan.scenario.mapdata`, shared with
+the OpenStreetMap reader): heights with units and lists, Simple 3D Buildings' levels and roof
+heights, ``default_height``, non-areas skipped with one counted warning, self-intersecting
+outlines repaired, features wholly outside ``bounds`` dropped. ``strict: true`` on the source
+keeps the first reader's rules: every such feature is refused.
+
 Every refusal is a :class:`~mavplan.errors.ScenarioError` naming the GeoJSON file, the feature
-(``features[17] "Kunsthaus"``) and the problem, and the scenario key that loads it.
+(``features[17] "Kunsthaus"``, else its OpenStreetMap id ``features[17] way/123456``) and the
+problem, and the scenario key that loads it.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from typing import Any
 
 from mavplan import geometry
 from mavplan.errors import ScenarioError
+from mavplan.scenario import mapdata
 from mavplan.scenario.text import load_json
 from mavplan.validation import describe, fmt
 
@@ -68,6 +76,7 @@ def load_geojson_obstacles(
     base_dir: Path | None,
     frame: Any,
     text: str | None = None,
+    bounds: Any = None,
 ) -> GeoJsonObstacles:
     """Read the GeoJSON file of an obstacle entry and build its obstacles.
 
@@ -78,6 +87,8 @@ def load_geojson_obstacles(
         base_dir: overrides that folder.
         frame: the scenario's :class:`~mavplan.geodesy.LocalFrame`.
         text: the file's contents when the caller has them (a batch worker); else it is read.
+        bounds: the scenario's :class:`~mavplan.geometry.Bounds`: features wholly outside
+            are dropped (not with ``strict``); None keeps them all.
 
     Raises:
         ScenarioError: the file is missing, not JSON, not a FeatureCollection, or a feature is
@@ -112,13 +123,24 @@ def load_geojson_obstacles(
         raise ScenarioError(
             str(path), exc.key_path, f"is not JSON: {exc.problem} (loaded by {key_path})"
         ) from None
-    return _Reader(path, key_path, spec, frame).read(data)
+    return _Reader(path, key_path, spec, frame, bounds).read(data)
+
+
+_OSM_ID = re.compile(r"^(node|way|relation)/\d+$")
 
 
 class _Reader:
-    def __init__(self, path: Path, key_path: str, spec: dict[str, Any], frame: Any):
+    def __init__(
+        self, path: Path, key_path: str, spec: dict[str, Any], frame: Any, bounds: Any = None
+    ):
         self.path, self.key_path, self.spec, self.frame = path, key_path, spec, frame
         self.file = path.name
+        self.strict = bool(spec.get("strict", False))
+        self.bounds = None if self.strict else bounds
+        self.rules = mapdata.HeightRules(
+            spec["height"], spec["base"], spec.get("default_height")
+        )
+        self.report = mapdata.MapReport(f"{path}")
 
     def fail(self, at: str, problem: str) -> ScenarioError:
         return ScenarioError(str(self.path), at, f"{problem} (loaded by {self.key_path})")
@@ -133,10 +155,20 @@ class _Reader:
         obstacles: list[Any] = []
         labels: list[str] = []
         warnings: list[str] = []
+        first_missing = ""
         for n, feature in enumerate(features):
-            for part, obstacle in self.feature(n, feature, warnings):
+            try:
+                made = self.feature(n, feature, warnings)
+            except mapdata.MissingHeight:
+                first_missing = first_missing or self.feature_at(n, feature)
+                self.report.missing.append(self.feature_at(n, feature))
+                continue
+            for part, obstacle in made:
                 obstacles.append(obstacle)
                 labels.append(self.label(n, feature, part, obstacle))
+        if self.report.missing:
+            raise self.fail(first_missing, self.report.missing_problem(self.spec["height"]))
+        warnings.extend(f"{w} (loaded by {self.key_path})" for w in self.report.warnings())
         return GeoJsonObstacles(tuple(obstacles), tuple(labels), tuple(warnings))
 
     # -------------------------------------------------------------- names
@@ -149,9 +181,28 @@ class _Reader:
         text = str(value).strip()
         return text[:100] or None
 
+    def osm_id(self, feature: Any) -> str | None:
+        """The feature's OpenStreetMap id (``way/123456``) as Overpass (``id``, ``@id``) or
+        QGIS (``osm_type`` + ``osm_id``) exports write it, else None."""
+        if not isinstance(feature, dict):
+            return None
+        props = feature.get("properties")
+        props = props if isinstance(props, dict) else {}
+        for value in (feature.get("id"), props.get("@id"), props.get("id")):
+            if isinstance(value, str) and _OSM_ID.match(value):
+                return value
+        kind, number = props.get("osm_type"), props.get("osm_id")
+        if kind in ("node", "way", "relation") and isinstance(number, int | str):
+            if str(number).isdigit():
+                return f"{kind}/{number}"
+        return None
+
     def feature_at(self, n: int, feature: Any) -> str:
         name = self.name_of(feature)
-        return f"features[{n}]" + (f" {json.dumps(name, ensure_ascii=False)}" if name else "")
+        if name:
+            return f"features[{n}] {json.dumps(name, ensure_ascii=False)}"
+        osm = None if self.strict else self.osm_id(feature)
+        return f"features[{n}]" + (f" {osm}" if osm else "")
 
     def label(self, n: int, feature: Any, part: int | None, obstacle: Any) -> str:
         which = "" if part is None else f" part {part}"
@@ -171,6 +222,9 @@ class _Reader:
         if not isinstance(props, dict):
             raise self.fail(f"{at}.properties", f"must be an object, got {describe(props)}")
         geom = feature.get("geometry")
+        if geom is None and not self.strict:
+            self.report.skipped["without a geometry"] += 1
+            return []
         if geom is None:  # RFC 7946 3.2: an unlocated feature
             warnings.append(
                 f"{self.path}: {at}: a feature without a geometry is ignored "
@@ -183,6 +237,9 @@ class _Reader:
         coords = geom.get("coordinates")
         if kind == "Point":
             lon, lat = self.position(coords, f"{at}.geometry.coordinates")
+            if "radius" not in props and not self.strict:
+                self.report.skipped["Points without a radius"] += 1
+                return []
             if "radius" not in props:
                 warnings.append(
                     f"{self.path}: {at}: a Point without a radius property is ignored "
@@ -196,6 +253,10 @@ class _Reader:
                 raise self.fail(f"{at}.properties.radius", f"must be > 0 metres, got {fmt(radius)}")
             base, top = self.heights(at, props)
             x, y = self.xy([(lon, lat)])[0]
+            box = [(x - radius, y - radius), (x + radius, y + radius)]
+            if mapdata.outside(box, base, top, self.bounds):
+                self.report.dropped += 1
+                return []
             return [(None, geometry.Cylinder((x, y), radius, base, top, self.name_of(feature)))]
         if kind == "Polygon":
             polygons = [coords]
@@ -206,6 +267,9 @@ class _Reader:
                     f"must be a list of polygons, got {describe(coords)}",
                 )
             polygons = coords
+        elif not self.strict:
+            self.report.skipped[f"{kind}s" if isinstance(kind, str) else "others"] += 1
+            return []
         else:
             raise self.fail(
                 f"{at}.geometry.type",
@@ -213,17 +277,27 @@ class _Reader:
                 "Point with a radius property",
             )
         base, top = self.heights(at, props)
-        out = []
+        out: list[tuple[int | None, Any]] = []
+        many = kind == "MultiPolygon"
         for k, polygon in enumerate(polygons):
-            here = f"{at}.geometry.coordinates" + (f"[{k}]" if kind == "MultiPolygon" else "")
+            here = f"{at}.geometry.coordinates" + (f"[{k}]" if many else "")
             ring = self.exterior(polygon, here)
-            vertices = self.footprint(ring, here)
-            part = k if kind == "MultiPolygon" else None
-            try:
-                prism = geometry.Prism(tuple(vertices), base, top, self.name_of(feature))
-            except ValueError as exc:
-                raise self.fail(here, f"is not a usable footprint: {exc}") from None
-            out.append((part, prism))
+            if self.strict:
+                parts = [self.footprint(ring, here)]
+            else:
+                parts, repaired = mapdata.outlines(self.distinct(self.xy(ring[:-1])))
+                if repaired:
+                    self.report.repaired.append(at + (f" part {k}" if many else ""))
+                many = many or len(parts) > 1
+            for j, vertices in enumerate(parts):
+                if mapdata.outside(vertices, base, top, self.bounds):
+                    self.report.dropped += 1
+                    continue
+                try:
+                    prism = mapdata.footprint_prism(vertices, base, top, self.name_of(feature))
+                except ValueError as exc:
+                    raise self.fail(here, f"is not a usable footprint: {exc}") from None
+                out.append((len(out) if many else None, prism))
         return out
 
     def position(self, value: Any, at: str) -> tuple[float, float]:
@@ -280,7 +354,12 @@ class _Reader:
         outline = shapely.Polygon(xy)
         if not outline.is_valid:
             raise self.fail(at, f"is not a simple polygon: {explain_validity(outline)}")
-        # Consecutive duplicates (a GIS export's habit) go; the geometry wants distinct vertices.
+        return self.distinct(xy)
+
+    @staticmethod
+    def distinct(xy: list[tuple[float, float]]) -> list[tuple[float, float]]:
+        """Consecutive duplicates (a GIS export's habit) go; the geometry wants distinct
+        vertices."""
         out: list[tuple[float, float]] = []
         for v in xy:
             if not out or v != out[-1]:
@@ -312,6 +391,14 @@ class _Reader:
         return float(value)
 
     def heights(self, at: str, props: dict) -> tuple[float, float]:
+        if not self.strict:
+            notes: list[str] = []
+            try:
+                base, top = mapdata.feature_heights(props, self.rules, notes)
+            except mapdata.Unusable as exc:
+                raise self.fail(at, str(exc)) from None
+            self.report.notes.extend(f"{at}: {note}" for note in notes)
+            return base, top
         base = self.height_value(props, self.spec["base"], at)
         base = 0.0 if base is None else base
         top = self.height_value(props, self.spec["height"], at)

@@ -112,6 +112,38 @@ def check_vertex_total(source: str, obstacles: Sequence[geometry.Obstacle]) -> N
         )
 
 
+def merge_identical(
+    obstacles: Sequence[geometry.Obstacle], labels: Sequence[str]
+) -> tuple[list[geometry.Obstacle], list[str], str | None]:
+    """Identical obstacles (same shape and numbers; names aside) kept once, the first of
+    each: a map with a building drawn twice (a ``building`` and its ``building:part``, two
+    overlapping exports) costs one obstacle. Returns the obstacles, their labels, and the
+    note saying what was merged (None when nothing was)."""
+    import dataclasses  # noqa: PLC0415
+
+    seen: dict[tuple, int] = {}
+    keep: list[int] = []
+    merged: list[tuple[int, int]] = []
+    for i, o in enumerate(obstacles):
+        key = (type(o).__name__,) + tuple(
+            getattr(o, f.name) for f in dataclasses.fields(o) if f.name != "name"  # type: ignore[arg-type]
+        )
+        first = seen.setdefault(key, i)
+        if first == i:
+            keep.append(i)
+        else:
+            merged.append((i, first))
+    if not merged:
+        return list(obstacles), list(labels), None
+    shown = "; ".join(f"{labels[i]} is {labels[j]}" for i, j in merged[:3])
+    more = f"; and {len(merged) - 3:,} more" if len(merged) > 3 else ""
+    note = (
+        f"{len(merged):,} identical obstacle{'s' if len(merged) != 1 else ''} kept once: "
+        f"{shown}{more}"
+    )
+    return [obstacles[i] for i in keep], [labels[i] for i in keep], note
+
+
 #: How close (metres) to the edge of the inclusion fence a point given in the scenario may
 #: be: the written fence's edges run straight in latitude/longitude and stray up to 0.25 m
 #: from the local edges (``max_edge_error_m`` of

@@ -35,7 +35,9 @@ from mavplan.validation import (
 )
 from mavplan.vehicles import AUTOPILOTS, FRAMES
 
-OBSTACLE_TYPES = ("box", "cylinder", "sphere", "prism", "geojson")
+OBSTACLE_TYPES = ("box", "cylinder", "sphere", "prism", "geojson", "osm")
+#: Obstacle sources read from a map file (the entry stands for many obstacles).
+MAP_SOURCES = ("geojson", "osm")
 ALTITUDE_FRAMES = ("relative", "amsl")
 MISSION_ENDS = ("none", "land", "rtl", "loiter", "return")
 
@@ -54,10 +56,10 @@ _NAME_FORBIDDEN = re.compile(r'[/\\<>:"|?*\x00-\x1f\x7f]')
 
 #: Obstacles in one scenario.
 MAX_OBSTACLES = 100_000
-#: Vertices of one prism footprint, and of all prisms together: the geometry's convex
-#: decomposition costs about the square of a footprint's vertex count.
-MAX_PRISM_VERTICES = 1_000
-MAX_TOTAL_PRISM_VERTICES = 20_000
+#: Vertices of one prism footprint, and of all prisms together (a city district's buildings):
+#: footprints are checked and split in O(n log n) (GEOS), so the work stays bounded by these.
+MAX_PRISM_VERTICES = 50_000
+MAX_TOTAL_PRISM_VERTICES = 500_000
 #: The diagonal of ``bounds`` divided by ``planner.step``: the planner's own cap
 #: (:data:`mavplan.planning.budget.MAX_STEPS_PER_SCENE`), checked here when the file is read.
 MAX_SCENE_STEPS = MAX_STEPS_PER_SCENE
@@ -436,12 +438,28 @@ def _property_name(value: Any) -> str:
     return value
 
 
+def _default_height(value: Any) -> float:
+    height = number(value, gt=0.0, le=1_000.0)
+    return height
+
+
 OBSTACLE_KEYS["geojson"] = {
     "type": Key(str),
     "file": Key(_file_name, required=True),
     "height": Key(_property_or_number("the top's z"), "height"),
     "base": Key(_property_or_number("the bottom's z"), "min_height"),
     "name": Key(_property_name, "name"),
+    # Contract section 12: metres for a building without height or levels (else refused),
+    # and strict: refuse every feature the tolerant reader would skip, repair or default.
+    "default_height": Key(_optional(_default_height)),
+    "strict": Key(boolean, False),
+}
+OBSTACLE_KEYS["osm"] = {
+    "type": Key(str),
+    "file": Key(_file_name, required=True),
+    "name": Key(_property_name, "name"),
+    "default_height": Key(_optional(_default_height)),
+    "strict": Key(boolean, False),
 }
 PLANNER_KEYS = {
     "seed": Key(lambda v: whole(v, ge=0, le=MAX_SEED), 1),

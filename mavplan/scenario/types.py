@@ -230,6 +230,7 @@ class Scenario:
         no_fly: the ``no_fly`` zones, in file order (``no_fly[i]``).
         geofence: the ``geofence`` settings, or None when the file has no ``geofence`` key.
         rally_m: the ``rally`` points, local metres, in file order.
+        bounds_given_as: how the file gave ``bounds`` (``metres``, ``degrees``, ``auto``).
     """
 
     name: str
@@ -249,6 +250,8 @@ class Scenario:
     no_fly: tuple[NoFlyZone, ...] = ()
     geofence: GeofenceSettings | None = None
     rally_m: tuple[tuple[float, float, float], ...] = ()
+    #: How the file gave ``bounds``: ``metres``, ``degrees`` or ``auto`` (contract section 12).
+    bounds_given_as: str = field(default="metres", compare=False)
 
     def no_fly_z_range_m(self) -> tuple[float, float]:
         """The z range of the planner's no-fly obstacles: "unlimited height" made finite.
