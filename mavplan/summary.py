@@ -107,6 +107,8 @@ class PlanSummary:
     stages: dict = field(default_factory=dict)
     fence_items: int = 0
     rally_points: int = 0
+    #: The bounds used (:func:`mavplan.scenario.bounds.bounds_report`), or None.
+    bounds: dict | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -137,6 +139,10 @@ class PlanSummary:
             f"  battery           {e.energy_wh:.1f} Wh of {e.battery_wh:g} Wh "
             f"({e.battery_fraction:.0%}), {verdict}"
         )
+        if self.bounds is not None and self.bounds["given_as"] != "metres":
+            from mavplan.scenario.bounds import report_line  # noqa: PLC0415
+
+            lines.append(f"  bounds            {report_line(self.bounds)}")
         if self.fence_items or self.rally_points:
             lines.append(
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
@@ -187,6 +193,7 @@ class PlanSummary:
             "waypoints": list(self.waypoints),
             "fence_items": self.fence_items,
             "rally_points": self.rally_points,
+            "bounds": self.bounds,
         }
 
 
@@ -445,7 +452,18 @@ def summarize(
         stages={name: report.as_json() for name, report in plan.stages.items()},
         fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
         rally_points=len(mission.airspace.rally_points),
+        bounds=_bounds_used(scenario),
     )
+
+
+def _bounds_used(scenario) -> dict:
+    """The bounds in metres and degrees, and how the file gave them (contract section 12)."""
+    from mavplan.geodesy import LocalFrame  # noqa: PLC0415
+    from mavplan.scenario.bounds import bounds_report  # noqa: PLC0415
+
+    o = scenario.origin
+    frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_amsl_m)
+    return bounds_report(scenario.bounds, frame, scenario.bounds_given_as)
 
 
 def _fence_item_count(airspace, autopilot: str) -> int:

@@ -390,7 +390,20 @@ def surface_below(x: float, y: float, z: float, obstacles: list, floor_z: float)
 
 
 def _metres(value) -> float:
-    return float(str(value).removesuffix("m").strip()) if isinstance(value, str) else float(value)
+    """A map height in metres: ``12``, ``12 m``, ``40'`` / ``40 ft`` (feet), ``6'6"``, and the
+    largest of ``25;28``."""
+    if not isinstance(value, str):
+        return float(value)
+    if ";" in value:
+        return max(_metres(v) for v in value.split(";") if v.strip())
+    text = value.strip()
+    if text.endswith('"') and "'" in text:
+        feet, inches = text[:-1].split("'")
+        return float(feet) * 0.3048 + float(inches) * 0.0254
+    for unit in ("ft", "'"):
+        if text.endswith(unit):
+            return float(text.removesuffix(unit)) * 0.3048
+    return float(text.removesuffix("m").strip())
 
 
 def expand_geojson(obstacles: list, folder: Path, frame: Aeqd) -> list:
@@ -398,6 +411,9 @@ def expand_geojson(obstacles: list, folder: Path, frame: Aeqd) -> list:
     ``json``: every polygon's outer ring (holes filled), Points with a ``radius``."""
     out = []
     for obstacle in obstacles:
+        if obstacle["type"] == "osm":
+            out.extend(expand_osm(folder / obstacle["file"], frame, obstacle.get("default_height")))
+            continue
         if obstacle["type"] != "geojson":
             out.append(obstacle)
             continue
@@ -412,12 +428,15 @@ def expand_geojson(obstacles: list, folder: Path, frame: Aeqd) -> list:
 
             base = _metres(value(base_key)) if value(base_key) is not None else 0.0
             top = value(height_key)
+            # Simple 3D Buildings (contract section 12): levels x 3 m + roof:height above
+            # the ground, not above the base.
             top = (
                 _metres(top)
                 if top is not None
-                else base + 3.0 * _metres(props["building:levels"])
+                else 3.0 * _metres(props["building:levels"])
+                + _metres(props.get("roof:height", 0))
                 if "building:levels" in props
-                else None
+                else obstacle.get("default_height")
             )
             geom = feature["geometry"]
             if geom["type"] == "Point":
@@ -437,4 +456,43 @@ def expand_geojson(obstacles: list, folder: Path, frame: Aeqd) -> list:
             for polygon in polygons:
                 ring = [frame(lat, lon, frame.h0)[:2].tolist() for lon, lat, *_ in polygon[0][:-1]]
                 out.append({"type": "prism", "polygon": ring, "z": [base, top]})
+    return out
+
+
+def expand_osm(path: Path, frame: Aeqd, default_height: float | None) -> list:
+    """The closed building ways of an OpenStreetMap file as prisms, read with pyosmium's
+    plain way iteration (node locations looked up by hand); heights: ``height`` in metres,
+    else ``building:levels`` x 3 m, else ``default_height``."""
+    import osmium
+
+    nodes: dict[int, tuple[float, float]] = {}
+    ways: dict[int, list[int]] = {}
+    shapes = []  # (node refs of a closed ring, tags)
+    for obj in osmium.FileProcessor(str(path)):
+        if obj.is_node():
+            nodes[obj.id] = (obj.location.lon, obj.location.lat)
+        elif obj.is_way():
+            ways[obj.id] = refs = [n.ref for n in obj.nodes]
+            shapes.append((refs, dict(obj.tags)))
+        elif obj.is_relation() and obj.tags.get("type") == "multipolygon":
+            # Outer rings drawn as one closed way each (the tests' files draw them so).
+            tags = dict(obj.tags)
+            for member in obj.members:
+                if member.type == "w" and member.role == "outer":
+                    shapes.append((ways[member.ref], tags))
+    out = []
+    for refs, tags in shapes:
+        if "building" not in tags and "building:part" not in tags:
+            continue
+        if len(refs) < 4 or refs[0] != refs[-1]:
+            continue
+        if "height" in tags:
+            top = _metres(tags["height"])
+        elif "building:levels" in tags:
+            top = 3.0 * _metres(tags["building:levels"]) + _metres(tags.get("roof:height", 0))
+        else:
+            top = default_height
+        base = _metres(tags.get("min_height", 0))
+        ring = [frame(nodes[r][1], nodes[r][0], frame.h0)[:2].tolist() for r in refs[:-1]]
+        out.append({"type": "prism", "polygon": ring, "z": [base, top]})
     return out

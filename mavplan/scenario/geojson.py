@@ -288,8 +288,10 @@ class _Reader:
                 parts, repaired = mapdata.outlines(self.distinct(self.xy(ring[:-1])))
                 if repaired:
                     self.report.repaired.append(at + (f" part {k}" if many else ""))
+                if not parts:
+                    self.report.skipped["outlines without area"] += 1
                 many = many or len(parts) > 1
-            for j, vertices in enumerate(parts):
+            for vertices in parts:
                 if mapdata.outside(vertices, base, top, self.bounds):
                     self.report.dropped += 1
                     continue
@@ -394,11 +396,11 @@ class _Reader:
         if not self.strict:
             notes: list[str] = []
             try:
-                base, top = mapdata.feature_heights(props, self.rules, notes)
+                heights = mapdata.feature_heights(props, self.rules, notes)
             except mapdata.Unusable as exc:
                 raise self.fail(at, str(exc)) from None
             self.report.notes.extend(f"{at}: {note}" for note in notes)
-            return base, top
+            return heights
         base = self.height_value(props, self.spec["base"], at)
         base = 0.0 if base is None else base
         top = self.height_value(props, self.spec["height"], at)

@@ -168,6 +168,8 @@ def outlines(ring_xy_m: Sequence[tuple[float, float]]) -> tuple[list[list[tuple[
     """
     import shapely  # noqa: PLC0415 - only map data needs it here
 
+    if len(ring_xy_m) < 3:
+        return [], False
     polygon = shapely.Polygon(ring_xy_m)
     if polygon.is_valid:
         return [list(ring_xy_m)], False

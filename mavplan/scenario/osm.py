@@ -171,7 +171,7 @@ class _OsmReader:
             buildings = self.collect(osmium, raw)
         except RuntimeError as exc:  # libosmium's parse errors
             raise ScenarioError(
-                str(self.path), "", f"is not OpenStreetMap data: {exc} (loaded by {self.key_path})"
+                str(self.path), "", f"is not OpenStreetMap data osmium can read: {exc} (loaded by {self.key_path})"
             ) from None
         xy_rings = self.to_xy([ring for _at, rings, _tags in buildings for ring in rings])
         obstacles: list[Any] = []
@@ -201,6 +201,9 @@ class _OsmReader:
                 if repaired:
                     self.report.repaired.append(at)
                 parts.extend(outlines)
+            if not parts:
+                self.skip("outlines without area", at)
+                continue
             for n, outline in enumerate(parts):
                 if mapdata.outside(outline, base, top, self.bounds):
                     self.report.dropped += 1
