@@ -192,9 +192,8 @@ class _Reader:
             if isinstance(value, str) and _OSM_ID.match(value):
                 return value
         kind, number = props.get("osm_type"), props.get("osm_id")
-        if kind in ("node", "way", "relation") and isinstance(number, int | str):
-            if str(number).isdigit():
-                return f"{kind}/{number}"
+        if kind in ("node", "way", "relation") and str(number).isdigit():
+            return f"{kind}/{number}"
         return None
 
     def feature_at(self, n: int, feature: Any) -> str:
