@@ -94,11 +94,11 @@ SCENARIO_CASES = [
     (
         {
             "obstacles": [
-                {"type": "prism", "polygon": [[50 + i % 2, i] for i in range(1001)], "z": [0, 5]}
+                {"type": "prism", "polygon": [[50 + i % 2, i] for i in range(50_001)], "z": [0, 5]}
             ]
         },
         "obstacles[0].polygon",
-        "has 1001 vertices; a prism has at most 1000",
+        "has 50001 vertices; a prism has at most 50000",
     ),
 ]
 
@@ -162,11 +162,12 @@ def test_scenario_text_that_would_cost_unbounded_work_is_refused(
     assert written == []
 
 
-def test_a_10000_vertex_self_intersecting_footprint_is_refused_by_its_count(tmp_path, capsys):
+def test_a_10000_vertex_self_intersecting_footprint_is_refused_saying_where(tmp_path, capsys):
+    # 10,000 vertices are within the limit (50,000 a prism): GEOS finds the crossing.
     star = [[50 + 5 * math.cos(i * 2.1), 5 * math.sin(i * 2.1)] for i in range(10_000)]
     text = scenario_text(obstacles=[{"type": "prism", "polygon": star, "z": [0, 5]}])
     status, path, _ = run_plan(tmp_path, text)
-    assert_refused(capsys, status, path, "obstacles[0].polygon", "a prism has at most 1000")
+    assert_refused(capsys, status, path, "obstacles[0].polygon", "is self-intersecting")
 
 
 def test_a_self_intersecting_footprint_says_where(tmp_path, capsys):
