@@ -68,6 +68,34 @@ def _path_kw(key: str) -> dict:
     return {**_line_kw(key), **_PATH_MARKERS.get(key, {})}
 
 
+#: Obstacle labels drawn in the top view at most (nearest the track first).
+MAX_TOP_LABELS = 300
+
+
+def declutter(fig, labels) -> int:
+    """Remove the labels (in priority order) that would overlap one placed before them or
+    stick out of their axes, once the figure's layout is known; returns how many went."""
+    if not labels:
+        return 0
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    fig.draw_without_rendering()
+    renderer = canvas.get_renderer()
+    placed: list = []
+    removed = 0
+    for label in labels:
+        box = label.get_window_extent(renderer)
+        frame = label.axes.get_window_extent(renderer)
+        inside = frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+        if not inside or any(box.overlaps(other) for other in placed):
+            label.remove()
+            removed += 1
+            continue
+        placed.append(box)
+    return removed
+
+
 def _label_groups(view: View, extent_m: float) -> list[tuple[np.ndarray, str]]:
     """Labels of solids whose footprints share a centre joined into one (a wind turbine's
     tower, nacelle and rotor disc), so they do not print over each other."""
@@ -114,8 +142,21 @@ def _draw_top(ax, view: View) -> None:
         all_xy.append(footprint_xy_m(solid.shape))
     xy = np.vstack(all_xy)
     extent = float(np.ptp(xy, axis=0).max()) or 1.0
-    for centre, text in _label_groups(view, extent):
-        ax.annotate(text, centre, ha="center", va="center", fontsize=7, color="#222222")
+    groups = _label_groups(view, extent)
+    # Nearest the track first: those are the labels a pilot reads; the rest give way where
+    # they would overlap (:func:`declutter`), and beyond MAX_TOP_LABELS are not drawn.
+    track = view.flown.points_m[:, :2]
+    order = sorted(
+        range(len(groups)),
+        key=lambda g: float(np.min(np.hypot(*(track - groups[g][0]).T))) if len(track) else 0.0,
+    )
+    labels = []
+    for g in order[:MAX_TOP_LABELS]:
+        centre, text = groups[g]
+        labels.append(
+            ax.annotate(text, centre, ha="center", va="center", fontsize=7, color="#222222")
+        )
+    ax._mavplan_labels = labels  # read by build_png_figure's declutter
     for tree in view.trees:
         ax.add_collection(
             LineCollection(list(tree.segments_m[:, :, :2]), label=tree.label, **_line_kw(tree.key))
@@ -414,6 +455,8 @@ def _draw_profile(ax, view: View) -> None:
     s, xyz = resample_track(view.flown.points_m)
     home_amsl = view.frame.alt_amsl_m
     near_label = f"obstacles within {view.corridor_m:g} m beside the track"
+    labels: list = []
+    ax._mavplan_labels = labels  # read by build_png_figure's declutter
     for i, solid in enumerate(view.solids):
         style = STYLES[solid.group]
         if view.corridor_m > 0:
@@ -450,13 +493,15 @@ def _draw_profile(ax, view: View) -> None:
             tops = np.where(shown, top, -np.inf)
             highest = np.flatnonzero(tops >= tops.max() - 1e-9)
             k = int(highest[len(highest) // 2])  # the middle of its highest stretch
-            ax.annotate(
-                solid.label,
-                (s[k], top[k]),
-                xytext=(0, 2),
-                textcoords="offset points",
-                ha="center",
-                fontsize=7,
+            labels.append(
+                ax.annotate(
+                    solid.label,
+                    (s[k], top[k]),
+                    xytext=(0, 2),
+                    textcoords="offset points",
+                    ha="center",
+                    fontsize=7,
+                )
             )
     _draw_fences_profile(ax, view, s, xyz)
     ax.plot(
@@ -612,4 +657,5 @@ def build_png_figure(view: View):
     if view.notes:
         title += "\n" + notes_text(view.notes, "\n")
     fig.suptitle(title, fontsize=11)
+    declutter(fig, [*getattr(top, "_mavplan_labels", []), *getattr(profile, "_mavplan_labels", [])])
     return fig

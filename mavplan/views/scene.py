@@ -472,5 +472,6 @@ def resample_track(points_m: np.ndarray, samples: int = 1500) -> tuple[np.ndarra
 
 
 def solid_label(index: int, shape) -> str:
-    """How a figure names ``obstacles[index]``: ``[2] sphere``."""
-    return f"[{index}] {shape.kind}"
+    """How a figure names ``obstacles[index]``: its name (``Kunsthaus``), else ``[2] sphere``."""
+    name = getattr(shape, "name", None)
+    return name if name else f"[{index}] {shape.kind}"
