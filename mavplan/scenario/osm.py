@@ -13,12 +13,11 @@ Features are named by their ``name`` tag and their id: ``way/123456 "Kunsthaus"`
 from __future__ import annotations
 
 import json
-import os
-import stat
 from pathlib import Path
 from typing import Any
 
 from mavplan.errors import ScenarioError
+from mavplan.inputs import FileProblem, read_regular_file
 from mavplan.scenario import mapdata
 from mavplan.scenario.geojson import GeoJsonObstacles, resolve_file
 
@@ -28,23 +27,17 @@ _BUILDING_KEYS = ("building", "building:part")
 
 
 def read_map_file(path: Path, where: str, scenario_source: str, limit: int) -> bytes:
-    """The bytes of a map file, at most ``limit``: the one place map files are opened.
+    """The bytes of a map file, at most ``limit``: the one place map files are opened
+    (:func:`mavplan.inputs.read_regular_file`: a regular file, bounded while reading).
 
     Raises:
         ScenarioError: missing, unreadable, not a regular file, or larger than ``limit``.
     """
     try:
-        with open(path, "rb") as stream:
-            if not stat.S_ISREG(os.fstat(stream.fileno()).st_mode):
-                raise ScenarioError(scenario_source, where, f"{path} is not a regular file")
-            raw = stream.read(limit + 1)
-    except OSError as exc:
-        raise ScenarioError(
-            scenario_source, where, f"cannot read {path}: {exc.strerror or exc}"
-        ) from None
-    if len(raw) > limit:
-        raise ScenarioError(str(path), "", f"is more than {limit:,} bytes; at most that is read")
-    return raw
+        return read_regular_file(path, max_bytes=limit, what="an OpenStreetMap file")
+    except FileProblem as exc:
+        words = f"cannot read {path}: {exc.os_reason}" if exc.os_reason else f"{path} {exc.problem}"
+        raise ScenarioError(scenario_source, where, words) from None
 
 
 def _format(path: Path) -> str:
