@@ -15,6 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
+from mavplan.geometry.index import sorted_unique
 from mavplan.geometry.kernels import (
     TOLERANCE_M,
     project_cylinder,
@@ -326,7 +327,7 @@ class PieceSet:
 
     def _by_group(self, ids: np.ndarray) -> Iterator[tuple[_Group, np.ndarray, np.ndarray]]:
         groups = self.group[ids]
-        for g in np.unique(groups):
+        for g in sorted_unique(groups):
             sel = np.flatnonzero(groups == g)
             yield self._groups[int(g)], sel, self.local[ids[sel]]
 

@@ -14,6 +14,19 @@ import numpy as np
 
 from mavplan.geometry.slab import slab_hits
 
+
+def sorted_unique(values: np.ndarray) -> np.ndarray:
+    """``np.unique(values)`` of a 1-D integer array: the same sorted values, by a sort and a
+    mask (numpy 2.4's hash-based ``np.unique`` took 100x longer on the million-entry
+    (segment, piece) keys of a city district)."""
+    if len(values) < 2:
+        return np.array(values, copy=True)
+    ordered = np.sort(values)
+    keep = np.empty(len(ordered), dtype=bool)
+    keep[0] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=keep[1:])
+    return ordered[keep]
+
 __all__ = ["UniformGrid"]
 
 #: Entries (query x cell) handled per vectorised step; bounds temporary memory.
@@ -295,7 +308,7 @@ class UniformGrid:
             first = np.repeat(self.starts[flat], n_items)
             offs = np.arange(len(seg_rep)) - np.repeat(np.cumsum(n_items) - n_items, n_items)
             pieces = self.items[first + offs]
-            key = np.unique(seg_rep * self.count + pieces)
+            key = sorted_unique(seg_rep * self.count + pieces)
             seg_parts.append(key // self.count)
             piece_parts.append(key % self.count)
             start = stop
@@ -372,5 +385,5 @@ class UniformGrid:
         q_rep = np.repeat(q, n_items)
         first = np.repeat(self.starts[flat], n_items)
         offs = np.arange(len(q_rep)) - np.repeat(np.cumsum(n_items) - n_items, n_items)
-        key = np.unique(q_rep * self.count + self.items[first + offs])
+        key = sorted_unique(q_rep * self.count + self.items[first + offs])
         return key // self.count, key % self.count

@@ -70,6 +70,23 @@ def _vector(name: str, value: Any, size: int) -> tuple[float, ...]:
     return tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(value))
 
 
+def _float_pairs(raw: Any) -> list[tuple[float, float]] | None:
+    """``raw`` as (x, y) float pairs in one numpy pass when it is plainly finite int/float
+    pairs (a map's thousands of vertices), else None (then each vertex is checked)."""
+    if len(raw) < 16:
+        return None  # small footprints: the plain loop is as fast
+    try:
+        arr = np.asarray(raw)
+    except (TypeError, ValueError):
+        return None
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.dtype.kind not in "fi":
+        return None
+    arr = arr.astype(float)
+    if not np.isfinite(arr).all():
+        return None
+    return [(x, y) for x, y in arr.tolist()]
+
+
 def _positive(name: str, value: Any) -> float:
     number = _finite(name, value)
     if number <= 0.0:
@@ -303,7 +320,9 @@ class Prism(Obstacle):
         raw = self.polygon_xy_m
         if isinstance(raw, str | bytes) or not hasattr(raw, "__len__"):
             raise ValueError(f"polygon_xy_m must be a list of [x, y] vertices, got {raw!r}")
-        vertices = [_vector(f"polygon_xy_m[{i}]", v, 2) for i, v in enumerate(raw)]
+        vertices = _float_pairs(raw)
+        if vertices is None:  # not plain number pairs: checked one by one, to name the culprit
+            vertices = [_vector(f"polygon_xy_m[{i}]", v, 2) for i, v in enumerate(raw)]
         distinct: list[tuple[float, float]] = []
         for v in vertices:
             if not distinct or v != distinct[-1]:
@@ -626,9 +645,10 @@ def _large_convex_parts(pts: list[tuple[float, ...]]) -> list[list[tuple]]:
     convex pieces). Fewer pieces make every distance query cheaper."""
     import shapely  # noqa: PLC0415 - a dependency; loaded only for large footprints
 
-    xy = np.asarray(pts, dtype=float)
-    if _turns_all_left(xy):  # convex: a fan of chunks, as for a small one
+    turns = _turns(pts)
+    if all(t > 0 for t in turns) or all(t < 0 for t in turns):  # convex: a fan of chunks
         return _fan(pts if signed_area(pts) > 0 else pts[::-1])
+    xy = np.asarray(pts, dtype=float)
     triangles = shapely.constrained_delaunay_triangles(shapely.Polygon(xy))
     corners = shapely.get_coordinates(shapely.get_parts(triangles)).reshape(-1, 4, 2)[:, :3]
     a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
@@ -645,13 +665,6 @@ def _large_convex_parts(pts: list[tuple[float, ...]]) -> list[list[tuple]]:
     return [[vertices[k] for k in piece] for piece in _merge_convex(pieces, vertices)]
 
 
-def _turns_all_left(xy: np.ndarray) -> bool:
-    """Whether every turn of the ring goes one way (a convex footprint, either winding)."""
-    o, a, b = np.roll(xy, 1, axis=0), xy, np.roll(xy, -1, axis=0)
-    turn = (a[:, 0] - o[:, 0]) * (b[:, 1] - o[:, 1]) - (a[:, 1] - o[:, 1]) * (b[:, 0] - o[:, 0])
-    return bool(np.all(turn > 0) or np.all(turn < 0))
-
-
 def _fan(pts: list) -> list[list[tuple]]:
     """A convex counter-clockwise footprint in chunks of <= MAX_PIECE_VERTICES around
     vertex 0."""
@@ -663,50 +676,44 @@ def _fan(pts: list) -> list[list[tuple]]:
 
 def _merge_convex(pieces: list[list[int]], xy: list) -> list[list[int]]:
     """Merge counter-clockwise convex pieces (vertex numbers into ``xy``) across their shared
-    edges while each union stays convex with at most :data:`MAX_PIECE_VERTICES` vertices."""
+    edges while each union stays convex with at most :data:`MAX_PIECE_VERTICES` vertices.
+
+    Each shared edge (a diagonal of the triangulation) is tried once, in the triangles'
+    order: Hertel and Mehlhorn's pass, O(n)."""
     alive = [True] * len(pieces)
     owner: dict[tuple[int, int], int] = {}  # directed edge -> the piece that holds it
+    diagonals = []
     for p, piece in enumerate(pieces):
         for i, u in enumerate(piece):
-            owner[(u, piece[i + 1] if i + 1 < len(piece) else piece[0])] = p
+            v = piece[i + 1] if i + 1 < len(piece) else piece[0]
+            owner[(u, v)] = p
+            if (v, u) in owner:
+                diagonals.append((u, v))
+    xs = [v[0] for v in xy]
+    ys = [v[1] for v in xy]
     most = MAX_PIECE_VERTICES
-
-    def left(o: int, a: int, b: int) -> bool:
-        (ox, oy), (ax, ay), (bx, by) = xy[o], xy[a], xy[b]
-        return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox) > 0
-
-    for p in range(len(pieces)):
-        if not alive[p]:
+    for u, v in diagonals:
+        p, q = owner[(u, v)], owner[(v, u)]
+        if p == q or not (alive[p] and alive[q]):
             continue
-        i = 0
-        while i < len(pieces[p]):
-            piece = pieces[p]
-            n = len(piece)
-            u, v = piece[i], piece[(i + 1) % n]
-            q = owner.get((v, u))
-            if q is None or q == p or not alive[q]:
-                i += 1
-                continue
-            other = pieces[q]
-            m = len(other)
-            if n + m - 2 > most:
-                i += 1
-                continue
-            j = other.index(v)  # other runs v -> u -> ... -> v
-            # The union turns left at u (piece's vertex before u, u, other's vertex after u)
-            # and at v (other's vertex before v, v, piece's vertex after v); every other
-            # corner is a corner of one convex piece.
-            if not (
-                left(piece[i - 1], u, other[(j + 2) % m])
-                and left(other[j - 1], v, piece[(i + 2) % n])
-            ):
-                i += 1
-                continue
-            between = [other[(j + 2 + k) % m] for k in range(m - 2)]
-            union = [*piece[: i + 1], *between, *piece[i + 1 :]]
-            pieces[p] = union
-            alive[q] = False
-            for k in range(len(union)):
-                owner[(union[k], union[(k + 1) % len(union)])] = p
-            i = 0  # new edges: look again from the start
+        piece, other = pieces[p], pieces[q]
+        n, m = len(piece), len(other)
+        if n + m - 2 > most:
+            continue
+        i, j = piece.index(u), other.index(v)  # piece runs u -> v, other v -> u
+        # The union turns left at u (piece's vertex before u, u, other's vertex after u) and
+        # at v (other's vertex before v, v, piece's vertex after v); every other corner is a
+        # corner of one convex piece.
+        a, c = piece[i - 1], other[(j + 2) % m]
+        if (xs[u] - xs[a]) * (ys[c] - ys[a]) - (ys[u] - ys[a]) * (xs[c] - xs[a]) <= 0:
+            continue
+        a, c = other[j - 1], piece[(i + 2) % n]
+        if (xs[v] - xs[a]) * (ys[c] - ys[a]) - (ys[v] - ys[a]) * (xs[c] - xs[a]) <= 0:
+            continue
+        between = [other[(j + 2 + k) % m] for k in range(m - 2)]
+        union = [*piece[: i + 1], *between, *piece[i + 1 :]]
+        pieces[p] = union
+        alive[q] = False
+        for k in range(len(union)):
+            owner[(union[k], union[(k + 1) % len(union)])] = p
     return [piece for p, piece in enumerate(pieces) if alive[p]]

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from mavplan.geometry.distance import PieceSet
-from mavplan.geometry.index import UniformGrid
+from mavplan.geometry.index import UniformGrid, sorted_unique
 from mavplan.geometry.kernels import segment_box
 from mavplan.geometry.obstacles import Bounds, Obstacle
 from mavplan.geometry.pieces import BLOCKED, UNSURE, SpherePiece
@@ -460,7 +460,7 @@ class World:
         qi, pid = qi[near], pid[near]
         if len(qi):
             bad = ~self._is_free(pieces.point_distances(q[qi], pid))
-            free[rows[np.unique(qi[bad])]] = False
+            free[rows[sorted_unique(qi[bad])]] = False
         return free
 
     def point_distances(self, p: Any) -> np.ndarray:

@@ -30,10 +30,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import mavplan.scenario.mapdata as mapdata
 from mavplan import geometry
 from mavplan.errors import ScenarioError
 from mavplan.inputs import FileProblem, read_regular_file
-from mavplan.scenario import mapdata
 from mavplan.scenario.text import load_json
 from mavplan.validation import describe, fmt
 

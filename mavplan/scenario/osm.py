@@ -16,9 +16,9 @@ import json
 from pathlib import Path
 from typing import Any
 
+import mavplan.scenario.mapdata as mapdata
 from mavplan.errors import ScenarioError
 from mavplan.inputs import FileProblem, read_regular_file
-from mavplan.scenario import mapdata
 from mavplan.scenario.geojson import GeoJsonObstacles, resolve_file
 
 #: An OpenStreetMap file's size, bytes (a city's extract; a country's is refused).
