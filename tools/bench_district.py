@@ -18,8 +18,8 @@ Scenes, each generated here (no downloads):
 
 For each: ``load`` (read and validate the scenario, map file included, as ``mavplan plan``
 does), ``plan`` (:func:`mavplan.pipeline.plan_mission`: the world, the search, the mission
-and its checks), and their sum, in seconds (best of ``--runs`` in this process), with the
-ratio of the whole to the paper scene's. ``--process`` also times whole ``mavplan plan``
+and its checks), and their sum, in seconds (best of ``--runs`` in this process, by the wall
+clock and by this process's CPU time), with the ratio of the whole to the paper scene's. ``--process`` also times whole ``mavplan plan``
 processes (fresh interpreters, files written) and their ratio to the paper scene's process.
 Targets (issue 24): district and 20x1000 plan in under 1 s and under 4x a paper scene's whole
 process; 1x10000 under 0.5 s. Nothing here asserts: it prints figures.
@@ -123,7 +123,7 @@ def write_district(folder: Path, seed: int = 1) -> tuple[Path, int]:
 HEAD = """vehicle: {{frame: quad, autopilot: px4}}
 origin: {{lat: {}, lon: {}, alt: {}}}
 clearance: 5
-planner: {{seed: 1}}
+planner: {{seed: 1, timeout: 120}}  # a loaded machine must not time the bench out
 mission: {{takeoff_altitude: 8, end: land, path_tolerance: 2}}
 """.format(*ORIGIN)
 
@@ -171,15 +171,16 @@ def prisms_scene(folder: Path, name: str, count: int, n: int) -> Path:
     return path
 
 
-def timed(path: Path, runs: int) -> tuple[float, float, int, int]:
-    """Best load and best plan seconds over ``runs``, the obstacle and mission item counts."""
+def timed(path: Path, runs: int, clock) -> tuple[float, float, int, int]:
+    """Best load and best plan seconds over ``runs`` by ``clock``, the obstacle and mission
+    item counts."""
     loads, plans = [], []
     for _ in range(runs):
-        t0 = time.perf_counter()
+        t0 = clock()
         scenario = load_scenario(path)
-        t1 = time.perf_counter()
+        t1 = clock()
         planned = plan_mission(scenario)
-        t2 = time.perf_counter()
+        t2 = clock()
         assert planned.check.ok, planned.check.problems
         loads.append(t1 - t0)
         plans.append(t2 - t1)
@@ -218,15 +219,19 @@ def main() -> None:
             "20x1000": prisms_scene(folder, "p20x1000", 20, 1000),
             "1x10000": prisms_scene(folder, "p1x10000", 1, 10_000),
         }
-        figures = {}
-        print(f"{'scene':14s} {'obstacles':>9s} {'items':>5s} {'load s':>8s} {'plan s':>8s} "
-              f"{'total s':>8s} {'load %':>6s} {'x paper':>7s}")
-        for name, path in scenes.items():
-            load, plan, count, items = timed(path, args.runs)
-            figures[name] = load + plan
-            ratio = figures[name] / figures["paper-case-1"]
-            print(f"{name:14s} {count:9d} {items:5d} {load:8.3f} {plan:8.3f} {load + plan:8.3f} "
-                  f"{100 * load / (load + plan):5.0f}% {ratio:7.1f}")
+        # The wall clock, and the CPU time of this process (what a busy machine inflates
+        # less: other processes' work is not counted).
+        for title, clock in (("wall clock", time.perf_counter), ("CPU time", time.process_time)):
+            figures = {}
+            print(f"\n{title}, best of {args.runs}:")
+            print(f"{'scene':14s} {'obstacles':>9s} {'items':>5s} {'load s':>8s} {'plan s':>8s} "
+                  f"{'total s':>8s} {'load %':>6s} {'x paper':>7s}")
+            for name, path in scenes.items():
+                load, plan, count, items = timed(path, args.runs, clock)
+                figures[name] = load + plan
+                ratio = figures[name] / figures["paper-case-1"]
+                print(f"{name:14s} {count:9d} {items:5d} {load:8.3f} {plan:8.3f} "
+                      f"{load + plan:8.3f} {100 * load / (load + plan):5.0f}% {ratio:7.1f}")
         if args.process:
             out = folder / "out"
             paper = process_s(scenes["paper-case-1"], out, args.runs)
