@@ -320,7 +320,7 @@ class Prism(Obstacle):
         raw = self.polygon_xy_m
         if isinstance(raw, str | bytes) or not hasattr(raw, "__len__"):
             raise ValueError(f"polygon_xy_m must be a list of [x, y] vertices, got {raw!r}")
-        vertices = _float_pairs(raw)
+        vertices: list[tuple[float, ...]] | None = _float_pairs(raw)  # type: ignore[assignment]
         if vertices is None:  # not plain number pairs: checked one by one, to name the culprit
             vertices = [_vector(f"polygon_xy_m[{i}]", v, 2) for i, v in enumerate(raw)]
         distinct: list[tuple[float, float]] = []
