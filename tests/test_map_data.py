@@ -439,3 +439,43 @@ def test_a_district_beyond_the_old_vertex_limit_loads(tmp_path):
     assert sum(len(o.polygon_xy_m) for o in sc.obstacles) == 24_000
     planned = plan_mission(sc)
     assert planned.check.ok
+
+
+# ------------------------------------------------------------------ views
+
+
+def test_the_views_name_buildings_and_their_labels_do_not_overlap(tmp_path):
+    pytest.importorskip("matplotlib")
+    from mavplan.views.build import view_of_planned
+    from mavplan.views.figure import build_png_figure
+
+    f = OsmFile()
+    k = 0
+    for i in range(6):  # a dense row of named buildings: their labels would overlap
+        for j in range(8):
+            f.way(
+                700 + k,
+                rect(110 + 14 * i, -100 + 25 * j, 10, 10),
+                {"building": "yes", "height": "60", "name": f"Edifício {k}"},
+            )
+            k += 1
+    f.write(tmp_path / "row.osm")
+    path = scene(tmp_path, "row.osm")
+    path.write_text(path.read_text().replace("[300, 0, 20]", "[300, 0, 80]"))
+    planned = plan_mission(load_scenario(path))
+    view = view_of_planned(planned)
+    assert {solid.label for solid in view.solids} == {f"Edifício {n}" for n in range(k)}
+    fig = build_png_figure(view)
+    renderer = fig.canvas.get_renderer()
+    top = fig.axes[0]
+    texts = [t for t in top.texts if t.get_text().startswith("Edifício")]
+    assert 0 < len(texts) < k  # the nearest are drawn; those that would overlap are not
+    boxes = [t.get_window_extent(renderer) for t in texts]
+    for n, a in enumerate(boxes):
+        assert not any(a.overlaps(b) for b in boxes[n + 1 :])
+    status = main(["plan", str(path), "-o", str(tmp_path / "out"), "--formats", "geojson,kml"])
+    assert status == 0
+    doc = json.loads((tmp_path / "out" / "lisbon.geojson").read_text())
+    names = {feat["properties"].get("name") for feat in doc["features"]}
+    assert "Edifício 0" in names and "Edifício 47" in names
+    assert "Edifício 47" in (tmp_path / "out" / "lisbon.kml").read_text(encoding="utf-8")
