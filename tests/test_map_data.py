@@ -479,3 +479,23 @@ def test_the_views_name_buildings_and_their_labels_do_not_overlap(tmp_path):
     names = {feat["properties"].get("name") for feat in doc["features"]}
     assert "Edifício 0" in names and "Edifício 47" in names
     assert "Edifício 47" in (tmp_path / "out" / "lisbon.kml").read_text(encoding="utf-8")
+
+
+# ------------------------------------------------------------------ batch
+
+
+def test_an_osm_file_travels_with_a_batch_task_and_the_worker_reads_no_file(tmp_path, monkeypatch):
+    from mavplan.batch import read_manifest
+    from mavplan.batch.task import plan_task
+
+    jobs = tmp_path / "jobs"
+    jobs.mkdir()
+    town().write(jobs / "city.osm.pbf")
+    scene(jobs, "city.osm.pbf")
+    (jobs / "m.jsonl").write_text(json.dumps({"scenario": "job.yaml"}) + "\n")
+    (task,) = read_manifest(jobs / "m.jsonl", ("plan",))
+    assert task.attachments["city.osm.pbf"] == (jobs / "city.osm.pbf").read_bytes()
+    (jobs / "city.osm.pbf").unlink()
+    monkeypatch.chdir(tmp_path)
+    record = plan_task(task).record
+    assert record["exit"] == 0, record

@@ -240,7 +240,8 @@ def _folder_entries(path: Path) -> Iterator[_Entry]:
 
 
 def _attachments(data: Any, scenario_path: str) -> dict[str, bytes]:
-    """The GeoJSON files the scenario names (``obstacles[i].file``), read beside the scenario.
+    """The map files (GeoJSON, OpenStreetMap) the scenario names (``obstacles[i].file``), read
+    beside the scenario.
 
     A file that cannot be read is left out: the worker's validation then refuses the obstacle
     as ``mavplan plan`` would.
@@ -251,7 +252,7 @@ def _attachments(data: Any, scenario_path: str) -> dict[str, bytes]:
         return out
     folder = Path(scenario_path).parent
     for obstacle in obstacles:
-        if not isinstance(obstacle, Mapping) or obstacle.get("type") != "geojson":
+        if not isinstance(obstacle, Mapping) or obstacle.get("type") not in ("geojson", "osm"):
             continue
         ref = obstacle.get("file")
         if not isinstance(ref, str) or ref in out:
@@ -309,7 +310,8 @@ def read_manifest(manifest: str | os.PathLike, formats: tuple[str, ...]) -> list
                 named = entry.name is not None or isinstance(
                     (entry.overrides or {}).get("name"), str
                 )
-                if not named or "geojson" in text or "geojson" in repr(entry.overrides):
+                maps = ("geojson", "osm")
+                if not named or any(k in text or k in repr(entry.overrides) for k in maps):
                     data = cache.data(entry.scenario, text)
         # The user's own name is refused (that line alone) if unsafe; a scenario's is made safe.
         name = entry.name if entry.name is not None else safe_stem(_default_name(entry, data))

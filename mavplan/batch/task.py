@@ -130,15 +130,16 @@ def _load_data(text: str, source: str) -> Any:
     return data
 
 
-def _attached_texts(attachments: Mapping[str, bytes]) -> dict[str, str]:
-    """The GeoJSON files as text, by the name the scenario gives them. One that is not UTF-8
-    is left out: the validator then reads the file itself and says what is wrong with it."""
-    texts = {}
+def _attached_texts(attachments: Mapping[str, bytes]) -> dict[str, str | bytes]:
+    """The map files by the name the scenario gives them: as text when UTF-8 (GeoJSON, .osm
+    XML), else as bytes (a .osm.pbf). A GeoJSON file that is not UTF-8 is not read from the
+    bytes: the validator then reads the file itself and says what is wrong with it."""
+    texts: dict[str, str | bytes] = {}
     for ref, content in attachments.items():
         try:
             texts[ref] = content.decode("utf-8-sig")
         except UnicodeDecodeError:
-            continue
+            texts[ref] = content
     return texts
 
 

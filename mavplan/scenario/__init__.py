@@ -257,14 +257,19 @@ def _derived_bounds(form: Any, points: _Points, route: list[Any], zones: list[An
 
 def _map_obstacles(kind, fields, i, source, base_dir, frame, files, bounds) -> Any:
     """The obstacles of a ``type: geojson`` or ``type: osm`` entry (modules loaded lazily)."""
+    given = files.get(fields["file"])  # a batch worker's copy (text, or bytes: a .pbf)
     if kind == "osm":
         from mavplan.scenario.osm import load_osm_obstacles  # noqa: PLC0415
 
-        return load_osm_obstacles(fields, f"obstacles[{i}]", source, base_dir, frame, bounds)
+        raw = given.encode("utf-8") if isinstance(given, str) else given
+        return load_osm_obstacles(
+            fields, f"obstacles[{i}]", source, base_dir, frame, bounds, raw=raw
+        )
     from mavplan.scenario.geojson import load_geojson_obstacles  # noqa: PLC0415
 
+    text = given if isinstance(given, str) else None
     return load_geojson_obstacles(
-        fields, f"obstacles[{i}]", source, base_dir, frame, files.get(fields["file"]), bounds
+        fields, f"obstacles[{i}]", source, base_dir, frame, text, bounds
     )
 
 
@@ -333,7 +338,7 @@ def parse_scenario_data(
     data: Mapping[str, Any],
     source: str = "<data>",
     base_dir: Path | None = None,
-    files: Mapping[str, str] | None = None,
+    files: Mapping[str, str | bytes] | None = None,
 ) -> Scenario:
     """Validate an already-decoded scenario (the structure of a YAML/JSON scenario file).
 

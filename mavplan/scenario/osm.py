@@ -63,6 +63,7 @@ def load_osm_obstacles(
     base_dir: Path | None,
     frame: Any,
     bounds: Any = None,
+    raw: bytes | None = None,
 ) -> GeoJsonObstacles:
     """Read the OpenStreetMap file of an obstacle entry and build its buildings.
 
@@ -73,6 +74,7 @@ def load_osm_obstacles(
         base_dir: overrides that folder.
         frame: the scenario's :class:`~mavplan.geodesy.LocalFrame`.
         bounds: features wholly outside are dropped (not with ``strict``); None keeps all.
+        raw: the file's bytes when the caller has them (a batch worker); else it is read.
 
     Raises:
         ScenarioError: the file is missing, unreadable or not OpenStreetMap data, or a building
@@ -80,7 +82,8 @@ def load_osm_obstacles(
             reader would skip, with ``strict``); exit status 2.
     """
     path = resolve_file(spec["file"], scenario_source, base_dir)
-    raw = read_map_file(path, f"{key_path}.file", scenario_source, MAX_OSM_BYTES)
+    if raw is None:
+        raw = read_map_file(path, f"{key_path}.file", scenario_source, MAX_OSM_BYTES)
     try:
         import osmium  # noqa: PLC0415 - the optional `osm` extra
     except ImportError:
