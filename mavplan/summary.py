@@ -20,7 +20,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mavplan.dialects import BY_NAME, dialect_for
 from mavplan.estimate import FlightEstimate, estimate_mission, format_duration
+from mavplan.mission.requirements import merge_requirements
 
 if TYPE_CHECKING:
     from mavplan.pipeline import PlannedMission
@@ -107,6 +109,8 @@ class PlanSummary:
     stages: dict = field(default_factory=dict)
     fence_items: int = 0
     rally_points: int = 0
+    vehicle_requirements: tuple = ()
+    parts: int = 0
     #: The bounds used (:func:`mavplan.scenario.bounds.bounds_report`), or None.
     bounds: dict | None = None
 
@@ -114,7 +118,7 @@ class PlanSummary:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
         e = self.estimate
         lines = [
-            f"{self.name}: {self.frame} on {_AUTOPILOT_NAMES.get(self.autopilot, self.autopilot)}, "
+            f"{self.name}: {self.frame} on {_display_name(self.autopilot)}, "
             f"{self.mission_items} mission items",
             f"  distance          {_distance(self.distance_m)}",
             f"  flight time       {format_duration(e.flight_time_s)} "
@@ -148,6 +152,17 @@ class PlanSummary:
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
                 f"point{'' if self.rally_points == 1 else 's'}"
             )
+        if self.parts:
+            lines.append(
+                f"  missions          {self.parts}, one per landing (mission.split_at_landings):"
+                " upload them one after the other"
+            )
+        if self.vehicle_requirements:
+            # The checklist: what the vehicle's parameters must be (contract section 10).
+            lines.append("  vehicle set-up    (mavplan check / upload --set-params compare and set)")
+            for req in self.vehicle_requirements:
+                reboot = ", reboot" if req.reboot else ""
+                lines.append(f"    {req.param} {req.required_text()}{reboot}: {req.why}")
         if verbose:
             lines.append(
                 f"  vehicle model     {e.profile.reference}: {e.profile.mass_kg:g} kg, "
@@ -193,11 +208,16 @@ class PlanSummary:
             "waypoints": list(self.waypoints),
             "fence_items": self.fence_items,
             "rally_points": self.rally_points,
+            "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
+            "mission_parts": self.parts,
             "bounds": self.bounds,
         }
 
 
-_AUTOPILOT_NAMES = {"px4": "PX4", "ardupilot": "ArduPilot"}
+def _display_name(autopilot: str) -> str:
+    """``px4`` -> ``PX4`` (the dialect's ``display_name``; an unknown name as it is)."""
+    dialect = BY_NAME.get(autopilot)
+    return autopilot if dialect is None else dialect.display_name
 
 
 def _distance(metres: float) -> str:
@@ -331,7 +351,7 @@ def plain_warnings(
         # PX4 returns RTL_RETURN_ALT above its destination: for a rally point, the surface there.
         px4_rally = (
             "; above the surface under a rally point for a return there"
-            if scenario.rally_m and scenario.vehicle.autopilot == "px4"
+            if scenario.rally_m and _rally_is_destination(scenario)
             else ""
         )
         warnings.append(
@@ -377,10 +397,16 @@ def plain_warnings(
     return warnings
 
 
+def _rally_is_destination(scenario) -> bool:
+    """The autopilot lands at a rally point and returns above it (PX4), not at the rally
+    item's altitude (ArduPilot)."""
+    return dialect_for(scenario.vehicle.autopilot).airspace.rally_alt_is_destination
+
+
 def _px4_rally_warnings(scenario) -> list[str]:
     """PX4 returns ``RTL_RETURN_ALT`` above the surface under a rally point, whatever its z
     (``docs/airspace.md``, section 9): say so where that is lower than the z given."""
-    if scenario.vehicle.autopilot != "px4":
+    if not _rally_is_destination(scenario):
         return []
     from mavplan.pipeline import rally_surface_m, rtl_altitude_m
 
@@ -416,7 +442,7 @@ def summarize(
     plan, check, mission = planned.plan, planned.check, planned.mission
     scenario = plan.scenario
     if estimate is None:
-        estimate = estimate_mission(scenario, mission)
+        estimate = planned.estimate or estimate_mission(scenario, mission)
     ground = plan.landing_column_m[1][2] if plan.landing_column_m is not None else None
     points = flown_points(scenario, mission, ground)
     highest = max(points, key=lambda p: p["alt"])
@@ -442,6 +468,8 @@ def summarize(
         stages={name: report.as_json() for name, report in plan.stages.items()},
         fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
         rally_points=len(mission.airspace.rally_points),
+        vehicle_requirements=merge_requirements(getattr(planned, "vehicle_requirements", ())),
+        parts=len(getattr(planned, "parts", ())),
         bounds=_bounds_used(scenario),
     )
 

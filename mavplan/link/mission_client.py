@@ -59,12 +59,6 @@ def _holds_words(holds: VehicleHolds, what: str) -> str:
     return "unknown (check with mavplan download)"
 
 
-def _airspace_dialect(dialect: Dialect) -> str:
-    """The airspace rules to make fence and rally items with: ArduPilot's, else PX4's (a
-    generic vehicle gets the items as QGroundControl and MAVSDK send them)."""
-    return "ardupilot" if dialect.name == "ardupilot" else "px4"
-
-
 def _holds_description(
     held: Sequence[MissionItem], sent: Sequence[MissionItem], autopilot: int | Dialect
 ) -> str:
@@ -179,7 +173,7 @@ class MissionClient(PreflightChecks):
         if sends_airspace and mission.mission_type == MissionType.MISSION:
             from mavplan.mission.airspace import capacity_warnings
 
-            notes.extend(capacity_warnings(mission.airspace, _airspace_dialect(self.dialect)))
+            notes.extend(capacity_warnings(mission.airspace, self.dialect))
         reports: list[PartReport] = []
         for name, part in parts:
             try:
@@ -195,8 +189,10 @@ class MissionClient(PreflightChecks):
                     )
                 )
             except _PartFailed as failed:
-                raise type(failed.error)(
-                    self._failure_message(name, failed, reports, names, left_alone)
+                raise failed.error.reworded(
+                    self._failure_message(name, failed, reports, names, left_alone),
+                    part=name,
+                    holds=failed.holds,
                 ) from failed.error
         fence = None
         if "fence" in names and enable_fence and not self.dialect.fence_parameters:
@@ -238,7 +234,7 @@ class MissionClient(PreflightChecks):
         from mavplan.mission.airspace import airspace_items
 
         try:
-            fence, rally = airspace_items(mission.airspace, _airspace_dialect(self.dialect))
+            fence, rally = airspace_items(mission.airspace, self.dialect)
         except ValueError as exc:
             raise InputError(
                 "mission", "geoFence/rallyPoints", f"cannot be sent to {self.dialect.name}: {exc}"
@@ -387,7 +383,9 @@ class MissionClient(PreflightChecks):
                 )
                 if diffs:
                     holds = f"{len(received.items)} items that differ from those sent"
-                    raise MissionRejectedError(_differences_message(diffs, len(items)))
+                    raise MissionRejectedError(
+                        _differences_message(diffs, len(items)), check="readback_differs"
+                    )
         except (LinkError, MissionRejectedError) as exc:
             raise _PartFailed(exc, holds) from exc
         return PartReport(

@@ -30,7 +30,6 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from mavplan.errors import MissionFileError
 from mavplan.mission.airspace import format_geofence_json, parse_geofence_json
 from mavplan.mission.commands import mission_command_problem
 from mavplan.mission.items import (
@@ -40,6 +39,7 @@ from mavplan.mission.items import (
     MissionItem,
     deg_to_e7,
 )
+from mavplan.mission.json_reader import JsonReader
 from mavplan.validation import (
     ALTITUDE_RANGE_M,
     INT32_MAX,
@@ -160,6 +160,18 @@ def check_home_writable(alt_amsl_m: float, lat_e7: int = 0, lon_e7: int = 0) -> 
         raise ValueError(f"home {problem}")
 
 
+def check_mission_writable(mission: Mission, as_what: str) -> None:
+    """Refuse (``ValueError``) a fence or rally mission, or a home no file can hold, before a
+    file is written ``as_what`` (``as .plan items``, ``to a .waypoints file``)."""
+    if mission.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
+        raise ValueError(
+            f"only flight missions (mission_type {mavlink.MAV_MISSION_TYPE_MISSION}) can be written "
+            f"{as_what}, not mission_type {mission.mission_type}"
+        )
+    home = mission.home
+    check_home_writable(home.alt_amsl_m, home.lat_e7, home.lon_e7)
+
+
 def param_problem(value: float) -> str | None:
     """Why a param (NaN allowed) cannot travel in MAVLink's float32, or ``None``."""
     try:
@@ -211,13 +223,8 @@ def format_plan(mission: Mission) -> str:
         ValueError: an item no file can hold (infinite param, unsupported frame), or a
             fence/rally mission.
     """
-    if mission.mission_type != mavlink.MAV_MISSION_TYPE_MISSION:
-        raise ValueError(
-            f"only flight missions (mission_type {mavlink.MAV_MISSION_TYPE_MISSION}) can be written "
-            f"as .plan items, not mission_type {mission.mission_type}"
-        )
+    check_mission_writable(mission, "as .plan items")
     home = mission.home
-    check_home_writable(home.alt_amsl_m, home.lat_e7, home.lon_e7)
     geo_fence, rally_points = format_geofence_json(mission.airspace)
     document = {
         "fileType": "Plan",
@@ -241,18 +248,12 @@ def format_plan(mission: Mission) -> str:
 # ----------------------------------------------------------------------------- parsing
 
 
-class _Reader:
+class _Reader(JsonReader):
     """Typed look-ups into the parsed JSON that raise MissionFileError with the key path.
 
     The checks of single values are :mod:`mavplan.validation`'s, shared with the scenario
     and ``.waypoints`` readers.
     """
-
-    def __init__(self, source: str):
-        self.source = source
-
-    def fail(self, key_path: str, problem: str) -> MissionFileError:
-        return MissionFileError(self.source, key_path, problem)
 
     def get(self, obj: dict, key: str, path: str, *, required: bool = True) -> Any:
         if key not in obj:
@@ -262,20 +263,13 @@ class _Reader:
         return obj[key]
 
     def object(self, obj: dict, key: str, path: str) -> dict:
-        value = self.get(obj, key, path)
-        if not isinstance(value, dict):
-            raise self.fail(path, f"must be an object, not {json_type_name(value)}")
-        return value
+        return self.typed(self.get(obj, key, path), dict, "an object", path)
 
     def array(self, obj: dict, key: str, path: str) -> list:
-        value = self.get(obj, key, path)
-        if not isinstance(value, list):
-            raise self.fail(path, f"must be an array, not {json_type_name(value)}")
-        return value
+        return self.typed(self.get(obj, key, path), list, "an array", path)
 
     def number(self, value: Any, path: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"must be a number, not {json_type_name(value)}")
+        self.is_number(value, path)
         try:
             return number(value)
         except Problem as p:
@@ -299,8 +293,7 @@ class _Reader:
         return x
 
     def integer(self, value: Any, path: str, *, lo: int, hi: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(path, f"must be a number, not {json_type_name(value)}")
+        self.is_number(value, path)
         try:
             return whole_between(value, lo, hi)
         except Problem as p:
