@@ -114,6 +114,8 @@ class PlanSummary:
     vehicle_requirements: tuple = ()
     parts: int = 0
     agl_range_m: tuple[float, float] | None = None
+    #: The bounds used (:func:`mavplan.scenario.bounds.bounds_report`), or None.
+    bounds: dict | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -147,6 +149,10 @@ class PlanSummary:
         if self.agl_range_m is not None:
             lo, hi = self.agl_range_m
             lines.append(f"  above the ground  {lo:.1f} to {hi:.1f} m along the route (terrain)")
+        if self.bounds is not None and self.bounds["given_as"] != "metres":
+            from mavplan.scenario.bounds import report_line  # noqa: PLC0415
+
+            lines.append(f"  bounds            {report_line(self.bounds)}")
         if self.fence_items or self.rally_points:
             lines.append(
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
@@ -159,7 +165,9 @@ class PlanSummary:
             )
         if self.vehicle_requirements:
             # The checklist: what the vehicle's parameters must be (contract section 10).
-            lines.append("  vehicle set-up    (mavplan check / upload --set-params compare and set)")
+            lines.append(
+                "  vehicle set-up    (mavplan check / upload --set-params compare and set)"
+            )
             for req in self.vehicle_requirements:
                 reboot = ", reboot" if req.reboot else ""
                 lines.append(f"    {req.param} {req.required_text()}{reboot}: {req.why}")
@@ -217,6 +225,7 @@ class PlanSummary:
             "rally_points": self.rally_points,
             "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
             "mission_parts": self.parts,
+            "bounds": self.bounds,
         }
 
 
@@ -477,6 +486,7 @@ def summarize(
         vehicle_requirements=merge_requirements(getattr(planned, "vehicle_requirements", ())),
         parts=len(getattr(planned, "parts", ())),
         agl_range_m=agl_range_m(scenario.ground, check.flown_m),
+        bounds=_bounds_used(scenario),
     )
 
 
@@ -496,6 +506,16 @@ def agl_range_m(ground, flown_m: np.ndarray) -> tuple[float, float] | None:
     if not lows:
         return None
     return float(np.nanmin(lows)), float(np.nanmax(highs))
+
+
+def _bounds_used(scenario) -> dict:
+    """The bounds in metres and degrees, and how the file gave them (contract section 12)."""
+    from mavplan.geodesy import LocalFrame  # noqa: PLC0415
+    from mavplan.scenario.bounds import bounds_report  # noqa: PLC0415
+
+    o = scenario.origin
+    frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_amsl_m)
+    return bounds_report(scenario.bounds, frame, scenario.bounds_given_as)
 
 
 def _fence_item_count(airspace, autopilot: str) -> int:

@@ -27,6 +27,7 @@ from mavplan import geometry
 from mavplan.dialects import dialect_for
 from mavplan.errors import ScenarioError
 from mavplan.inputs import FileProblem, read_regular_file
+from mavplan.scenario import bounds as bounds_forms
 from mavplan.scenario import geometry_checks, schema
 from mavplan.scenario.schema import (
     ALGORITHMS,
@@ -186,6 +187,13 @@ class _Points:
             return BAD
         if self._terrain is BAD:
             return BAD
+        if self._terrain is _DEFERRED:
+            c.add(
+                where,
+                "needs bounds in metres (min/max) for now: with bounds in degrees or auto the "
+                "terrain is read after the points that define them",
+            )
+            return BAD
         if kind == "geo_agl":
             lat, lon, agl = values
             xy = self.xy(c, [(lat, lon)], key)
@@ -202,6 +210,10 @@ class _Points:
             )
             return BAD
         return (float(x), float(y), self._terrain.ground_z_at(x, y) + float(agl))
+
+
+#: A terrain read once the bounds are derived from the points (bounds in degrees, auto).
+_DEFERRED: Any = object()
 
 
 def _load_terrain(
@@ -305,6 +317,49 @@ def _no_fly_zones(c: Collector, zones: list[Any], points: _Points) -> list[NoFly
     return out
 
 
+def _metric_bounds(form: Any) -> Any:
+    """The checked ``bounds`` as ``{min, max}`` (metres), ``{min: None, max: None}`` for the
+    forms that need the frame and the points (degrees, auto), or BAD."""
+    if form is BAD:
+        return BAD
+    kind, values = form
+    if kind == "metres":
+        return {"min": values[0], "max": values[1]}
+    return {"min": None, "max": None}
+
+
+def _derived_bounds(form: Any, points: _Points, route: list[Any], zones: list[Any]) -> Any:
+    """``bounds`` in degrees or ``auto`` -> ``{min, max}`` metres (BAD when what they are
+    computed from is wrong: its own problem is reported)."""
+    kind, values = form
+    if not ok(points._origin) or not ok(*points._origin.values()):
+        return BAD
+    if kind == "degrees":
+        lat, lon, z = values
+        (x0, y0), (x1, y1) = bounds_forms.degrees_box_m(points.frame(), lat, lon)
+        return {"min": (x0, y0, z[0]), "max": (x1, y1, z[1])}
+    if any(q is BAD for q in route) or any(zone is BAD for zone in zones):
+        return BAD
+    lo, hi = bounds_forms.auto_box_m(route, bounds_forms.zone_extents_xy_m(zones), values)
+    return {"min": lo, "max": hi}
+
+
+def _map_obstacles(kind, fields, i, source, base_dir, frame, files, bounds) -> Any:
+    """The obstacles of a ``type: geojson`` or ``type: osm`` entry (modules loaded lazily)."""
+    given = files.get(fields["file"])  # a batch worker's copy (text, or bytes: a .pbf)
+    if kind == "osm":
+        from mavplan.scenario.osm import load_osm_obstacles  # noqa: PLC0415
+
+        raw = given.encode("utf-8") if isinstance(given, str) else given
+        return load_osm_obstacles(
+            fields, f"obstacles[{i}]", source, base_dir, frame, bounds, raw=raw
+        )
+    from mavplan.scenario.geojson import load_geojson_obstacles  # noqa: PLC0415
+
+    text = given if isinstance(given, str) else None
+    return load_geojson_obstacles(fields, f"obstacles[{i}]", source, base_dir, frame, text, bounds)
+
+
 def _cross_checks(c: Collector, top: dict, v: dict, b: dict, p: dict, m: dict) -> None:
     """Rules between keys, each run only when the keys it reads are valid."""
     if ok(v) and ok(v["frame"], v["cruise_speed"]) and v["cruise_speed"] is not None:
@@ -396,7 +451,7 @@ def parse_scenario_data(
     data: Mapping[str, Any],
     source: str = "<data>",
     base_dir: Path | None = None,
-    files: Mapping[str, str] | None = None,
+    files: Mapping[str, str | bytes] | None = None,
 ) -> Scenario:
     """Validate an already-decoded scenario (the structure of a YAML/JSON scenario file).
 
@@ -430,12 +485,16 @@ def parse_scenario_data(
     o = schema.section(c, top["origin"], "origin", schema.ORIGIN_KEYS)
     start = schema.section(c, top["start"], "start", schema.POSE_KEYS)
     goal = schema.section(c, top["goal"], "goal", schema.POSE_KEYS)
-    b = schema.section(c, top["bounds"], "bounds", schema.BOUNDS_KEYS)
+    bounds_form = bounds_forms.form(c, top["bounds"])
+    b = _metric_bounds(bounds_form)
     obstacles = schema.obstacles(c, top["obstacles"])
     p = schema.section(c, top["planner"], "planner", schema.PLANNER_KEYS)
     m = schema.section(c, top["mission"], "mission", schema.MISSION_KEYS)
-    _cross_checks(c, top, v, b, p, m)
-    terrain = _load_terrain(c, top, o, b, source, base_dir)
+    metric = b is BAD or b["min"] is not None
+    if metric:  # metres (or wrong): checked as before
+        _cross_checks(c, top, v, b, p, m)
+    # The DEM's window needs the bounds: in degrees or auto, read once they are derived.
+    terrain = _load_terrain(c, top, o, b, source, base_dir) if metric else _DEFERRED
     if ok(m, v) and ok(v["autopilot"]) and m["altitude_frame"] == "terrain":
         from mavplan.dialects import dialect_for  # noqa: PLC0415
 
@@ -446,7 +505,7 @@ def parse_scenario_data(
                 f"terrain: {dialect.terrain_frame_refusal}; use relative (heights above "
                 "home, computed from the terrain)",
             )
-        elif terrain is None:
+        elif top["terrain"] is None:
             c.add(
                 "mission.altitude_frame",
                 "terrain (heights above the ground) needs terrain: {file: ...}",
@@ -464,23 +523,21 @@ def parse_scenario_data(
     )
     rally_fields = schema.rally(c, top["rally"])
     rally_xyz = [points.resolve(c, f, f"rally[{i}]") for i, f in enumerate(rally_fields)]
+    if b is not BAD and b["min"] is None:  # degrees or auto: from the frame and the points
+        b = _derived_bounds(
+            bounds_form, points, [start_xyz, goal_xyz, *stop_xyz, *rally_xyz], zones
+        )
+        _cross_checks(c, top, v, b, p, m)
+        terrain = _load_terrain(c, top, o, b, source, base_dir)
     _raise_collected(c, source)
 
+    bounds = geometry.Bounds(b["min"], b["max"])
     built: list[Any] = []
     label_list: list[str] = []
     warnings: list[str] = []
     for i, (kind, fields) in enumerate(obstacles):
-        if kind == "geojson":
-            from mavplan.scenario.geojson import load_geojson_obstacles  # noqa: PLC0415
-
-            found = load_geojson_obstacles(
-                fields,
-                f"obstacles[{i}]",
-                source,
-                base_dir,
-                points.frame(),
-                files.get(fields["file"]),
-            )
+        if kind in schema.MAP_SOURCES:
+            found = _map_obstacles(kind, fields, i, source, base_dir, points.frame(), files, bounds)
             if terrain is not None and fields.get("height_reference", "ground") == "ground":
                 found = dataclasses.replace(
                     found, obstacles=tuple(terrain.on_ground(ob) for ob in found.obstacles)
@@ -495,7 +552,9 @@ def parse_scenario_data(
         except ValueError as exc:  # the geometry's own assertions; validation should have said
             raise ScenarioError(source, f"obstacles[{i}]", str(exc)) from None
         label_list.append(geometry_checks.obstacle_label(f"obstacles[{i}]", built[-1]))
-    bounds = geometry.Bounds(b["min"], b["max"])
+    built, label_list, merged_note = geometry_checks.merge_identical(built, label_list)
+    if merged_note:
+        warnings.append(merged_note)
     scene = Scenario(  # the airspace part, for the zones' obstacles and labels
         name="",
         source=source,
@@ -636,6 +695,7 @@ def parse_scenario_data(
         rally_m=scene.rally_m,
         terrain=terrain,
         ceiling_agl_m=ceiling,
+        bounds_given_as=bounds_form[0],
     )
     if zone_obstacles and scenario.no_fly_z_range_m() == scene.no_fly_z_range_m():
         object.__setattr__(scenario, "_no_fly_obstacles", zone_obstacles)  # built once
