@@ -57,6 +57,7 @@ def _load_and_plan(path: str, seed: int | None, algorithm: str | None, quality: 
 
     scenario = load_scenario(path)
     planned = plan_mission(scenario, seed=seed, algorithm=algorithm, quality=quality)
+    scenario = planned.plan.scenario  # with mission.rtl_altitude: auto resolved
     estimate = estimate_mission(scenario, planned.mission)
     require_within_battery(estimate, scenario.source)
     return scenario, planned, estimate

@@ -759,13 +759,12 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     """
     from pymavlink.dialects.v20 import common as mavlink
 
-    from mavplan.pipeline import landing_surface_z_m, local_frame
+    from mavplan.pipeline import landing_surface_z_m, local_frame, rtl_path_m
     from mavplan.vehicles import autopilot_dialect
 
     frame = local_frame(scenario)
     # Relative altitudes are heights above the home, which is the start (docs/scenario-format.md).
     home_alt = scenario.origin.alt_amsl_m + float(scenario.start.position_m[2])
-    speeds = AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
     speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
     items = list(mission.items)
     glob = [i for i, it in enumerate(items) if it.is_global]
@@ -831,13 +830,15 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
             )
             land(final_ground_z if last_land else max(0.0, scenario.bounds.min_m[2]))
         elif cmd == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH:
-            rtl_alt = getattr(scenario.mission, "rtl_altitude_m", None)
-            rtl_z = home_z + (speeds.rtl_altitude_m if rtl_alt is None else float(rtl_alt))
+            # The autopilot's own return home (mavplan.dialects.returns: the one model of
+            # end: rtl, the failsafe check and this): climb, straight line, land.
+            _, top, above, _ = (_xyz(p) for p in rtl_path_m(scenario, cur))
+            rtl_z = top[2]
             if cur[2] < rtl_z:
-                segs.append(Segment("return", cur, (cur[0], cur[1], rtl_z), speed, stop=True))
-                cur = (cur[0], cur[1], rtl_z)
-            segs.append(Segment("return", cur, (start[0], start[1], cur[2]), speed, stop=True))
-            cur = (start[0], start[1], cur[2])
+                segs.append(Segment("return", cur, top, speed, stop=True))
+                cur = top
+            segs.append(Segment("return", cur, above, speed, stop=True))
+            cur = above
             segs.append(Segment("landing", cur, start, speed, 0.0, True, home_z))
             cur = start
             notes.append(

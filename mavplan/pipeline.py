@@ -27,6 +27,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -58,6 +59,9 @@ from mavplan.planning.budget import MAX_STEPS_PER_SCENE
 from mavplan.scenario import Scenario, Stop, geometry_checks
 from mavplan.validation import PLANNING_MARGIN_M, QUANTISATION_M
 from mavplan.vehicles import autopilot_dialect, frame_profile
+
+if TYPE_CHECKING:
+    from mavplan.failsafe import FailsafeReport
 
 __all__ = ["ALGORITHMS"]  # re-exported from mavplan.planning.registry for the CLI
 
@@ -309,41 +313,52 @@ def rally_item_alt_rel_m(scenario: Scenario, point_m) -> float:
 
 
 def rtl_path_m(scenario: Scenario, from_m, to_m=None, model: str | None = None) -> np.ndarray:
-    """What the autopilot flies on return to launch from ``from_m``: climb to the return
-    altitude if lower, straight to above the destination at that altitude, descend. Shape
-    (4, 3).
+    """What the autopilot flies on return to launch from ``from_m`` to home (``to_m`` None) or
+    to the rally point ``to_m``: the return model of ``model``'s dialect (default the
+    scenario's autopilot; :mod:`mavplan.dialects.returns`, the one rule for ``end: rtl``, the
+    estimate and the failsafe check of every point): climb straight up to the return
+    altitude (never down), straight to above the destination at that altitude, descend and
+    land on the surface there. Shape (4, 3): the start, the top of the climb, above the
+    destination, the touchdown (``docs/airspace.md``, section 9)."""
+    from mavplan.failsafe import return_targets  # noqa: PLC0415
 
-    Home (``to_m`` None): the return altitude is ``rtl_altitude`` above home, the descent ends
-    at the start. A rally point ``to_m`` (``docs/airspace.md``, section 9),
-    as ``model`` (``"px4"`` or ``"ardupilot"``; default the scenario's autopilot) flies it:
-
-    - PX4 (``RTL::computeReturnAltitude``, ``RtlDirect``): ``RTL_RETURN_ALT`` above the
-      destination, which is the rally item's altitude (the surface under the point), then down
-      to that surface and land.
-    - ArduCopter (``ModeRTL::compute_return_target``, ``build_path``): the higher of the rally
-      item's altitude (the point's z, whole metres, at least 0 above home) and ``RTL_ALT``
-      above home, then down to the ground under the point (``RTL_ALT_FINAL`` 0: land).
-
-    Either way never lower than ``from_m`` (neither descends before the return). Cone slopes
-    (``RTL_CONE_ANG``, ``RTL_CONE_SLOPE``) are taken as off.
-    """
+    dialect = autopilot_dialect(model or scenario.vehicle.autopilot)
+    returns = dialect.return_model
     here = np.asarray(from_m, dtype=float)
-    home = np.asarray(scenario.start.position_m, dtype=float)
-    rtl_m = rtl_altitude_m(scenario)
+    if returns is None:  # no known model: straight up, across, down (the simplest return)
+        start = np.asarray(scenario.start.position_m, dtype=float)
+        end = start if to_m is None else np.asarray(to_m, dtype=float)
+        z = max(float(here[2]), float(start[2]) + rtl_altitude_m(scenario))
+        return np.array([here, [here[0], here[1], z], [end[0], end[1], z], end])
+    home, rally, _, home_z = return_targets(scenario, returns)
     if to_m is None:
-        z = max(float(here[2]), float(home[2]) + rtl_m)
-        return np.array([here, [here[0], here[1], z], [home[0], home[1], z], home])
-    point = np.asarray(to_m, dtype=float)
-    surface_z = rally_surface_m(scenario, point)[0]
-    model = model or scenario.vehicle.autopilot
-    if model == "px4":
-        z = surface_z + rtl_m
+        destination = -1
     else:
-        item_alt_m = max(math.floor(float(point[2] - home[2]) + 0.5), 0.0)  # whole m, MAX(alt, 0)
-        z = float(home[2]) + max(item_alt_m, rtl_m)
-    z = max(float(here[2]), z)
-    foot = [point[0], point[1], surface_z]
-    return np.array([here, [here[0], here[1], z], [point[0], point[1], z], foot])
+        point = np.asarray(to_m, dtype=float)
+        known = [k for k, p in enumerate(scenario.rally_m) if np.allclose(p, point)]
+        if known:
+            destination = known[0]
+        else:
+            surface_z = rally_surface_m(scenario, point)[0]
+            rally = [*rally, returns.rally_target(point, surface_z, home_z)]
+            destination = len(rally) - 1
+    params = returns.params_for(rtl_altitude_m(scenario))
+    path, _ = returns.path_m(here, home, rally, home_z, params, destination)
+    return path[[0, 1, 2, 4]]
+
+
+def rtl_destination_m(scenario: Scenario, from_m) -> np.ndarray | None:
+    """Where the scenario's autopilot returns to from ``from_m`` by its own rule: None for
+    home, else the rally point (:meth:`~mavplan.dialects.returns.ReturnModel.choose`)."""
+    from mavplan.failsafe import return_targets  # noqa: PLC0415
+
+    returns = autopilot_dialect(scenario.vehicle.autopilot).return_model
+    if returns is None or not scenario.rally_m:
+        return None
+    home, rally, _, _ = return_targets(scenario, returns)
+    params = returns.params_for(rtl_altitude_m(scenario))
+    k = int(returns.choose(np.asarray(from_m, dtype=float)[None, :2], home, rally, params)[0])
+    return None if k < 0 else np.asarray(scenario.rally_m[k], dtype=float)
 
 
 _RTL_PARTS = ("the climb above the goal", "the straight line home", "the descent at home")
@@ -386,15 +401,14 @@ def rtl_problems(scenario: Scenario, from_m, world=None, to_m=None, model=None) 
 
 
 def rtl_and_rally_problems(scenario: Scenario, from_m, world=None) -> list[str]:
-    """:func:`rtl_problems` for the return home from ``from_m`` and for the return to each
-    rally point (the autopilot may take either: PX4 and ArduCopter take the nearest of home
-    and the rally points, by their parameters), each problem naming which."""
-    problems = rtl_problems(scenario, from_m, world)
-    for i, rally in enumerate(scenario.rally_m):
-        problems.extend(
-            f"the return to rally[{i}]: {p}" for p in rtl_problems(scenario, from_m, world, rally)
-        )
-    return problems
+    """:func:`rtl_problems` for the return from ``from_m`` to where the autopilot goes by its
+    own rule (:func:`rtl_destination_m`: home, or a rally point, naming it)."""
+    to_m = rtl_destination_m(scenario, from_m)
+    problems = rtl_problems(scenario, from_m, world, to_m)
+    if to_m is None:
+        return problems
+    i = next(k for k, p in enumerate(scenario.rally_m) if np.allclose(p, to_m))
+    return [f"the return to rally[{i}]: {p}" for p in problems]
 
 
 def check_rtl(scenario: Scenario) -> None:
@@ -404,6 +418,8 @@ def check_rtl(scenario: Scenario) -> None:
     Raises:
         PlanningError: naming what the return would hit and where.
     """
+    if scenario.mission.rtl_altitude_auto and scenario.mission.rtl_altitude_m is None:
+        return  # the plan picks the altitude that clears every return, this one included
     problems = rtl_and_rally_problems(scenario, scenario.goal.position_m)
     if problems:
         given = scenario.mission.rtl_altitude_m is not None
@@ -421,6 +437,37 @@ def check_rtl(scenario: Scenario) -> None:
             f"descend; to a rally point: see each) is not clear: {'; '.join(problems)}. Plan the "
             "way home with end: return, or change mission.rtl_altitude or the rally points"
         )
+
+
+def failsafe_check(scenario: Scenario, mission: Mission) -> tuple[FailsafeReport | None, Scenario]:
+    """The failsafe returns from every point of the mission's flown route
+    (:func:`mavplan.failsafe.failsafe_for`), and the scenario with ``rtl_altitude: auto``
+    resolved to the altitude found (the final ``end: rtl`` return and the estimate use it).
+
+    Raises:
+        PlanningError: ``mission.failsafe: refuse`` and a return is not clear from some
+            point, or the route passes its point of no return (exit 3).
+    """
+    from mavplan.failsafe import failsafe_for, mission_energy  # noqa: PLC0415
+
+    settings = scenario.mission
+    if settings.failsafe == "off" and not settings.rtl_altitude_auto:
+        return None, scenario
+    report = failsafe_for(
+        scenario, flown_geometry_m(scenario, mission), energy=mission_energy(scenario, mission)
+    )
+    if report is None:
+        return None, scenario
+    if settings.rtl_altitude_auto:
+        resolved = dataclasses.replace(settings, rtl_altitude_m=report.rtl_altitude_m)
+        scenario = dataclasses.replace(scenario, mission=resolved)
+    if settings.failsafe == "refuse" and not report.ok:
+        raise PlanningError(
+            f"{scenario.source}: mission.failsafe: refuse: {report.summary_line()}. Nothing "
+            "written: raise mission.rtl_altitude (or set it to auto), move the route or the "
+            "rally points, or set mission.failsafe: warn"
+        )
+    return report, scenario
 
 
 @dataclass(frozen=True)
@@ -1285,6 +1332,7 @@ class PlannedMission:
     mission: Mission
     check: MissionCheck
     mission_time_s: float
+    failsafe: FailsafeReport | None = None
 
 
 def plan_mission(
@@ -1306,6 +1354,8 @@ def plan_mission(
     plan = plan_path(scenario, seed=seed, algorithm=algorithm, quality=quality)
     t0 = time.perf_counter()
     mission = mission_for_plan(scenario, plan)
+    report, scenario = failsafe_check(scenario, mission)
+    plan = dataclasses.replace(plan, scenario=scenario)
     check = check_mission(scenario, mission, plan)
     mission_time = time.perf_counter() - t0
     if not check.ok:
@@ -1313,4 +1363,4 @@ def plan_mission(
             f"{scenario.source}: the built mission fails its checks, nothing written: "
             + "; ".join(check.problems)
         )
-    return PlannedMission(plan, mission, check, mission_time)
+    return PlannedMission(plan, mission, check, mission_time, report)

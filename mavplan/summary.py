@@ -84,6 +84,9 @@ class PlanSummary:
         fence_items: the fence items the vehicle gets (``MAV_MISSION_TYPE_FENCE``: a vertex
             per polygon vertex, one per circle), 0 without a fence.
         rally_points: the rally points written.
+        failsafe: the failsafe check's ``--json`` object (contract section 11), or None when
+            it is off.
+        failsafe_line: its summary line.
     """
 
     name: str
@@ -107,6 +110,8 @@ class PlanSummary:
     stages: dict = field(default_factory=dict)
     fence_items: int = 0
     rally_points: int = 0
+    failsafe: dict | None = None
+    failsafe_line: str | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -142,6 +147,8 @@ class PlanSummary:
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
                 f"point{'' if self.rally_points == 1 else 's'}"
             )
+        if self.failsafe_line:
+            lines.append(f"  failsafe          {self.failsafe_line}")
         if verbose:
             lines.append(
                 f"  vehicle model     {e.profile.reference}: {e.profile.mass_kg:g} kg, "
@@ -187,6 +194,7 @@ class PlanSummary:
             "waypoints": list(self.waypoints),
             "fence_items": self.fence_items,
             "rally_points": self.rally_points,
+            "failsafe": self.failsafe,
         }
 
 
@@ -445,6 +453,8 @@ def summarize(
         stages={name: report.as_json() for name, report in plan.stages.items()},
         fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
         rally_points=len(mission.airspace.rally_points),
+        failsafe=None if planned.failsafe is None else planned.failsafe.as_json(),
+        failsafe_line=None if planned.failsafe is None else planned.failsafe.summary_line(),
     )
 
 

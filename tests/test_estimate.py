@@ -311,9 +311,10 @@ def test_a_waypoint_hold_in_the_mission_is_hovered():
 def test_return_to_launch_flies_home_at_the_return_altitude_and_lands():
     from mavplan.pipeline import plan_mission
 
-    scenario = parse_scenario(SMALL.replace("end: land, landing_approach: 30", "end: rtl"))
+    text = SMALL.replace("end: land, landing_approach: 30", "end: rtl, rtl_altitude: 60")
+    scenario = parse_scenario(text)
     est = estimate_mission(scenario, plan_mission(scenario).mission)
-    # At the goal (30 m) it is below PX4's RTL_RETURN_ALT 60 m: it climbs 30 m at 3 m/s,
+    # At the goal (30 m) it is below RTL_RETURN_ALT 60 m: it climbs 30 m at 3 m/s,
     # flies the 900 m home at 10 m/s, then lands from 60 m.
     climb_s = 30 / 3.0
     assert est.phases["return"]["time_s"] == pytest.approx(climb_s + 90, rel=0.05)

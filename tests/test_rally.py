@@ -92,9 +92,10 @@ def test_the_rally_altitude_written_is_what_each_autopilot_takes_it_for(
 def test_the_return_to_a_rally_point_climbs_travels_and_lands_as_each_autopilot_does():
     rally = (330.0, 0.0, 70.0)  # above the hall's 40 m roof
     px4 = parse_scenario_data(scene("px4", rally=[{"position": list(rally)}]), "s.yaml")
-    # PX4: RTL_RETURN_ALT (60 m by default) above the destination, the roof; lands on it.
+    # PX4: RTL_RETURN_ALT (30 m, the multicopter default of rc.mc_defaults over the generic
+    # 60 m) above the destination, the roof; lands on it.
     assert rtl_path_m(px4, (700, 0, 30), rally).tolist() == [
-        [700, 0, 30], [700, 0, 100], [330, 0, 100], [330, 0, 40],
+        [700, 0, 30], [700, 0, 70], [330, 0, 70], [330, 0, 40],
     ]  # fmt: skip
     ardu = parse_scenario_data(scene("ardupilot", rally=[{"position": list(rally)}]), "s.yaml")
     # ArduCopter: the higher of the rally altitude (68 m above home) and RTL_ALT (15 m), then
@@ -118,24 +119,43 @@ def test_a_rally_point_over_a_building_plans_an_rtl_that_lands_on_its_roof():
     assert result.mission.airspace.rally_points[0].alt_m == 38.0  # the roof above home
 
 
-@pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
-def test_an_rtl_whose_descent_to_a_rally_point_is_blocked_is_refused(autopilot):
+def gantry_scene(autopilot: str, **mission) -> dict:
     # A gantry 40..48 m up over the rally point: the point (20 m) and its column below are
     # clear, but the autopilot comes down from its return altitude (60 m) through the gantry.
-    data = scene(
+    return scene(
         autopilot,
         extra_obstacles=[
             {"type": "box", "name": "gantry", "min": [90, 90, 40], "max": [110, 110, 48]}
         ],
         rally=[{"position": [100, 100, 20]}],
-        mission={"end": "rtl", "rtl_altitude": 60},
+        mission={"end": "rtl", "rtl_altitude": 60, **mission},
     )
-    s = parse_scenario_data(data, "s.yaml")  # the rally point itself is fine
+
+
+def test_an_rtl_whose_descent_to_a_rally_point_is_blocked_is_refused():
+    # From the goal (700, 0) PX4 returns to the closest of home (700 m) and the rally point
+    # (607 m): the rally point.
+    s = parse_scenario_data(gantry_scene("px4"), "s.yaml")  # the rally point itself is fine
     with pytest.raises(PlanningError) as info:
         plan_mission(s)
     message = str(info.value)
     assert "the return to rally[0]: the descent and landing at the rally point" in message
     assert 'obstacles[1] "gantry"' in message
+
+
+def test_ardupilot_returns_home_from_beyond_rally_limit_km_but_the_failsafe_sees_the_gantry():
+    # ArduCopter takes a rally point only within RALLY_LIMIT_KM (0.3 km) of the vehicle
+    # (AP_Rally.cpp:161-164): from the goal it returns home, and the final return is clear.
+    # (The old rule checked the return to every rally point; the sources say this one.)
+    s = parse_scenario_data(gantry_scene("ardupilot"), "s.yaml")
+    planned = plan_mission(s)
+    # Nearer the rally point than home along the route it would return there, down through
+    # the gantry: the failsafe check says so, and refuse refuses it.
+    assert planned.failsafe is not None and planned.failsafe.unsafe
+    assert 'obstacles[1] "gantry"' in planned.failsafe.unsafe[0].label
+    with pytest.raises(PlanningError) as info:
+        plan_mission(parse_scenario_data(gantry_scene("ardupilot", failsafe="refuse"), "s"))
+    assert 'obstacles[1] "gantry"' in str(info.value)
 
 
 def test_px4_returns_above_the_roof_so_a_low_ceiling_refuses_it_where_ardupilot_passes():
@@ -225,11 +245,12 @@ def test_the_summary_and_estimate_say_where_a_px4_returns_to_a_rally_point():
     s = parse_scenario_data(data, "s.yaml")
     planned = plan_mission(s)
     warning = next(w for w in summarize(planned).warnings if "return altitude" in w)
-    assert "(60 m above home; above the surface under a rally point for a return there)" in warning
+    assert "(30 m above home; above the surface under a rally point for a return there)" in warning
     notes = estimate_mission(s, planned.mission).notes
     assert any("may return to a rally point nearer than home" in n for n in notes)
-    # Without rally points neither says anything about them.
-    s = parse_scenario_data(scene("px4", mission={"end": "rtl"}), "s.yaml")
+    # Without rally points neither says anything about them (at 60 m: PX4's 30 m return
+    # home would cross the 40 m hall).
+    s = parse_scenario_data(scene("px4", mission={"end": "rtl", "rtl_altitude": 60}), "s.yaml")
     planned = plan_mission(s)
     assert not [w for w in summarize(planned).warnings if "rally" in w]
     assert not [n for n in estimate_mission(s, planned.mission).notes if "rally" in n]
@@ -241,11 +262,13 @@ def test_the_summary_warns_when_px4_returns_lower_than_the_given_z():
     data = scene("px4", rally=[{"position": [100, 100, 80]}, {"position": [330, 0, 80]}])
     planned = plan_mission(parse_scenario_data(data, "s.yaml"))
     rally = [w for w in summarize(planned).warnings if w.startswith("rally[")]
-    # Over the field PX4 comes back at 60 m (RTL_RETURN_ALT above the ground), not 80; over the
-    # hall at 100 m, higher than 80: nothing to warn.
+    # Over the field PX4 comes back at 30 m (RTL_RETURN_ALT, 30 m for multicopters, above the
+    # ground), not 80; over the hall at 70 m, also lower than 80.
     assert rally == [
-        "rally[0]: PX4 returns to it at z 60 (RTL_RETURN_ALT 60 m above the ground under it), "
-        "lower than the given z 80, and lands there"
+        "rally[0]: PX4 returns to it at z 30 (RTL_RETURN_ALT 30 m above the ground under it), "
+        "lower than the given z 80, and lands there",
+        "rally[1]: PX4 returns to it at z 70 (RTL_RETURN_ALT 30 m above the roof under it), "
+        "lower than the given z 80, and lands there",
     ]
     planned = plan_mission(parse_scenario_data(scene("ardupilot", rally=data["rally"]), "s"))
     assert not [w for w in summarize(planned).warnings if w.startswith("rally[")]

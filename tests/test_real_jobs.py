@@ -641,7 +641,10 @@ WIDE = WALL.replace(
 @pytest.mark.parametrize(
     ("autopilot", "rtl_altitude", "hit"),
     [
-        ("px4", None, None),  # RTL_RETURN_ALT 60 m: over the 30 m hangar
+        # RTL_RETURN_ALT 30 m (the multicopter default; 60 m is the generic one): it grazes
+        # the 30 m hangar within the clearance; 60 m clears it.
+        ("px4", None, '"hangar"'),
+        ("px4", 60, None),
         ("ardupilot", None, '"hangar"'),  # RTL_ALT 15 m: into it
         ("ardupilot", 40, None),
         ("px4", 110, "above bounds.max z 100"),

@@ -268,7 +268,7 @@ class Dialect:
         waypoint_yaw_param: honours a waypoint's param4 yaw (else ``CONDITION_YAW`` is needed).
         rtl_altitude_m: the altitude above home it climbs to (if lower) before flying straight
             home on return to launch, by default (ArduCopter ``RTL_ALT`` 1500 cm, PX4
-            ``RTL_RETURN_ALT`` 60 m); None when unknown. ``mission.rtl_altitude`` stands for
+            ``RTL_RETURN_ALT`` 30 m for multicopters); None when unknown. ``mission.rtl_altitude`` stands for
             the vehicle's own value.
         return_model: how its RTL / Return mode flies home from anywhere
             (:mod:`mavplan.dialects.returns`); None when unknown (no return is checked).

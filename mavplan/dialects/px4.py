@@ -155,7 +155,7 @@ class Px4(Dialect):
     flies_spline_waypoints = False
     default_mission_speed_m_s = 5.0  # MPC_XY_CRUISE
     waypoint_yaw_param = True
-    rtl_altitude_m = 60.0  # RTL_RETURN_ALT
+    rtl_altitude_m = 30.0  # RTL_RETURN_ALT 60 m, 30 m in rc.mc_defaults:20 (multicopters)
     return_model = PX4_RETURN
     unset_yaw_deg = math.nan  # "keep the heading mode": face the next waypoint
     invalid_sequence_is_fatal = True

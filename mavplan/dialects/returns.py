@@ -109,7 +109,7 @@ class ReturnModel:
 
     def params_for(
         self, rtl_altitude_m: float | None = None, overrides: Mapping[str, float] | None = None
-    ) -> dict[str, float]:
+    ) -> dict[str, Any]:
         """The defaults with ``rtl_altitude_m`` (metres; None: the default) and ``overrides``
         (parameter name -> value in its units) applied."""
         params = dict(self.defaults)
@@ -123,26 +123,35 @@ class ReturnModel:
         (ArduCopter ``RTL_ALT`` 15 m -> 1500 cm)."""
         return float(round(rtl_altitude_m * self.altitude_param_per_m, 6))
 
-    def rtl_altitude_m(self, params: Mapping[str, float]) -> float:
+    def rtl_altitude_m(self, params: Mapping[str, Any]) -> float:
         """The return altitude parameter of ``params`` in metres."""
         return float(params[self.altitude_param]) / self.altitude_param_per_m
 
     # -------------------------------------------------------------- rules (overridden)
 
+    def rally_target(self, point_m: Any, surface_z_m: float, home_z_m: float) -> ReturnTarget:
+        """A rally point at ``point_m`` (local metres) over the surface ``surface_z_m``, as
+        the autopilot reads the item mavplan writes for it (``docs/airspace.md``, section 9)."""
+        raise NotImplementedError
+
+    def destination_rules(self, params: Mapping[str, Any], rally_points: int) -> dict[str, Any]:
+        """How it chooses where to return to, for ``--json`` (``failsafe.destination``)."""
+        raise NotImplementedError
+
     def choose(self, here_xy_m: np.ndarray, home: ReturnTarget, rally: Sequence[ReturnTarget],
-               params: Mapping[str, float]) -> np.ndarray:
+               params: Mapping[str, Any]) -> np.ndarray:
         """(n,) the destination of a return from each of ``here_xy_m`` (n, 2): -1 home, else
         the rally point's index."""
         raise NotImplementedError
 
     def return_z_m(self, *, here_z_m: Any, home_z_m: float, dist_m: Any, floor_alt_m: Any,
-                   params: Mapping[str, float], dest_z_m: Any = None) -> Any:
+                   params: Mapping[str, Any], dest_z_m: Any = None) -> Any:
         """The altitude (z) of the straight line of a return from height ``here_z_m``,
         ``dist_m`` horizontally from its destination. ``floor_alt_m``: the destination item's
         altitude above home (:attr:`ReturnTarget.item_alt_m`); ``dest_z_m``: its z."""
         raise NotImplementedError
 
-    def descend_z_m(self, dest_z_m: Any, return_z_m: Any, params: Mapping[str, float]) -> Any:
+    def descend_z_m(self, dest_z_m: Any, return_z_m: Any, params: Mapping[str, Any]) -> Any:
         """Where the descent at the destination stops before landing (z)."""
         raise NotImplementedError
 
@@ -154,15 +163,22 @@ class ReturnModel:
         home: ReturnTarget,
         rally: Sequence[ReturnTarget],
         home_z_m: float,
-        params: Mapping[str, float],
+        params: Mapping[str, Any],
+        destination: Any = None,
     ) -> ReturnPaths:
         """The return from each of ``starts_m`` (n, 3): climb straight up to the return
         altitude (never down), straight to above the destination at that altitude, descend,
         land (``mode_rtl.cpp:375-395`` ``build_path``; PX4 ``rtl_direct.cpp`` states CLIMBING,
-        MOVE_TO_LOITER, LOITER_DOWN, LOITER_HOLD, LAND)."""
+        MOVE_TO_LOITER, LOITER_DOWN, LOITER_HOLD, LAND).
+
+        ``destination`` (-1 home, else a rally index; one or one per start) replaces the
+        autopilot's choice (:meth:`choose`), to ask what a return to another place would be."""
         here = np.atleast_2d(np.asarray(starts_m, dtype=float))
         n = len(here)
-        dest = self.choose(here[:, :2], home, rally, params)
+        if destination is None:
+            dest = self.choose(here[:, :2], home, rally, params)
+        else:
+            dest = np.broadcast_to(np.asarray(destination, dtype=int), (n,)).copy()
         targets = [home, *rally]
         pick = dest + 1
         dxy = np.array([t.xy_m for t in targets], dtype=float).reshape(-1, 2)[pick]
@@ -191,10 +207,11 @@ class ReturnModel:
         return ReturnPaths(points, dest, z)
 
     def path_m(self, start_m, home: ReturnTarget, rally: Sequence[ReturnTarget],
-               home_z_m: float, params: Mapping[str, float]) -> tuple[np.ndarray, int]:
+               home_z_m: float, params: Mapping[str, Any],
+               destination: int | None = None) -> tuple[np.ndarray, int]:
         """:meth:`paths_m` for one start point: ((5, 3) polyline, destination)."""
         paths = self.paths_m(np.asarray(start_m, dtype=float)[None, :], home, rally, home_z_m,
-                             params)
+                             params, destination)
         return paths.points_m[0], int(paths.destination[0])
 
 
@@ -211,6 +228,25 @@ _AC_FENCE_ALT_MAX_BIT = 1
 
 @dataclass(frozen=True)
 class _ArduCopterReturn(ReturnModel):
+    def rally_target(self, point_m, surface_z_m, home_z_m):
+        """The item's altitude is whole metres above home, at least 0 (int16 ``cmd.z``,
+        ``MissionItemProtocol_Rally.cpp:58-93``; ``MAX(return_target.alt, 0)``); it lands on
+        the surface under the point (``RTL_ALT_FINAL`` 0)."""
+        item_alt = max(math.floor(float(point_m[2]) - home_z_m + 0.5), 0.0)
+        return ReturnTarget((float(point_m[0]), float(point_m[1])), item_alt, surface_z_m)
+
+    def destination_rules(self, params, rally_points):
+        return {
+            "rule": "the nearest rally point valid inside the fences, only if nearer than home "
+            "(RALLY_INCL_HOME) and within RALLY_LIMIT_KM, else home",
+            "rally_points": rally_points,
+            "RALLY_INCL_HOME": float(params["RALLY_INCL_HOME"]),
+            "RALLY_LIMIT_KM": float(params["RALLY_LIMIT_KM"]),
+            "altitude": "RTL_ALT above home, at least RTL_CLIMB_MIN above the start, never "
+            "below it; RTL_CONE_SLOPE near the destination; FENCE_ALT_MAX clamp",
+            "source": self.sources["destination"],
+        }
+
     def choose(self, here_xy_m, home, rally, params):
         """``AP_Rally::calc_best_rally_or_home_location`` (``libraries/AP_Rally/AP_Rally.cpp:
         144-184``): the nearest valid rally point (horizontal distance); home instead when it
@@ -251,7 +287,7 @@ class _ArduCopterReturn(ReturnModel):
         cur_cm = (np.asarray(here_z_m, dtype=float) - home_z_m) * 100.0
         target = np.maximum(np.asarray(floor_alt_m, dtype=float) * 100.0, 0.0)
         min_rtl = np.maximum(_AC_RTL_ALT_MIN_CM, cur_cm + max(0.0, float(params["RTL_CLIMB_MIN"])))
-        target = np.maximum(target, np.maximum(float(params["RTL_ALT"]), min_rtl))
+        target = np.maximum(target, np.maximum(np.asarray(params["RTL_ALT"], dtype=float), min_rtl))
         slope = float(params["RTL_CONE_SLOPE"])
         if slope >= _AC_MIN_CONE_SLOPE:
             dist_cm = np.asarray(dist_m, dtype=float) * 100.0
@@ -322,6 +358,25 @@ _PX4_MAX_DIST_FROM_HOME_M = 10.0
 
 @dataclass(frozen=True)
 class _Px4Return(ReturnModel):
+    def rally_target(self, point_m, surface_z_m, home_z_m):
+        """A safe point's altitude is the destination's ground height (frame 3, above home):
+        it returns ``RTL_RETURN_ALT`` above it and lands there (``rtl.cpp:481-508``)."""
+        return ReturnTarget(
+            (float(point_m[0]), float(point_m[1])), surface_z_m - home_z_m, surface_z_m
+        )
+
+    def destination_rules(self, params, rally_points):
+        return {
+            "rule": "RTL_TYPE 0: the closest of home and the rally points (a rally point wins "
+            "when more than 2 m closer; rally points within 10 m of home are ignored)",
+            "rally_points": rally_points,
+            "RTL_TYPE": float(params["RTL_TYPE"]),
+            "altitude": "RTL_RETURN_ALT above the destination, never below the start; "
+            "RTL_CONE_ANG within RTL_MIN_DIST; descend to RTL_DESCEND_ALT, wait "
+            "RTL_LAND_DELAY, land",
+            "source": self.sources["destination"],
+        }
+
     def choose(self, here_xy_m, home, rally, params):
         """``RTL::findRtlDestination`` with ``RTL_TYPE`` 0 (``src/modules/navigator/rtl.cpp:
         370-467``): home first; a safe point wins when it is more than 2 m closer
@@ -356,7 +411,7 @@ class _Px4Return(ReturnModel):
         """
         dest = np.asarray(home_z_m if dest_z_m is None else dest_z_m, dtype=float)
         here = np.asarray(here_z_m, dtype=float)
-        alt = dest + float(params["RTL_RETURN_ALT"])
+        alt = dest + np.asarray(params["RTL_RETURN_ALT"], dtype=float)
         cone_deg = float(params["RTL_CONE_ANG"])
         if cone_deg <= 0:
             return np.maximum(here, alt)

@@ -70,6 +70,11 @@ __all__ = [
 ]
 
 
+def _rtl_number(value: float | str | None) -> float | None:
+    """``mission.rtl_altitude`` as metres (``auto``: None until the plan resolves it)."""
+    return None if value is None or value == "auto" else float(value)
+
+
 def _default_name(source: str) -> str:
     """The file's stem, or ``scenario`` for text that came from no file (``<string>``)."""
     if source.startswith("<"):
@@ -380,7 +385,7 @@ def parse_scenario_data(
         bounds=bounds,
         clearance_m=top["clearance"],
         obstacles=tuple(built),
-        mission=MissionSettings(rtl_altitude_m=m["rtl_altitude"]),
+        mission=MissionSettings(rtl_altitude_m=_rtl_number(m["rtl_altitude"])),
         no_fly=tuple(zones),
         rally_m=tuple(rally_xyz),
     )
@@ -487,7 +492,9 @@ def parse_scenario_data(
             m["path_tolerance"],
             m["acceptance_radius"],
             m["landing_approach"],
-            m["rtl_altitude"],
+            _rtl_number(m["rtl_altitude"]),
+            m["failsafe"],
+            m["rtl_altitude"] == "auto",
         ),
         stops=built_stops,
         obstacle_labels=labels[: len(scene.obstacles)],

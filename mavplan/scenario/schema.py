@@ -38,6 +38,8 @@ from mavplan.vehicles import AUTOPILOTS, FRAMES
 OBSTACLE_TYPES = ("box", "cylinder", "sphere", "prism", "geojson")
 ALTITUDE_FRAMES = ("relative", "amsl")
 MISSION_ENDS = ("none", "land", "rtl", "loiter", "return")
+#: ``mission.failsafe`` (contract section 11; ``mavplan.failsafe.FAILSAFE_MODES``).
+FAILSAFE_MODES = ("warn", "refuse", "off")
 
 # Origin altitudes outside this are almost surely a unit mistake (feet, centimetres): the lowest
 # dry land is about -430 m AMSL, the highest about 8850 m.
@@ -319,6 +321,16 @@ def section(c: Collector, value: Any, path: str, keys: Mapping[str, Key]) -> dic
     return out
 
 
+def _rtl_altitude(value: Any) -> float | str:
+    """``mission.rtl_altitude``: metres above home (> 0), or ``auto`` (the lowest return
+    altitude that clears every failsafe return, contract section 11)."""
+    if value == "auto":
+        return "auto"
+    if isinstance(value, str):
+        raise Problem(f"must be a number of metres or auto, got {value!r}")
+    return number(value, gt=0.0, le=MAX_VERTICAL_M)
+
+
 def _optional(check: Callable[[Any], Any]) -> Callable[[Any], Any]:
     """``check``, but ``null`` means "not given"."""
     return lambda v: None if v is None else check(v)
@@ -459,7 +471,8 @@ MISSION_KEYS = {
     "path_tolerance": Key(lambda v: number(v, gt=0.0, le=MAX_PATH_TOLERANCE_M), 5.0),
     "acceptance_radius": Key(lambda v: number(v, gt=0.0, le=ACCEPTANCE_RADIUS_RANGE_M[1])),
     "landing_approach": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
-    "rtl_altitude": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
+    "rtl_altitude": Key(_optional(lambda v: _rtl_altitude(v))),
+    "failsafe": Key(lambda v: choice(v, FAILSAFE_MODES, "failsafe mode"), "warn"),
 }
 # ----------------------------------------------------------------------------- airspace
 

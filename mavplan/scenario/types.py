@@ -135,8 +135,13 @@ class MissionSettings:
         landing_approach_m: for ``end: land``, metres above the landing surface where the
             final vertical column starts (> 0), or None for the default, the larger of the
             clearance and 5 m.
-        rtl_altitude_m: for ``end: rtl``, the autopilot's return altitude above home (its
-            RTL_ALT / RTL_RETURN_ALT), or None for the autopilot's default.
+        rtl_altitude_m: for ``end: rtl`` and the failsafe returns, the autopilot's return
+            altitude (its RTL_ALT above home / RTL_RETURN_ALT above the destination), or None
+            for the autopilot's default (or for ``auto`` until the plan resolves it).
+        failsafe: ``warn``, ``refuse`` or ``off``: what a failsafe return that is not clear
+            from some point of the route does (``mavplan.failsafe``).
+        rtl_altitude_auto: ``rtl_altitude: auto``: the lowest return altitude that clears
+            every failsafe return, in whole metres.
     """
 
     altitude_frame: str = "relative"
@@ -147,6 +152,8 @@ class MissionSettings:
     acceptance_radius_m: float = 2.0
     landing_approach_m: float | None = None
     rtl_altitude_m: float | None = None
+    failsafe: str = "warn"
+    rtl_altitude_auto: bool = False
 
 
 #: How far below the lowest and above the highest point anything is flown or checked at the

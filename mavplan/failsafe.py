@@ -1,0 +1,601 @@
+"""A return from anywhere on the route (contract section 11; ``docs/failsafe.md``).
+
+A lost link, a low battery or a fence breach makes the autopilot fly home on its own from
+wherever it is, by its own rules (:mod:`mavplan.dialects.returns`), not along the mission.
+This module checks that return from every point of the flown route: each waypoint and points
+along each leg at most ``max(clearance / 2, 5)`` metres apart (the takeoff column included),
+each return (climb, straight line, descent, landing) tested exactly (segment tests of
+:class:`mavplan.geometry.World`, not sampling) against the obstacles and no-fly zones with the
+clearance and against the bounds. It also finds the lowest return altitude (whole metres) that
+clears every return, and the point of no return from the estimate's energy model.
+
+Two layers: :func:`sample_route`, :func:`check_returns` and :func:`lowest_safe_altitude_m`
+take arrays, a world and a return model (no scenario, no I/O); :func:`failsafe_for` gathers
+them for a scenario and its flown route into a :class:`FailsafeReport` (``--json``
+``failsafe``, the summary line, the vehicle requirement). The final return of ``end: rtl`` is
+the same model from one point, the goal (``mavplan.pipeline.rtl_path_m``).
+
+Cost: the returns of all ``n`` points are tested in one vectorised batch of ``4 n`` segments
+against the world's spatial grid (each segment meets the few obstacles near it, so
+O(n log obstacles)); the lowest safe altitude bisects every point's own lowest altitude at
+once, about log2(ceiling) batches, then confirms the maximum with one more.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from mavplan.dialects.returns import RETURN_PARTS, ReturnModel, ReturnTarget
+from mavplan.mission.requirements import VehicleRequirement
+
+if TYPE_CHECKING:
+    from mavplan import geometry
+    from mavplan.scenario import Scenario
+
+__all__ = [
+    "FAILSAFE_MODES",
+    "FailsafeReport",
+    "PointVerdicts",
+    "UnsafeStretch",
+    "check_returns",
+    "failsafe_for",
+    "lowest_safe_altitude_m",
+    "return_targets",
+    "sample_route",
+    "unsafe_stretches",
+]
+
+#: ``mission.failsafe``.
+FAILSAFE_MODES = ("warn", "refuse", "off")
+#: Written numbers may lie this far outside a face of the bounds (altitudes in whole cm, lat/lon
+#: in 1e-7 degrees) and still count as inside (as the mission check).
+BOUNDS_SLACK_M = 0.02
+#: The least spacing of the checked points, metres (contract section 11).
+MIN_SPACING_M = 5.0
+
+
+def spacing_m(clearance_m: float) -> float:
+    """The largest gap between checked points: ``max(clearance / 2, 5)`` metres."""
+    return max(clearance_m / 2.0, MIN_SPACING_M)
+
+
+def sample_route(route_m: Any, step_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every vertex of the polyline ``route_m`` (n, 3) and points along each segment at most
+    ``step_m`` apart: ``(points (k, 3), along_m (k,))``, the distance along the route of each."""
+    route = np.asarray(route_m, dtype=float).reshape(-1, 3)
+    if len(route) == 1:
+        return route.copy(), np.zeros(1)
+    seg = np.diff(route, axis=0)
+    lengths = np.linalg.norm(seg, axis=1)
+    starts = np.concatenate(([0.0], np.cumsum(lengths)))
+    pieces = np.maximum(1, np.ceil(lengths / step_m - 1e-9).astype(int))
+    index = np.repeat(np.arange(len(seg)), pieces)
+    first = np.concatenate(([0], np.cumsum(pieces)[:-1]))
+    frac = (np.arange(len(index)) - np.repeat(first, pieces)) / np.repeat(pieces, pieces)
+    points = route[index] + seg[index] * frac[:, None]
+    along = starts[index] + lengths[index] * frac
+    return np.vstack((points, route[-1:])), np.concatenate((along, starts[-1:]))
+
+
+@dataclass(frozen=True)
+class PointVerdicts:
+    """The returns from each checked point.
+
+    Attributes:
+        safe: (n,) bool.
+        part: (n,) int: the first segment of the return that fails (an index of
+            :data:`~mavplan.dialects.returns.RETURN_PARTS`), -1 when safe.
+        out_of_bounds: (n,) bool: it fails by leaving the bounds.
+        distance_m: (n,) the smallest distance from the failing return to an obstacle
+            (inf when safe or when it only leaves the bounds).
+        destination: (n,) -1 home, else the rally point's index.
+        paths_m: (n, 5, 3) the returns.
+    """
+
+    safe: np.ndarray
+    part: np.ndarray
+    out_of_bounds: np.ndarray
+    distance_m: np.ndarray
+    destination: np.ndarray
+    paths_m: np.ndarray
+
+
+def check_returns(
+    world: geometry.World,
+    model: ReturnModel,
+    params: Mapping[str, float],
+    starts_m: Any,
+    home: ReturnTarget,
+    rally: Sequence[ReturnTarget],
+    home_z_m: float,
+    *,
+    roofs: Mapping[int, int] | None = None,
+    near: Mapping[int, int] | None = None,
+    distances: bool = True,
+) -> PointVerdicts:
+    """Test the return from every one of ``starts_m`` (n, 3).
+
+    Args:
+        world: the obstacles (and no-fly zones) with the clearance, and the bounds.
+        model, params: the autopilot's return and the parameters assumed.
+        home, rally, home_z_m: where it may return to (:func:`return_targets`).
+        roofs: {destination (-1 home, else rally index): the obstacle it lands on}: the
+            descent and landing there may touch that obstacle, and only that one.
+        near: {point index: obstacle}: points of the route that are themselves allowed
+            closer than the clearance to that obstacle (a landing column onto a roof); the
+            climb from them is tested without it.
+        distances: also measure the failing returns' smallest distance (for messages).
+    """
+    paths = model.paths_m(starts_m, home, rally, home_z_m, params)
+    pts = paths.points_m
+    n = len(pts)
+    lo = np.asarray(world.bounds.min_m, dtype=float)
+    hi = np.asarray(world.bounds.max_m, dtype=float)
+    inside = np.all((pts >= lo - BOUNDS_SLACK_M) & (pts <= hi + BOUNDS_SLACK_M), axis=2)
+    # A segment lies in the box when both ends do; the first end outside names the part.
+    seg_out = ~(inside[:, :-1] & inside[:, 1:])
+    a = np.clip(pts[:, :-1], lo, hi).reshape(-1, 3)
+    b = np.clip(pts[:, 1:], lo, hi).reshape(-1, 3)
+    free = np.ones(len(a), dtype=bool)
+    # Which world each segment is tested in: -1 the whole one, else without that obstacle.
+    skip_2d = np.full((n, 4), -1)
+    for dest, roof in (roofs or {}).items():
+        skip_2d[paths.destination == dest, 2:] = roof
+    for k, obstacle in (near or {}).items():
+        skip_2d[k, 0] = obstacle
+    skip = skip_2d.reshape(-1)
+    moving = np.any(np.abs(b - a) > 1e-9, axis=1)
+    for s in np.unique(skip):
+        rows = np.flatnonzero((skip == s) & moving)
+        if len(rows):
+            w = world if s < 0 else world.without(int(s))
+            free[rows] = w.segments_free(a[rows], b[rows])
+    hit = ~free.reshape(n, 4) & ~seg_out
+    bad = hit | seg_out
+    safe = ~bad.any(axis=1)
+    part = np.where(safe, -1, np.argmax(bad, axis=1))
+    out = ~safe & seg_out[np.arange(n), np.maximum(part, 0)]
+    dist = np.full(n, np.inf)
+    if distances and hit.any():
+        rows = np.flatnonzero(hit.reshape(-1))
+        d = np.full(len(rows), np.inf)
+        for s in np.unique(skip[rows]):
+            sel = skip[rows] == s
+            w = world if s < 0 else world.without(int(s))
+            d[sel] = w.segments_clearance(a[rows[sel]], b[rows[sel]])
+        np.minimum.at(dist, rows // 4, d)
+    return PointVerdicts(safe, part, out, dist, paths.destination, pts)
+
+
+def lowest_safe_altitude_m(
+    world: geometry.World,
+    model: ReturnModel,
+    params: Mapping[str, float],
+    starts_m: Any,
+    home: ReturnTarget,
+    rally: Sequence[ReturnTarget],
+    home_z_m: float,
+    *,
+    roofs: Mapping[int, int] | None = None,
+    near: Mapping[int, int] | None = None,
+) -> int | None:
+    """The lowest return altitude parameter, in whole metres from 0 up, with which the return
+    from every one of ``starts_m`` is clear; None when none up to the ceiling is.
+
+    The highest altitude tried is the one whose return line reaches the top of the bounds
+    above the lowest reference (home, or the lowest destination for an autopilot measuring
+    above the destination): higher returns leave the bounds.
+    """
+    starts = np.atleast_2d(np.asarray(starts_m, dtype=float))
+    refs = [home_z_m] + [t.surface_z_m for t in rally]
+    top = int(math.ceil(float(world.bounds.max_m[2]) - min(refs)))
+
+    def ok(alt_m: np.ndarray | int, rows: np.ndarray) -> np.ndarray:
+        # One batch: the model takes a return altitude per row.
+        p: dict[str, Any] = dict(params)
+        alts = np.broadcast_to(np.asarray(alt_m, dtype=float), rows.shape)
+        p[model.altitude_param] = alts * model.altitude_param_per_m
+        return check_returns(
+            world, model, p, starts[rows], home, rally, home_z_m,
+            roofs=roofs, near=_subset(near, rows), distances=False,
+        ).safe
+
+    every = np.arange(len(starts))
+    if not ok(top, every).all():
+        return None
+    clear_at_0 = ok(0, every)
+    low = np.where(clear_at_0, -1, 0)  # fails (-1: below 0)
+    high = np.where(clear_at_0, 0, top)  # clear
+    while True:
+        open_rows = np.flatnonzero(high - low > 1)
+        if not len(open_rows):
+            break
+        mid = (low[open_rows] + high[open_rows]) // 2
+        good = ok(mid, open_rows)
+        high[open_rows[good]] = mid[good]
+        low[open_rows[~good]] = mid[~good]
+    # Each point's answer assumes its returns clear more as they climb (true of obstacles
+    # standing on the ground); confirm the highest, and climb on where it is not.
+    alt = int(high.max())
+    while alt <= top and not ok(alt, every).all():
+        alt += 1
+    return alt if alt <= top else None
+
+
+def _subset(near: Mapping[int, int] | None, rows: np.ndarray) -> dict[int, int] | None:
+    if not near:
+        return None
+    position = {int(r): k for k, r in enumerate(rows)}
+    return {position[i]: o for i, o in near.items() if i in position}
+
+
+@dataclass(frozen=True)
+class UnsafeStretch:
+    """Consecutive checked points from which a return is not clear.
+
+    Attributes:
+        from_m, to_m: distances along the flown route (from the start on the ground).
+        obstacle: index into the scenario's ``planning_obstacles()``; -1: it leaves the bounds.
+        label: how messages name it (``obstacles[3] "tower" (box)``, ``the bounds``).
+        distance_m: the smallest distance from any of these returns to it.
+        part: what fails first in words (``the straight line``).
+        destination: -1 home, else the rally point's index (of the worst return).
+    """
+
+    from_m: float
+    to_m: float
+    obstacle: int
+    label: str
+    distance_m: float | None
+    part: str
+    destination: int
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "from_m": round(self.from_m, 1),
+            "to_m": round(self.to_m, 1),
+            "obstacle": self.label,
+            "obstacle_index": self.obstacle,
+            "distance_m": None if self.distance_m is None else round(self.distance_m, 2),
+            "part": self.part,
+            "destination": "home" if self.destination < 0 else f"rally[{self.destination}]",
+        }
+
+
+_KINDS = ("box", "cylinder", "sphere", "prism", "circle", "polygon")
+
+
+def short_label(label: str) -> str:
+    """An obstacle's label without its kind, as the contract's messages quote it:
+    ``obstacles[3] "tower" (box)`` -> ``obstacles[3] "tower"``."""
+    for kind in _KINDS:
+        if label.endswith(f" ({kind})"):
+            return label[: -len(kind) - 3]
+    return label
+
+
+def unsafe_stretches(safe: np.ndarray, along_m: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of consecutive unsafe points: ``[(first, last), ...]`` point indices."""
+    bad = ~np.asarray(safe, dtype=bool)
+    edges = np.diff(np.concatenate(([0], bad.astype(int), [0])))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1, strict=True))
+
+
+@dataclass(frozen=True)
+class FailsafeReport:
+    """The failsafe check of one planned mission (``--json`` ``failsafe``).
+
+    Attributes:
+        mode: ``warn``, ``refuse`` or ``off`` (``mission.failsafe``).
+        autopilot: whose return model it is.
+        rtl_altitude_m: the return altitude assumed (``mission.rtl_altitude``, the lowest
+            safe one for ``auto``, else the autopilot's default).
+        auto: ``mission.rtl_altitude: auto``.
+        altitude_param: the parameter holding it (``RTL_ALT``, ``RTL_RETURN_ALT``).
+        destination_rules: how the destination is chosen, in words, with the parameters.
+        checked_points: how many points of the route were checked.
+        spacing_m: the largest gap between them.
+        unsafe: the unsafe stretches.
+        min_safe_rtl_altitude_m: the lowest return altitude (whole metres) that clears every
+            return; None when none fits inside the bounds.
+        point_of_no_return_m: distance along the route from which the usable battery no longer
+            brings the vehicle back to its destination; None when it always does.
+        route_length_m: the flown route's length.
+        along_m, safe: each checked point's distance along the route and verdict (for views).
+        route_m: the flown route (for views).
+        requirements: what the vehicle's parameters must be for this check to hold (a
+            ``rtl_altitude: auto`` return altitude, ``equals``; contract section 10).
+    """
+
+    mode: str
+    autopilot: str
+    rtl_altitude_m: float
+    auto: bool
+    altitude_param: str
+    destination_rules: dict[str, Any]
+    checked_points: int
+    spacing_m: float
+    unsafe: tuple[UnsafeStretch, ...]
+    min_safe_rtl_altitude_m: int | None
+    point_of_no_return_m: float | None
+    route_length_m: float
+    along_m: np.ndarray = field(repr=False, compare=False)
+    safe: np.ndarray = field(repr=False, compare=False)
+    route_m: np.ndarray = field(repr=False, compare=False)
+    requirements: tuple[VehicleRequirement, ...] = ()
+
+    @property
+    def ok(self) -> bool:
+        """Every return is clear and the route stays short of its point of no return."""
+        return not self.unsafe and self.point_of_no_return_m is None
+
+    def unsafe_spans_m(self) -> list[tuple[float, float]]:
+        """The unsafe stretches as (from_m, to_m)."""
+        return [(s.from_m, s.to_m) for s in self.unsafe]
+
+    def summary_line(self) -> str:
+        """The summary's one line (contract section 11)."""
+        alt = f"{self.altitude_param} {self.rtl_altitude_m:g} m"
+        if not self.unsafe:
+            line = f"a failsafe return is clear from every point of the route ({alt})"
+        else:
+            worst = min(self.unsafe, key=lambda s: s.distance_m if s.distance_m is not None else 0)
+            spans = ", ".join(f"{s.from_m:.0f}-{s.to_m:.0f}" for s in self.unsafe)
+            what = "leave the bounds" if worst.obstacle < 0 else f"hit {worst.label}"
+            line = f"a failsafe return from {spans} m along the route would {what} at {alt}"
+            if self.min_safe_rtl_altitude_m is not None:
+                line += (
+                    f"; {self.altitude_param} {self.min_safe_rtl_altitude_m} m clears every return"
+                )
+            else:
+                line += "; no return altitude inside the bounds clears every return"
+        if self.point_of_no_return_m is not None:
+            line += (
+                f"; past {self.point_of_no_return_m:.0f} m along the route the battery no "
+                "longer brings it back"
+            )
+        return line
+
+    def as_json(self) -> dict[str, Any]:
+        """The ``--json`` ``failsafe`` object (contract section 11)."""
+        return {
+            "mode": self.mode,
+            "autopilot": self.autopilot,
+            "rtl_altitude_m": self.rtl_altitude_m,
+            "rtl_altitude_auto": self.auto,
+            "altitude_param": self.altitude_param,
+            "destination": self.destination_rules,
+            "checked_points": self.checked_points,
+            "spacing_m": self.spacing_m,
+            "unsafe": [s.as_json() for s in self.unsafe],
+            "min_safe_rtl_altitude_m": self.min_safe_rtl_altitude_m,
+            "point_of_no_return_m": (
+                None if self.point_of_no_return_m is None else round(self.point_of_no_return_m, 1)
+            ),
+            "route_length_m": round(self.route_length_m, 1),
+            "ok": self.ok,
+        }
+
+
+# ---------------------------------------------------------------------------- a scenario's
+
+
+def return_model_for(scenario: Scenario) -> ReturnModel | None:
+    """The scenario's autopilot's return model (None: unknown autopilot)."""
+    from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
+
+    return autopilot_dialect(scenario.vehicle.autopilot).return_model
+
+
+def return_targets(
+    scenario: Scenario, model: ReturnModel
+) -> tuple[ReturnTarget, list[ReturnTarget], dict[int, int], float]:
+    """``(home, rally, roofs, home_z)``: where the scenario's vehicle may return to, as its
+    autopilot reads the written rally items, and the roofs they land on."""
+    from mavplan.scenario.geometry_checks import landing_surface  # noqa: PLC0415
+
+    start = np.asarray(scenario.start.position_m, dtype=float)
+    home_z = float(start[2])
+    home = ReturnTarget((float(start[0]), float(start[1])), 0.0, home_z)
+    rally, roofs = [], {}
+    for i, point in enumerate(scenario.rally_m):
+        surface_z, roof = landing_surface(point, scenario.bounds, scenario.planning_obstacles())
+        rally.append(model.rally_target(point, surface_z, home_z))
+        if roof >= 0:
+            roofs[i] = roof
+    return home, rally, roofs, home_z
+
+
+def params_for(
+    scenario: Scenario, model: ReturnModel, rtl_altitude_m: float
+) -> dict[str, Any]:
+    """The return parameters the plan assumes: the autopilot's defaults with the return
+    altitude."""
+    return model.params_for(rtl_altitude_m)
+
+
+def _skip_for(k: int, dest: int, roofs, near, point: int) -> int:
+    if k >= 2:
+        return (roofs or {}).get(dest, -1)
+    if k == 0:
+        return (near or {}).get(point, -1)
+    return -1
+
+
+def _which_obstacle(world: geometry.World, a, b, skip: int) -> tuple[int, float]:
+    """The obstacle nearest to segment a-b (ignoring ``skip``), as an index of the world."""
+    from mavplan.scenario.geometry_checks import nearest_obstacle_to_segment  # noqa: PLC0415
+
+    w = world if skip < 0 else world.without(skip)
+    i, d = nearest_obstacle_to_segment(w, a, b)
+    if 0 <= skip <= i:
+        i += 1
+    return i, d
+
+
+def _near_obstacles(world: geometry.World, points: np.ndarray) -> dict[int, int]:
+    """{index: obstacle} for the points that are themselves closer than the clearance to an
+    obstacle (the columns onto a roof the route lands on)."""
+    if not len(world.obstacles):
+        return {}
+    lo = np.asarray(world.bounds.min_m, dtype=float)
+    hi = np.asarray(world.bounds.max_m, dtype=float)
+    free = world.points_free(np.clip(points, lo, hi))
+    return {int(k): world.nearest_obstacle(points[k])[0] for k in np.flatnonzero(~free)}
+
+
+def failsafe_for(
+    scenario: Scenario,
+    route_m: Any,
+    *,
+    mode: str | None = None,
+    energy: Any = None,
+    world: geometry.World | None = None,
+) -> FailsafeReport | None:
+    """The failsafe check of the flown route ``route_m`` (from the start on the ground).
+
+    Args:
+        scenario: gives the autopilot, ``mission.rtl_altitude`` (a number, ``auto`` or the
+            default), ``mission.failsafe``, the obstacles, bounds and rally points.
+        route_m: the flown route (:func:`mavplan.pipeline.flown_geometry_m`).
+        mode: overrides ``mission.failsafe``.
+        energy: a callable ``(route_m, along_m, paths_m) -> (used_wh (n,), return_wh (n,),
+            usable_wh)`` for the point of no return (:func:`mavplan.estimate.return_energy`);
+            None leaves it out.
+        world: the scenario's world (to reuse its index).
+
+    Returns:
+        The :class:`FailsafeReport`; None with ``mission.failsafe: off`` (unless
+        ``rtl_altitude: auto`` needs the altitude) or an autopilot without a known return
+        model.
+    """
+    mode = mode or getattr(scenario.mission, "failsafe", "warn")
+    model = return_model_for(scenario)
+    auto = bool(getattr(scenario.mission, "rtl_altitude_auto", False))
+    if model is None or (mode == "off" and not auto):
+        return None
+    world = world or scenario.world()
+    route = np.asarray(route_m, dtype=float).reshape(-1, 3)
+    points, along = sample_route(route, spacing_m(scenario.clearance_m))
+    home, rally, roofs, home_z = return_targets(scenario, model)
+    near = _near_obstacles(world, points)
+    base = model.params_for(None)
+    lowest = lowest_safe_altitude_m(
+        world, model, base, points, home, rally, home_z, roofs=roofs, near=near
+    )
+    if auto and lowest is not None:
+        rtl_m = float(lowest)
+    elif scenario.mission.rtl_altitude_m is not None:
+        rtl_m = float(scenario.mission.rtl_altitude_m)
+    else:
+        rtl_m = model.rtl_altitude_m(base)
+    params = model.params_for(rtl_m)
+    v = check_returns(world, model, params, points, home, rally, home_z, roofs=roofs, near=near)
+    stretches = []
+    for first, last in unsafe_stretches(v.safe, along):
+        rows = np.arange(first, last + 1)
+        k = int(rows[np.argmin(v.distance_m[rows])])
+        part = int(v.part[k])
+        dest = int(v.destination[k])
+        if v.out_of_bounds[k] and not np.isfinite(v.distance_m[k]):
+            obstacle, label, d = -1, "the bounds", None
+        else:
+            a, b = v.paths_m[k][part], v.paths_m[k][part + 1]
+            obstacle, dd = _which_obstacle(world, a, b, _skip_for(part, dest, roofs, near, k))
+            label, d = short_label(scenario.obstacle_label(obstacle)), float(v.distance_m[k])
+        stretches.append(
+            UnsafeStretch(
+                float(along[first]), float(along[last]), obstacle, label, d,
+                RETURN_PARTS[part], dest,
+            )
+        )
+    pnr = None
+    if energy is not None:
+        used_wh, return_wh, usable_wh = energy(route, along, v.paths_m)
+        over = np.flatnonzero(np.asarray(used_wh) + np.asarray(return_wh) > usable_wh)
+        pnr = float(along[over[0]]) if len(over) else None
+    requirements: tuple[VehicleRequirement, ...] = ()
+    if auto and lowest is not None:
+        requirements = (
+            VehicleRequirement(
+                model.altitude_param,
+                "equals",
+                model.altitude_param_value(rtl_m),
+                model.altitude_param_value(rtl_m),
+                f"mission.rtl_altitude: auto (the lowest return altitude that clears every "
+                f"failsafe return: {rtl_m:g} m)",
+            ),
+        )
+    return FailsafeReport(
+        mode=mode,
+        autopilot=model.autopilot,
+        rtl_altitude_m=rtl_m,
+        auto=bool(auto),
+        altitude_param=model.altitude_param,
+        destination_rules=model.destination_rules(params, len(rally)),
+        checked_points=len(points),
+        spacing_m=spacing_m(scenario.clearance_m),
+        unsafe=tuple(stretches),
+        min_safe_rtl_altitude_m=lowest,
+        point_of_no_return_m=pnr,
+        route_length_m=float(along[-1]),
+        along_m=along,
+        safe=v.safe,
+        route_m=route,
+        requirements=requirements,
+    )
+
+
+#: The return's energy is estimated at this many points of the route at most (evenly spread,
+#: then interpolated): it changes slowly along a route, and each estimate costs a few tenths
+#: of a millisecond.
+ENERGY_SAMPLES = 120
+
+
+def mission_energy(scenario: Scenario, mission: Any):
+    """The point-of-no-return energy model for :func:`failsafe_for` (``energy``): the energy
+    used from the start to each point (the estimate's segments of the mission, each from and
+    to rest: a little high), the energy of the return from there (climb, straight line,
+    descent and landing at the autopilot's return speed), and the usable battery
+    (``mavplan.estimate``, contract section 8)."""
+    from mavplan import estimate as est  # noqa: PLC0415
+    from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
+
+    segments, _ = est.mission_segments(scenario, mission)
+    profile = est.energy_profile_for(scenario)
+    speeds = est.AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
+    speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
+
+    def wh(segs) -> float:
+        return est.estimate_segments(
+            segs, profile, speeds, acceptance_radius_m=scenario.mission.acceptance_radius_m,
+            home_alt_amsl_m=scenario.origin.alt_amsl_m,
+        ).energy_wh
+
+    lengths, used = [0.0], [0.0]
+    for s in segments:
+        if s.kind == "return":
+            break
+        lengths.append(lengths[-1] + math.dist(s.start_m, s.end_m))
+        used.append(used[-1] + wh([s]))
+
+    def energy(route_m, along_m, paths_m):
+        n = len(along_m)
+        picks = np.unique(np.linspace(0, n - 1, min(n, ENERGY_SAMPLES)).round().astype(int))
+        back = []
+        for k in picks:
+            p = [(float(q[0]), float(q[1]), float(q[2])) for q in paths_m[k]]
+            back.append(wh([
+                est.Segment("return", p[0], p[1], speed, stop=True),
+                est.Segment("return", p[1], p[2], speed, stop=True),
+                est.Segment("landing", p[2], p[4], speed, 0.0, True, p[4][2]),
+            ]))
+        return_wh = np.interp(along_m, along_m[picks], back)
+        return np.interp(along_m, lengths, used), return_wh, profile.usable_wh
+
+    return energy
