@@ -82,6 +82,24 @@ def sample_route(route_m: Any, step_m: float) -> tuple[np.ndarray, np.ndarray]:
     return np.vstack((points, route[-1:])), np.concatenate((along, starts[-1:]))
 
 
+#: Points of a run of failing points whose returns are measured for the message.
+DISTANCE_SAMPLES = 12
+
+
+def _spread(point: np.ndarray, most: int) -> np.ndarray:
+    """Positions in ``point`` (sorted point numbers, possibly repeated) keeping every
+    segment of at most ``most`` points of each run of consecutive points, evenly spread."""
+    keep = np.zeros(len(point), dtype=bool)
+    unique = np.unique(point)
+    runs = np.split(unique, np.flatnonzero(np.diff(unique) != 1) + 1)
+    chosen = []
+    for run in runs:
+        picks = np.linspace(0, len(run) - 1, min(len(run), most)).round().astype(int)
+        chosen.append(run[picks])
+    keep[np.isin(point, np.concatenate(chosen))] = True
+    return np.flatnonzero(keep)
+
+
 @dataclass(frozen=True)
 class PointVerdicts:
     """The returns from each checked point.
@@ -92,17 +110,24 @@ class PointVerdicts:
             :data:`~mavplan.dialects.returns.RETURN_PARTS`), -1 when safe.
         out_of_bounds: (n,) bool: it fails by leaving the bounds.
         distance_m: (n,) the smallest distance from the failing return to an obstacle
-            (inf when safe or when it only leaves the bounds).
+            (inf when safe, when it only leaves the bounds, or not measured: at most
+            :data:`DISTANCE_SAMPLES` points of a run of failing points are).
+        obstacle: (n,) the obstacle that distance is to (an index of ``world.obstacles``),
+            -1 when not measured.
         destination: (n,) -1 home, else the rally point's index.
         paths_m: (n, 5, 3) the returns.
+        blocker_top_z: (n,) the highest top of what is near a failing return (``-inf``:
+            not asked, or safe).
     """
 
     safe: np.ndarray
     part: np.ndarray
     out_of_bounds: np.ndarray
     distance_m: np.ndarray
+    obstacle: np.ndarray
     destination: np.ndarray
     paths_m: np.ndarray
+    blocker_top_z: np.ndarray
 
 
 def check_returns(
@@ -117,6 +142,8 @@ def check_returns(
     roofs: Mapping[int, int] | None = None,
     near: Mapping[int, int] | None = None,
     distances: bool = True,
+    samples: int | None = None,
+    blocker_tops: bool = False,
 ) -> PointVerdicts:
     """Test the return from every one of ``starts_m`` (n, 3).
 
@@ -129,7 +156,11 @@ def check_returns(
         near: {point index: obstacle}: points of the route that are themselves allowed
             closer than the clearance to that obstacle (a landing column onto a roof); the
             climb from them is tested without it.
-        distances: also measure the failing returns' smallest distance (for messages).
+        distances: also measure the failing returns' smallest distance and obstacle.
+        samples: measure at most this many points of each run of failing points (None:
+            every one).
+        blocker_tops: also find, for each failing point, the highest top of the obstacles
+            near its failing segments (:attr:`PointVerdicts.blocker_top_z`).
     """
     paths = model.paths_m(starts_m, home, rally, home_z_m, params)
     pts = paths.points_m
@@ -154,22 +185,41 @@ def check_returns(
         rows = np.flatnonzero((skip == s) & moving)
         if len(rows):
             w = world if s < 0 else world.without(int(s))
-            free[rows] = w.segments_free(a[rows], b[rows])
+            # The descents at one destination from one altitude are one column: test once.
+            ends = np.hstack((a[rows], b[rows]))
+            unique, inverse = np.unique(ends, axis=0, return_inverse=True)
+            free[rows] = w.segments_free(unique[:, :3], unique[:, 3:])[inverse.reshape(-1)]
     hit = ~free.reshape(n, 4) & ~seg_out
     bad = hit | seg_out
     safe = ~bad.any(axis=1)
     part = np.where(safe, -1, np.argmax(bad, axis=1))
     out = ~safe & seg_out[np.arange(n), np.maximum(part, 0)]
     dist = np.full(n, np.inf)
+    which = np.full(n, -1)
     if distances and hit.any():
+        from mavplan.geometry.world import segments_nearest_obstacle  # noqa: PLC0415
+
+        # The failing points' returns, at most DISTANCE_SAMPLES of each run (evenly spread):
+        # for the message, the obstacle and about the smallest distance.
         rows = np.flatnonzero(hit.reshape(-1))
-        d = np.full(len(rows), np.inf)
+        if samples is not None:
+            rows = rows[_spread(rows // 4, samples)]
         for s in np.unique(skip[rows]):
-            sel = skip[rows] == s
+            sel = rows[skip[rows] == s]
             w = world if s < 0 else world.without(int(s))
-            d[sel] = w.segments_clearance(a[rows[sel]], b[rows[sel]])
-        np.minimum.at(dist, rows // 4, d)
-    return PointVerdicts(safe, part, out, dist, paths.destination, pts)
+            index, d = segments_nearest_obstacle(w, a[sel], b[sel])
+            index = np.where((s >= 0) & (index >= s), index + 1, index)  # the world's numbers
+            point = sel // 4
+            for k in np.argsort(-d):  # the nearest last: it wins
+                if d[k] <= dist[point[k]]:
+                    dist[point[k]], which[point[k]] = d[k], index[k]
+    tops = np.full(n, -np.inf)
+    if blocker_tops and hit.any():
+        from mavplan.geometry.world import segments_candidate_tops  # noqa: PLC0415
+
+        rows = np.flatnonzero(hit.reshape(-1))
+        np.maximum.at(tops, rows // 4, segments_candidate_tops(world, a[rows], b[rows]))
+    return PointVerdicts(safe, part, out, dist, which, paths.destination, pts, tops)
 
 
 def lowest_safe_altitude_m(
@@ -183,6 +233,7 @@ def lowest_safe_altitude_m(
     *,
     roofs: Mapping[int, int] | None = None,
     near: Mapping[int, int] | None = None,
+    known: tuple[float, PointVerdicts] | None = None,
 ) -> int | None:
     """The lowest return altitude parameter, in whole metres from 0 up, with which the return
     from every one of ``starts_m`` is clear; None when none up to the ceiling is.
@@ -190,41 +241,85 @@ def lowest_safe_altitude_m(
     The highest altitude tried is the one whose return line reaches the top of the bounds
     above the lowest reference (home, or the lowest destination for an autopilot measuring
     above the destination): higher returns leave the bounds.
+
+    Every start's own lowest clear altitude is searched at once, one batch a step, on the
+    rule that a higher return clears more (true of obstacles standing on the ground; for
+    ``rtl_altitude: auto`` the report's check at the answer confirms it). ``known``:
+    ``(altitude, verdicts)``, the test already made of every start at the assumed altitude
+    (the report's, with :attr:`PointVerdicts.blocker_top_z`): when some are blocked
+    there, only those are searched, above it. A blocked return tries next the altitude whose
+    line is the clearance above the top of what blocks it (the answer for an obstacle
+    standing on the ground), then one metre lower to confirm; else it bisects.
     """
     starts = np.atleast_2d(np.asarray(starts_m, dtype=float))
+    n = len(starts)
     refs = [home_z_m] + [t.surface_z_m for t in rally]
     top = int(math.ceil(float(world.bounds.max_m[2]) - min(refs)))
+    # Each start's own lowest clear altitude, all starts searched at once (the model takes
+    # an altitude per start): low blocked (-1: below 0), high clear (top: not yet tested).
+    low = np.full(n, -1)
+    high = np.full(n, top)
+    tested_top = np.zeros(n, dtype=bool)
+    if known is not None:
+        alt_m, first = known
+        safe = first.safe
+        high[safe] = min(top, int(math.ceil(alt_m)))
+        tested_top[safe] = True
+        low[~safe] = min(top, int(math.floor(alt_m)))
+    c = world.clearance_m
 
-    def ok(alt_m: np.ndarray | int, rows: np.ndarray) -> np.ndarray:
-        # One batch: the model takes a return altitude per row.
+    def test(alts: np.ndarray, rows: np.ndarray) -> PointVerdicts:
         p: dict[str, Any] = dict(params)
-        alts = np.broadcast_to(np.asarray(alt_m, dtype=float), rows.shape)
-        p[model.altitude_param] = alts * model.altitude_param_per_m
+        p[model.altitude_param] = alts.astype(float) * model.altitude_param_per_m
         return check_returns(
             world, model, p, starts[rows], home, rally, home_z_m,
-            roofs=roofs, near=_subset(near, rows), distances=False,
-        ).safe
+            roofs=roofs, near=_subset(near, rows), distances=False, blocker_tops=True,
+        )
 
-    every = np.arange(len(starts))
-    if not ok(top, every).all():
-        return None
-    clear_at_0 = ok(0, every)
-    low = np.where(clear_at_0, -1, 0)  # fails (-1: below 0)
-    high = np.where(clear_at_0, 0, top)  # clear
+    def guesses(v: PointVerdicts, alts: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        del rows
+        # A return blocked by an obstacle standing on the ground clears it once its line is
+        # the clearance above the top: the altitude to try next (else -1).
+        dest_z = np.array([home_z_m] + [t.surface_z_m for t in rally])[v.destination + 1]
+        ref = home_z_m if model.altitude_reference == "home" else dest_z
+        g = np.ceil(v.blocker_top_z + c - ref - 1e-9)
+        return np.where(np.isfinite(g) & (g > alts), g, -1).astype(int)
+
+    # Only the starts blocked at the assumed altitude can raise the answer above it; when
+    # every start is clear there, all are searched below it.
+    blocked = np.flatnonzero(low >= 0)
+    rows = blocked if len(blocked) else np.arange(n)
+    guess = np.full(n, -1)
+    if len(blocked) and known is not None:
+        guess = guesses(known[1], low, np.arange(n))
+    confirming = np.zeros(n, dtype=bool)
+    searched = rows
     while True:
-        open_rows = np.flatnonzero(high - low > 1)
-        if not len(open_rows):
+        # The answer is at least one above the highest blocked altitude: a start already
+        # clear at or below that needs no lower bound of its own.
+        floor = int(low[searched].max()) + 1
+        open_ = (high[rows] - low[rows] > 1) & (high[rows] > floor)
+        rows = rows[open_ | ((high[rows] == top) & ~tested_top[rows])]
+        if not len(rows):
             break
-        mid = (low[open_rows] + high[open_rows]) // 2
-        good = ok(mid, open_rows)
-        high[open_rows[good]] = mid[good]
-        low[open_rows[~good]] = mid[~good]
-    # Each point's answer assumes its returns clear more as they climb (true of obstacles
-    # standing on the ground); confirm the highest, and climb on where it is not.
-    alt = int(high.max())
-    while alt <= top and not ok(alt, every).all():
-        alt += 1
-    return alt if alt <= top else None
+        g = guess[rows]
+        mid = (np.maximum(low[rows], floor - 1) + high[rows]) // 2
+        alts = np.where((g > low[rows]) & (g < high[rows]), g, mid)
+        alts = np.where(high[rows] - low[rows] <= 1, high[rows], alts)  # top, to confirm
+        v = test(alts, rows)
+        ok = v.safe
+        if np.any(~ok & (alts >= top)):
+            return None  # blocked at the ceiling: no return altitude clears it
+        high[rows[ok]] = alts[ok]
+        tested_top[rows[ok]] = True
+        low[rows[~ok]] = alts[~ok]
+        # Next: one metre below a clear guess (is it the lowest?), bisecting after that; for
+        # a blocked one the top of what blocks it now.
+        was_guess = (g == alts) & ~confirming[rows]
+        guess[rows] = np.where(ok, np.where(was_guess, alts - 1, -1), guesses(v, alts, rows))
+        confirming[rows] = ok & was_guess
+    searched = blocked if len(blocked) else np.arange(n)
+    return int(high[searched].max()) if len(searched) else 0
 
 
 def _subset(near: Mapping[int, int] | None, rows: np.ndarray) -> dict[int, int] | None:
@@ -419,25 +514,6 @@ def params_for(
     return model.params_for(rtl_altitude_m)
 
 
-def _skip_for(k: int, dest: int, roofs, near, point: int) -> int:
-    if k >= 2:
-        return (roofs or {}).get(dest, -1)
-    if k == 0:
-        return (near or {}).get(point, -1)
-    return -1
-
-
-def _which_obstacle(world: geometry.World, a, b, skip: int) -> tuple[int, float]:
-    """The obstacle nearest to segment a-b (ignoring ``skip``), as an index of the world."""
-    from mavplan.scenario.geometry_checks import nearest_obstacle_to_segment  # noqa: PLC0415
-
-    w = world if skip < 0 else world.without(skip)
-    i, d = nearest_obstacle_to_segment(w, a, b)
-    if 0 <= skip <= i:
-        i += 1
-    return i, d
-
-
 def _near_obstacles(world: geometry.World, points: np.ndarray) -> dict[int, int]:
     """{index: obstacle} for the points that are themselves closer than the clearance to an
     obstacle (the columns onto a roof the route lands on)."""
@@ -485,28 +561,37 @@ def failsafe_for(
     home, rally, roofs, home_z = return_targets(scenario, model)
     near = _near_obstacles(world, points)
     base = model.params_for(None)
-    lowest = lowest_safe_altitude_m(
-        world, model, base, points, home, rally, home_z, roofs=roofs, near=near
+    if scenario.mission.rtl_altitude_m is not None:
+        assumed_m = float(scenario.mission.rtl_altitude_m)
+    else:
+        assumed_m = model.rtl_altitude_m(base)
+    params = model.params_for(assumed_m)
+    v = check_returns(
+        world, model, params, points, home, rally, home_z, roofs=roofs, near=near,
+        samples=DISTANCE_SAMPLES, blocker_tops=True,
     )
+    lowest = lowest_safe_altitude_m(
+        world, model, base, points, home, rally, home_z, roofs=roofs, near=near,
+        known=(assumed_m, v),
+    )
+    rtl_m = assumed_m
     if auto and lowest is not None:
         rtl_m = float(lowest)
-    elif scenario.mission.rtl_altitude_m is not None:
-        rtl_m = float(scenario.mission.rtl_altitude_m)
-    else:
-        rtl_m = model.rtl_altitude_m(base)
-    params = model.params_for(rtl_m)
-    v = check_returns(world, model, params, points, home, rally, home_z, roofs=roofs, near=near)
+        params = model.params_for(rtl_m)
+        v = check_returns(
+            world, model, params, points, home, rally, home_z, roofs=roofs, near=near,
+            samples=DISTANCE_SAMPLES,
+        )
     stretches = []
     for first, last in unsafe_stretches(v.safe, along):
         rows = np.arange(first, last + 1)
         k = int(rows[np.argmin(v.distance_m[rows])])
         part = int(v.part[k])
         dest = int(v.destination[k])
-        if v.out_of_bounds[k] and not np.isfinite(v.distance_m[k]):
+        if not np.isfinite(v.distance_m[k]):
             obstacle, label, d = -1, "the bounds", None
         else:
-            a, b = v.paths_m[k][part], v.paths_m[k][part + 1]
-            obstacle, dd = _which_obstacle(world, a, b, _skip_for(part, dest, roofs, near, k))
+            obstacle = int(v.obstacle[k])
             label, d = short_label(scenario.obstacle_label(obstacle)), float(v.distance_m[k])
         stretches.append(
             UnsafeStretch(
@@ -554,7 +639,7 @@ def failsafe_for(
 #: The return's energy is estimated at this many points of the route at most (evenly spread,
 #: then interpolated): it changes slowly along a route, and each estimate costs a few tenths
 #: of a millisecond.
-ENERGY_SAMPLES = 120
+ENERGY_SAMPLES = 16
 
 
 def mission_energy(scenario: Scenario, mission: Any):

@@ -774,3 +774,51 @@ class World:
             remaining = remaining[~done]
             radius *= 4.0
         return out
+
+
+def segments_nearest_obstacle(world: World, starts: Any, ends: Any) -> tuple[np.ndarray, np.ndarray]:
+    """For each segment, the obstacle nearest to it among those within the world's clearance,
+    and the exact distance: ``(index (n,) into world.obstacles, distance (n,))``; ``(-1, inf)``
+    for a segment farther than the clearance from every obstacle.
+
+    For messages about segments that are not free (the failsafe check names what each return
+    would hit): one vectorised pass over the (segment, piece) pairs the grid gives, instead of
+    a world per obstacle.
+    """
+    a = _as_points("starts", starts)
+    b = _as_points("ends", ends)
+    index = np.full(len(a), -1, dtype=np.int64)
+    dist = np.full(len(a), np.inf)
+    pieces = world._shared.pieces
+    if len(a) == 0 or pieces.count == 0:
+        return index, dist
+    d = b - a
+    seg, pid = world._segment_pairs(a, d, world.clearance_m)
+    if len(seg) == 0:
+        return index, dist
+    pair_dist = pieces.segment_distances(a[seg], d[seg], pid)
+    order = np.lexsort((pair_dist, seg))
+    first = order[np.flatnonzero(np.r_[True, np.diff(seg[order]) != 0])]
+    near = pair_dist[first] <= world.clearance_m
+    rows = seg[first][near]
+    index[rows] = np.asarray(pieces.owner)[pid[first][near]]
+    dist[rows] = pair_dist[first][near]
+    return index, dist
+
+
+def segments_candidate_tops(world: World, starts: Any, ends: Any) -> np.ndarray:
+    """For each segment, the highest top (z) of the obstacle pieces whose bounding boxes,
+    inflated by the clearance, it meets (``-inf`` for none): a segment raised until it is
+    the clearance above that keeps the clearance from all of them. The failsafe check's
+    lowest return altitude tries it first (the grid and the box tests only, no exact kernel).
+    """
+    a = _as_points("starts", starts)
+    b = _as_points("ends", ends)
+    out = np.full(len(a), -np.inf)
+    pieces = world._shared.pieces
+    if len(a) == 0 or pieces.count == 0:
+        return out
+    seg, pid = world._segment_pairs(a, b - a, world.clearance_m)
+    if len(seg):
+        np.maximum.at(out, seg, pieces.hi[pid][:, 2])
+    return out
