@@ -59,7 +59,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -912,3 +912,78 @@ def format_duration(seconds: float) -> str:
     if s < 3600:
         return f"{s // 60} min {s % 60:02d} s"
     return f"{s // 3600} h {(s % 3600) // 60:02d} min"
+
+
+#: The failsafe return's energy is estimated at this many points of the route at most (evenly spread,
+#: then interpolated): it changes slowly along a route, and each estimate costs a few tenths
+#: of a millisecond.
+ENERGY_SAMPLES = 16
+
+
+def point_of_no_return_m(scenario: Scenario, mission: Mission, report: Any) -> float | None:
+    """Where along the route (metres, from the start on the ground) the usable battery no
+    longer brings the vehicle back to its failsafe destination; None when it always does
+    (contract section 11). The energy used from the start to each checked point (this
+    model's segments of the mission, each from and to rest: a little high) plus the energy of
+    the failsafe return from there (``report.paths_m``: climb, straight line, descent and
+    landing, at the autopilot's return speed) against the usable battery."""
+    from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
+
+    segments, _ = mission_segments(scenario, mission)
+    profile = energy_profile_for(scenario)
+    speeds = AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
+    speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
+    est_segment = Segment
+
+    def wh(segs) -> float:
+        return estimate_segments(
+            segs, profile, speeds, acceptance_radius_m=scenario.mission.acceptance_radius_m,
+            home_alt_amsl_m=scenario.origin.alt_amsl_m,
+        ).energy_wh
+
+    lengths, used = [0.0], [0.0]
+    for s in segments:
+        if s.kind == "return":
+            break
+        lengths.append(lengths[-1] + math.dist(s.start_m, s.end_m))
+        used.append(used[-1] + wh([s]))
+
+    along_m, paths_m = report.along_m, report.paths_m
+    n = len(along_m)
+    picks = np.unique(np.linspace(0, n - 1, min(n, ENERGY_SAMPLES)).round().astype(int))
+    back = []
+    for k in picks:
+        p = [(float(q[0]), float(q[1]), float(q[2])) for q in paths_m[k]]
+        back.append(wh([
+            est_segment("return", p[0], p[1], speed, stop=True),
+            est_segment("return", p[1], p[2], speed, stop=True),
+            est_segment("landing", p[2], p[4], speed, 0.0, True, p[4][2]),
+        ]))
+    return_wh = np.interp(along_m, along_m[picks], back)
+    used_wh = np.interp(along_m, lengths, used)
+    over = np.flatnonzero(used_wh + return_wh > profile.usable_wh)
+    return float(along_m[over[0]]) if len(over) else None
+
+
+def with_point_of_no_return(scenario: Scenario, planned: Any) -> Any:
+    """``planned`` (a :class:`mavplan.pipeline.PlannedMission`) with its failsafe report's
+    point of no return (:func:`point_of_no_return_m`).
+
+    Raises:
+        PlanningError: ``mission.failsafe: refuse`` and the route passes its point of no
+            return (exit 3).
+    """
+    import dataclasses  # noqa: PLC0415
+
+    report = planned.failsafe
+    if report is None:
+        return planned
+    pnr = point_of_no_return_m(scenario, planned.mission, report)
+    report = dataclasses.replace(report, point_of_no_return_m=pnr)
+    if pnr is not None and report.mode == "refuse":
+        raise PlanningError(
+            f"{scenario.source}: mission.failsafe: refuse: {report.summary_line()}. Nothing "
+            "written: shorten the route, or set vehicle.battery_wh / vehicle.reserve to the "
+            "real vehicle's, or set mission.failsafe: warn"
+        )
+    return dataclasses.replace(planned, failsafe=report)

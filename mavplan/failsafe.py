@@ -7,7 +7,8 @@ along each leg at most ``max(clearance / 2, 5)`` metres apart (the takeoff colum
 each return (climb, straight line, descent, landing) tested exactly (segment tests of
 :class:`mavplan.geometry.World`, not sampling) against the obstacles and no-fly zones with the
 clearance and against the bounds. It also finds the lowest return altitude (whole metres) that
-clears every return, and the point of no return from the estimate's energy model.
+clears every return; the estimate adds the point of no return from its energy model
+(:func:`mavplan.estimate.with_point_of_no_return`).
 
 Two layers: :func:`sample_route`, :func:`check_returns` and :func:`lowest_safe_altitude_m`
 take arrays, a world and a return model (no scenario, no I/O); :func:`failsafe_for` gathers
@@ -399,10 +400,12 @@ class FailsafeReport:
         min_safe_rtl_altitude_m: the lowest return altitude (whole metres) that clears every
             return; None when none fits inside the bounds.
         point_of_no_return_m: distance along the route from which the usable battery no longer
-            brings the vehicle back to its destination; None when it always does.
+            brings the vehicle back to its destination; None when it always does or before
+            the estimate gave it (:func:`mavplan.estimate.with_point_of_no_return`).
         route_length_m: the flown route's length.
         along_m, safe: each checked point's distance along the route and verdict (for views).
         route_m: the flown route (for views).
+        paths_m: (n, 5, 3) the return from each checked point at ``rtl_altitude_m``.
         requirements: what the vehicle's parameters must be for this check to hold (a
             ``rtl_altitude: auto`` return altitude, ``equals``; contract section 10).
     """
@@ -422,6 +425,7 @@ class FailsafeReport:
     along_m: np.ndarray = field(repr=False, compare=False)
     safe: np.ndarray = field(repr=False, compare=False)
     route_m: np.ndarray = field(repr=False, compare=False)
+    paths_m: np.ndarray = field(repr=False, compare=False)
     requirements: tuple[VehicleRequirement, ...] = ()
 
     @property
@@ -530,7 +534,6 @@ def failsafe_for(
     route_m: Any,
     *,
     mode: str | None = None,
-    energy: Any = None,
     world: geometry.World | None = None,
 ) -> FailsafeReport | None:
     """The failsafe check of the flown route ``route_m`` (from the start on the ground).
@@ -540,9 +543,6 @@ def failsafe_for(
             default), ``mission.failsafe``, the obstacles, bounds and rally points.
         route_m: the flown route (:func:`mavplan.pipeline.flown_geometry_m`).
         mode: overrides ``mission.failsafe``.
-        energy: a callable ``(route_m, along_m, paths_m) -> (used_wh (n,), return_wh (n,),
-            usable_wh)`` for the point of no return (:func:`mavplan.estimate.return_energy`);
-            None leaves it out.
         world: the scenario's world (to reuse its index).
 
     Returns:
@@ -599,11 +599,7 @@ def failsafe_for(
                 RETURN_PARTS[part], dest,
             )
         )
-    pnr = None
-    if energy is not None:
-        used_wh, return_wh, usable_wh = energy(route, along, v.paths_m)
-        over = np.flatnonzero(np.asarray(used_wh) + np.asarray(return_wh) > usable_wh)
-        pnr = float(along[over[0]]) if len(over) else None
+    pnr = None  # the estimate's energy model gives it (mavplan.estimate.point_of_no_return_m)
     requirements: tuple[VehicleRequirement, ...] = ()
     if auto and lowest is not None:
         requirements = (
@@ -632,55 +628,6 @@ def failsafe_for(
         along_m=along,
         safe=v.safe,
         route_m=route,
+        paths_m=v.paths_m,
         requirements=requirements,
     )
-
-
-#: The return's energy is estimated at this many points of the route at most (evenly spread,
-#: then interpolated): it changes slowly along a route, and each estimate costs a few tenths
-#: of a millisecond.
-ENERGY_SAMPLES = 16
-
-
-def mission_energy(scenario: Scenario, mission: Any):
-    """The point-of-no-return energy model for :func:`failsafe_for` (``energy``): the energy
-    used from the start to each point (the estimate's segments of the mission, each from and
-    to rest: a little high), the energy of the return from there (climb, straight line,
-    descent and landing at the autopilot's return speed), and the usable battery
-    (``mavplan.estimate``, contract section 8)."""
-    from mavplan import estimate as est  # noqa: PLC0415
-    from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
-
-    segments, _ = est.mission_segments(scenario, mission)
-    profile = est.energy_profile_for(scenario)
-    speeds = est.AUTOPILOT_SPEEDS[scenario.vehicle.autopilot]
-    speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
-
-    def wh(segs) -> float:
-        return est.estimate_segments(
-            segs, profile, speeds, acceptance_radius_m=scenario.mission.acceptance_radius_m,
-            home_alt_amsl_m=scenario.origin.alt_amsl_m,
-        ).energy_wh
-
-    lengths, used = [0.0], [0.0]
-    for s in segments:
-        if s.kind == "return":
-            break
-        lengths.append(lengths[-1] + math.dist(s.start_m, s.end_m))
-        used.append(used[-1] + wh([s]))
-
-    def energy(route_m, along_m, paths_m):
-        n = len(along_m)
-        picks = np.unique(np.linspace(0, n - 1, min(n, ENERGY_SAMPLES)).round().astype(int))
-        back = []
-        for k in picks:
-            p = [(float(q[0]), float(q[1]), float(q[2])) for q in paths_m[k]]
-            back.append(wh([
-                est.Segment("return", p[0], p[1], speed, stop=True),
-                est.Segment("return", p[1], p[2], speed, stop=True),
-                est.Segment("landing", p[2], p[4], speed, 0.0, True, p[4][2]),
-            ]))
-        return_wh = np.interp(along_m, along_m[picks], back)
-        return np.interp(along_m, lengths, used), return_wh, profile.usable_wh
-
-    return energy
