@@ -182,14 +182,22 @@ def check_returns(
         skip_2d[k, 0] = obstacle
     skip = skip_2d.reshape(-1)
     moving = np.any(np.abs(b - a) > 1e-9, axis=1)
+    # The descents at one destination from one altitude are one column: test it once (the
+    # first point's), and copy the answer to the others.
+    key = paths.destination * 1e7 + np.round(paths.return_z_m * 1e3)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    copy_of = np.full((n, 4), -1)
+    for k in (2, 3):
+        copy_of[:, k] = first[inverse] * 4 + k
+    copy_of = copy_of.reshape(-1)
+    own = (copy_of < 0) | (copy_of == np.arange(4 * n))
     for s in np.unique(skip):
-        rows = np.flatnonzero((skip == s) & moving)
+        rows = np.flatnonzero((skip == s) & moving & own)
         if len(rows):
             w = world if s < 0 else world.without(int(s))
-            # The descents at one destination from one altitude are one column: test once.
-            ends = np.hstack((a[rows], b[rows]))
-            unique, inverse = np.unique(ends, axis=0, return_inverse=True)
-            free[rows] = w.segments_free(unique[:, :3], unique[:, 3:])[inverse.reshape(-1)]
+            free[rows] = w.segments_free(a[rows], b[rows])
+    copies = np.flatnonzero(~own)
+    free[copies] = free[copy_of[copies]]
     hit = ~free.reshape(n, 4) & ~seg_out
     bad = hit | seg_out
     safe = ~bad.any(axis=1)
