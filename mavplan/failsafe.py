@@ -186,10 +186,10 @@ def check_returns(
     # first point's), and copy the answer to the others.
     key = paths.destination * 1e7 + np.round(paths.return_z_m * 1e3)
     _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    copy_of = np.full((n, 4), -1)
+    copy_2d = np.full((n, 4), -1)
     for k in (2, 3):
-        copy_of[:, k] = first[inverse] * 4 + k
-    copy_of = copy_of.reshape(-1)
+        copy_2d[:, k] = first[inverse] * 4 + k
+    copy_of = copy_2d.reshape(-1)
     own = (copy_of < 0) | (copy_of == np.arange(4 * n))
     for s in np.unique(skip):
         rows = np.flatnonzero((skip == s) & moving & own)

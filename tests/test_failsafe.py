@@ -314,3 +314,50 @@ def test_px4_descends_to_rtl_descend_alt_and_lands_and_arducopter_lands_straight
     assert ardu.tolist() == [
         [200, 0, 20], [200, 0, 20], [0, 0, 20], [0, 0, 0], [0, 0, 0]
     ]  # fmt: skip
+
+
+# ------------------------------------------------------------------ what a person sees
+
+
+def test_the_unsafe_stretch_is_red_in_the_figure_and_page_and_a_property_of_the_exported_path(
+    tmp_path, capsys
+):
+    from xml.etree import ElementTree
+
+    status, out = plan_json(tmp_path, capsys, tower(), "--formats", "plan,html,geojson,kml")
+    assert status == 0
+    (stretch,) = out["failsafe"]["unsafe"]
+    document = json.loads((tmp_path / "out" / "tower.geojson").read_text())
+    (path,) = [f for f in document["features"] if f["properties"]["kind"] == "flown_path"]
+    assert path["properties"]["failsafe_unsafe_m"] == [[stretch["from_m"], stretch["to_m"]]]
+    assert path["properties"]["failsafe"].startswith("a failsafe return from")
+    kml = ElementTree.parse(tmp_path / "out" / "tower.kml").getroot()
+    data = {
+        d.get("name"): d.findtext("{http://www.opengis.net/kml/2.2}value")
+        for d in kml.iter("{http://www.opengis.net/kml/2.2}Data")
+    }
+    assert data["failsafe_unsafe_m"] == f"{stretch['from_m']:.1f}-{stretch['to_m']:.1f}"
+    page = (tmp_path / "out" / "tower.html").read_text()
+    assert "failsafe return not clear" in page and "#e00000" in page
+
+
+def test_the_view_draws_each_unsafe_stretch_along_the_flown_track():
+    from mavplan.views.build import view_of_planned
+
+    planned = plan_mission(parse_scenario_data(tower(), "tower.yaml"))
+    view = view_of_planned(planned)
+    (red,) = [p for p in view.paths if p.key == "failsafe_unsafe"]
+    (a, b), = view.failsafe_unsafe_m
+    length = np.linalg.norm(np.diff(red.points_m, axis=0), axis=1).sum()
+    assert length == pytest.approx(b - a, abs=0.01)
+    # It lies on the flown track: each end within a centimetre of it.
+    track = planned.check.flown_m
+    for end in (red.points_m[0], red.points_m[-1]):
+        legs = zip(track[:-1], track[1:], strict=True)
+        assert min(_distance_to_segment(end, p, q) for p, q in legs) < 0.01
+
+
+def _distance_to_segment(x, p, q) -> float:
+    d = q - p
+    t = 0.0 if not d.any() else float(np.clip(np.dot(x - p, d) / np.dot(d, d), 0, 1))
+    return float(np.linalg.norm(x - (p + t * d)))

@@ -22,6 +22,7 @@ from mavplan.views.scene import (
     Waypoint,
     ccw,
     fence_circle_ring_lat_lon,
+    route_piece_m,
     solid_label,
 )
 
@@ -351,7 +352,7 @@ def view_of_planned(planned: PlannedMission) -> View:
     pieces = sum(len(p.smooth.pieces) for p in plan.leg_plans or (plan,))
     search = {"multi-rrt": "multi-RRT", "rrt": "RRT", "rrt-dijkstra": "RRT"}[plan.algorithm]
     refine = "Dijkstra" if plan.algorithm == "rrt-dijkstra" else "improved A*"
-    paths = (
+    paths: tuple[Polyline, ...] = (
         Polyline("rrt", f"{search} path ({len(plan.rrt_path_m)} waypoints)", plan.rrt_path_m),
         Polyline("astar", f"{refine} path ({len(plan.astar_path_m)} waypoints)", plan.astar_path_m),
         Polyline(
@@ -412,6 +413,24 @@ def view_of_planned(planned: PlannedMission) -> View:
     )
     notes += airspace_notes
     notes += fence_notes(planned.mission.airspace, fences, frame, planned.check.flown_m, waypoints)
+    report = getattr(planned, "failsafe", None)
+    unsafe = tuple(report.unsafe_spans_m()) if report is not None else ()
+    paths += tuple(
+        Polyline(
+            "failsafe_unsafe",
+            (
+                f"failsafe return not clear ({report.altitude_param} "
+                f"{report.rtl_altitude_m:g} m)"
+                if k == 0
+                else "_failsafe return not clear"
+            ),
+            route_piece_m(planned.check.flown_m, a, b),
+        )
+        for k, (a, b) in enumerate(unsafe)
+        if report is not None
+    )
+    if report is not None:
+        notes.append(f"failsafe: {report.summary_line()}")
     return View(
         title=scenario.name,
         frame=frame,
@@ -429,6 +448,8 @@ def view_of_planned(planned: PlannedMission) -> View:
         fences=fences,
         airspace_points=airspace_points,
         notes=tuple(notes),
+        failsafe_unsafe_m=unsafe,
+        failsafe_line=None if report is None else report.summary_line(),
     )
 
 

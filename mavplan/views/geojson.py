@@ -159,6 +159,14 @@ def feature_collection(view: View) -> dict:
                 "name": view.flown.label,
                 "stroke": STYLES["flown"].color,
                 "stroke-width": 3,
+                # Contract section 11: where along this line (metres from its start) a
+                # failsafe return would not be clear; null when the check is off.
+                "failsafe_unsafe_m": (
+                    None
+                    if view.failsafe_line is None
+                    else [[round(a, 1), round(b, 1)] for a, b in view.failsafe_unsafe_m]
+                ),
+                "failsafe": view.failsafe_line,
             },
         }
     )

@@ -112,6 +112,11 @@ def kml_text(view: View) -> str:
     track.altitudemode = absolute
     track.linestyle.color = kml_color("#1f5bd6", 1.0)
     track.linestyle.width = 3
+    if view.failsafe_line is not None:  # contract section 11, as on the GeoJSON path
+        spans = ", ".join(f"{a:.1f}-{b:.1f}" for a, b in view.failsafe_unsafe_m)
+        track.extendeddata.newdata(name="failsafe_unsafe_m", value=spans or "none")
+        track.extendeddata.newdata(name="failsafe", value=view.failsafe_line)
+        track.description = view.failsafe_line
 
     waypoints = kml.newfolder(name="mission items")
     for wp in view.waypoints:

@@ -70,6 +70,8 @@ STYLES: dict[str, LayerStyle] = {
     "fence_exclusion": LayerStyle("#cc0088", 1.4),
     "rally": LayerStyle("#6a1b9a", 1.0),
     "fence_return": LayerStyle("#ff7f0e", 1.0),
+    # Where a failsafe return (the autopilot's own, contract section 11) would not be clear.
+    "failsafe_unsafe": LayerStyle("#e00000", 4.0),
 }
 
 #: A fence circle is drawn as a regular polygon with at least this many vertices, more for a
@@ -214,6 +216,10 @@ class View:
         fences: the mission's geofence zones; ``airspace_points``: its rally points and
             fence return point.
         notes: sentences printed under the figure (what is not shown, and why).
+        failsafe_unsafe_m: the stretches of the flown track (from, to: metres along it from
+            the start on the ground) from which a failsafe return is not clear; they are
+            also in ``paths`` (key ``failsafe_unsafe``, drawn red).
+        failsafe_line: the failsafe check's summary line, or None when it is off.
     """
 
     title: str
@@ -232,6 +238,8 @@ class View:
     fences: tuple[FenceZone, ...] = ()
     airspace_points: tuple[AirspacePoint, ...] = ()
     notes: tuple[str, ...] = field(default_factory=tuple)
+    failsafe_unsafe_m: tuple[tuple[float, float], ...] = ()
+    failsafe_line: str | None = None
 
     @property
     def exclusion_zones(self) -> tuple[FenceZone, ...]:
@@ -248,6 +256,21 @@ class View:
 
 
 # --------------------------------------------------------------------------- shape geometry
+
+
+def route_piece_m(route_m: np.ndarray, from_m: float, to_m: float) -> np.ndarray:
+    """The part of the polyline ``route_m`` from ``from_m`` to ``to_m`` metres along it (a
+    single point is made a short piece, so it still shows)."""
+    route = np.asarray(route_m, dtype=float)
+    along = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))))
+    to_m = max(to_m, from_m + 0.5)
+
+    def at(s: float) -> np.ndarray:
+        return np.array([np.interp(s, along, route[:, k]) for k in range(3)])
+
+    inner = route[(along > from_m) & (along < to_m)]
+    return np.vstack([at(from_m), *inner, at(min(to_m, float(along[-1])))])
+
 
 
 def ccw(polygon_xy: np.ndarray) -> np.ndarray:
