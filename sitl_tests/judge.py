@@ -99,6 +99,8 @@ class Track:
     mission_current: list[tuple[float, int]] = field(default_factory=list)
     servo: list[tuple[float, tuple[int, ...]]] = field(default_factory=list)
     statustext: list[tuple[float, str]] = field(default_factory=list)
+    #: the armed flag of the last HEARTBEAT (after the last position sample, often)
+    final_armed: bool = False
 
 
 def track_from_records(
@@ -165,6 +167,7 @@ def track_from_records(
     track.heading_deg = np.asarray(hdg, dtype=float)
     track.armed = np.asarray(armed, dtype=bool)
     track.custom_mode = np.asarray(mode, dtype=int)
+    track.final_armed = cur_armed
     return track
 
 
@@ -195,6 +198,7 @@ class Verdict:
     min_clearance_m: float
     nearest_obstacle: int
     max_cross_track_m: float
+    max_cross_track_at: tuple[float, ...] | None
     end_error_m: float | None
     end_landed: bool | None
     end_drift_m: float | None
@@ -211,7 +215,7 @@ class Verdict:
         lines = [
             f"passed: {self.passed}",
             f"smallest clearance {self.min_clearance_m:.2f} m (obstacles[{self.nearest_obstacle}]),"
-            f" largest cross-track error {self.max_cross_track_m:.2f} m",
+            f" largest cross-track error {self.max_cross_track_m:.2f} m at {self.max_cross_track_at}",
         ]
         if self.end_error_m is not None:
             lines.append(
@@ -268,6 +272,27 @@ def cross_track_m(points: np.ndarray, legs: np.ndarray) -> np.ndarray:
         chunk = points[lo : lo + 512]
         out[lo : lo + 512] = point_segment_distances(chunk, legs[:-1], legs[1:]).min(axis=1)
     return out
+
+
+def surface_below(world: World, p: Sequence[float], step_m: float = 0.05) -> float:
+    """The height of the first surface under a point: an obstacle's top, or the ground (0)."""
+    x, y, z = (float(v) for v in p)
+    tops = []
+    for i, obstacle in enumerate(world.obstacles):
+        lo = 0.0
+        hi = z
+        one = World(world.bounds, [obstacle], 0.0)
+        if one.point_distances((x, y, lo + 1e-3))[0] > 1e-6:
+            continue  # not under the point at ground level: no prism / box / cylinder top here
+        while hi - lo > step_m:  # bisect for the top face
+            mid = 0.5 * (lo + hi)
+            if one.point_distances((x, y, mid))[0] <= 1e-6:
+                lo = mid
+            else:
+                hi = mid
+        del i
+        tops.append(lo)
+    return max(tops, default=0.0)
 
 
 def _roof_of(world: World, p: Any) -> int | None:
@@ -330,7 +355,7 @@ def judge(track: Track, spec: FlightSpec) -> Verdict:
     flying = np.nonzero(track.armed)[0]
     if len(flying) == 0:
         problems.append("the vehicle never armed")
-        return Verdict([], math.inf, -1, 0.0, None, None, None, [], problems, [], [])
+        return Verdict([], math.inf, -1, 0.0, None, None, None, None, [], problems, [], [])
     first_armed = int(flying[0])
     xyz = track.xyz_m
     horiz = lambda p: np.linalg.norm(xyz[:, :2] - np.asarray(p[:2]), axis=1)  # noqa: E731
@@ -454,7 +479,7 @@ def judge(track: Track, spec: FlightSpec) -> Verdict:
         roof = _roof_of(spec.world, target)
         landing_columns.append((target, roof))
         final = xyz[min(last_armed + 1, len(xyz) - 1)]
-        end_landed = bool(not track.armed[-1] and final[2] <= target[2] + LANDED_Z_M)
+        end_landed = bool(not track.final_armed and final[2] <= target[2] + LANDED_Z_M)
         end_error = float(np.linalg.norm(final[:2] - target[:2]))
         h = horiz(target)
         lo = last_armed
@@ -526,12 +551,14 @@ def judge(track: Track, spec: FlightSpec) -> Verdict:
     # ---- cross-track error from the written legs (reported)
     xt = cross_track_m(xyz[air], np.asarray(spec.legs_m, dtype=float)) if len(air) else np.zeros(0)
     max_xt = float(xt.max()) if len(xt) else 0.0
+    max_xt_at = tuple(round(float(v), 1) for v in xyz[air][int(np.argmax(xt))]) if len(xt) else None
 
     return Verdict(
         stops=verdicts,
         min_clearance_m=min_clear,
         nearest_obstacle=nearest,
         max_cross_track_m=max_xt,
+        max_cross_track_at=max_xt_at,
         end_error_m=end_error,
         end_landed=end_landed,
         end_drift_m=end_drift,
