@@ -121,8 +121,9 @@ def test_px4_autocontinue_and_frame_are_compared():
 
 
 def test_px4_yaw_wrapped_and_rounded_through_radians_is_not_a_difference():
-    sent = [wp(params=(0.0, 2.0, 0.0, -90.0)), wp(params=(0.0, 2.0, 0.0, 15.0))]
-    back = [wp(params=(0.0, 2.0, 0.0, 270.0)), wp(params=(0.0, 2.0, 0.0, 15.000000953674316))]
+    # As PX4 v1.15 SITL read them back: -90 -> 270, 225 -> 224.99998 (math::degrees in float)
+    sent = [wp(params=(0.0, 2.0, 0.0, -90.0)), wp(params=(0.0, 2.0, 0.0, 225.0))]
+    back = [wp(params=(0.0, 2.0, 0.0, 270.0)), wp(params=(0.0, 2.0, 0.0, 224.99998474121094))]
     assert compare_items(sent, back, PX4) == []
     turned = [wp(params=(0.0, 2.0, 0.0, 271.0)), back[1]]
     assert [(d.seq, d.field) for d in compare_items(sent, turned, PX4)] == [(0, "param4")]

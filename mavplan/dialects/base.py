@@ -143,12 +143,15 @@ class WireItem(NamedTuple):
         )
 
     @classmethod
-    def of_item(cls, item, seq: int, mission_type: int = MISSION) -> WireItem:
+    def of_item(
+        cls, item, seq: int, mission_type: int = MISSION, frame: int | None = None
+    ) -> WireItem:
         """A mission item (``mavplan.mission.items.MissionItem``) as ``MISSION_ITEM_INT``
-        carries it: the ``_INT`` frame, lat/lon in 1e-7 deg, float32 params and altitude."""
+        carries it: the ``_INT`` frame (or ``frame``), lat/lon in 1e-7 deg, float32 params
+        and altitude."""
         return cls(
             seq=seq,
-            frame=item.link_frame,
+            frame=item.link_frame if frame is None else frame,
             command=item.command,
             current=int(seq == 0),
             autocontinue=int(item.autocontinue),
@@ -305,6 +308,11 @@ class Dialect:
     param_bytewise: ClassVar[bool] = False
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
 
+    def link_frame(self, item, mission_type: int) -> int:
+        """The frame number ``item`` (a ``MissionItem``) travels with in ``MISSION_ITEM_INT``:
+        the ``_INT`` frame (contract: positions travel with the ``_INT`` frames)."""
+        return int(item.link_frame)
+
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""
         return self.atomic_upload
@@ -375,7 +383,8 @@ class Dialect:
             if self.home_in_mission and seq == 0 and mission_type == MISSION:
                 out.append(None)
                 continue
-            result, stored = self.store(WireItem.of_item(item, seq, mission_type))
+            wire = WireItem.of_item(item, seq, mission_type, self.link_frame(item, mission_type))
+            result, stored = self.store(wire)
             out.append(stored if result == M.MAV_MISSION_ACCEPTED else None)
         return out
 

@@ -106,19 +106,30 @@ _VERTEX_COMMANDS = (
 
 
 def yaw_round_trip_deg(param4: float) -> float:
-    """PX4's yaw round trip: ``degrees(wrap_2pi(radians(p4)))`` in float32.
+    """PX4's yaw round trip: ``math::degrees(wrap_2pi(math::radians(p4)))``, all in float.
+
+    ``parse_mavlink_mission_item`` stores ``wrap_2pi(math::radians(param4))`` and
+    ``format_mavlink_mission_item`` sends back ``math::degrees(yaw)``. PX4's ``math::radians``
+    and ``math::degrees`` (``src/lib/mathlib/math/Limits.hpp``) multiply by
+    ``static_cast<float>(M_PI) / static_cast<float>(180)`` and its inverse, computed in float:
+    ``180.f / 3.14159274f`` is 57.295776, not the float nearest 180/pi (57.29578), which is
+    why a yaw of 225 comes back as 224.99998 (seen on PX4 v1.15 SITL). ``wrap_2pi`` is
+    ``matrix::wrap(x, 0, M_TWOPI)``: ``x - range * floor(x * (1 / range))`` when outside.
 
     >>> yaw_round_trip_deg(-90.0)
     270.0
+    >>> yaw_round_trip_deg(225.0)
+    224.99998474121094
     """
     if math.isnan(param4):
         return param4
-    two_pi = f32(2.0 * math.pi)
-    rad = f32(f32(param4) * f32(math.pi / 180.0))
-    if rad < 0 or rad >= two_pi:
-        turns = f32(math.floor(f32(rad / two_pi)))
+    pi = f32(math.pi)
+    rad = f32(f32(param4) * f32(pi / f32(180.0)))
+    two_pi = f32(2.0 * math.pi)  # static_cast<float>(M_TWOPI)
+    if not 0.0 <= rad < two_pi:
+        turns = f32(math.floor(f32(rad * f32(1.0 / two_pi))))
         rad = f32(rad - f32(two_pi * turns))
-    return f32(rad * f32(180.0 / math.pi))
+    return f32(rad * f32(f32(180.0) / pi))
 
 
 def _global_params(command: int, p: tuple[float, ...]) -> tuple[float, ...]:
@@ -180,6 +191,20 @@ class Px4(Dialect):
     def fence_enable_values(self, values: dict[str, float]) -> dict[str, float]:
         # 2 (Hold mode) is PX4's default action; an action already chosen is left alone.
         return {"GF_ACTION": 2} if int(values.get("GF_ACTION", 0)) == 0 else {}
+
+    def link_frame(self, item, mission_type: int) -> int:
+        """Rally points travel in the file frames 0 / 3, even in ``MISSION_ITEM_INT``.
+
+        ``handle_mission_item_both`` keeps a rally item's frame as sent
+        (``mission_safe_point.frame``), and RTL's ``findRtlDestination`` (``rtl.cpp``, v1.15)
+        handles only ``MAV_FRAME_GLOBAL`` and ``MAV_FRAME_GLOBAL_RELATIVE_ALT``: a rally point
+        sent in frame 6 is skipped with "RTL: unsupported MAV_FRAME" (seen on PX4 v1.15 SITL,
+        248 times in one flight). In int mode ``parse_mavlink_mission_item`` takes frames 0/3
+        as well, with the ``_INT`` message's 1e-7 degree positions.
+        """
+        if mission_type == RALLY:
+            return int(item.frame)
+        return int(item.link_frame)
 
     def store(self, item: WireItem) -> tuple[int, StoredItem | None]:
         """What PX4 does with one received item: ``UNSUPPORTED``, ``UNSUPPORTED_FRAME``,

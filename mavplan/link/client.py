@@ -834,6 +834,7 @@ class VehicleLink:
                     target_component=self.info.component_id,
                     mission_type=int(mission_type),
                     current=seq == 0,
+                    frame=self.dialect.link_frame(items[seq], int(mission_type)),
                 )
             )
             self._drain(_DRAIN_QUIET_S)

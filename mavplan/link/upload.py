@@ -116,6 +116,7 @@ class UploadTransfer(Transfer):
                 target_component=self.addr.target_component,
                 mission_type=self.mission_type,
                 current=(seq == 0),
+                frame=self.dialect.link_frame(self.items[seq], self.mission_type),
             )
         self._send_msg(msg)
         self._last_seq = seq

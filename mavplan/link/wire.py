@@ -65,13 +65,17 @@ def item_to_message(
     target_component: int,
     mission_type: int,
     current: bool = False,
+    frame: int | None = None,
 ) -> mavlink.MAVLink_mission_item_int_message:
-    """``item`` as the ``MISSION_ITEM_INT`` that carries it (``_INT`` frame, lat/lon in 1e-7 deg)."""
+    """``item`` as the ``MISSION_ITEM_INT`` that carries it (``_INT`` frame, lat/lon in 1e-7 deg).
+
+    ``frame``: the frame number to send instead (``Dialect.link_frame``: PX4 rally points).
+    """
     return mavlink.MAVLink_mission_item_int_message(
         target_system,
         target_component,
         seq,
-        item.link_frame,
+        item.link_frame if frame is None else frame,
         item.command,
         1 if current else 0,
         1 if item.autocontinue else 0,
