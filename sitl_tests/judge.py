@@ -237,6 +237,18 @@ class Verdict:
         return "\n".join(lines)
 
 
+def _horizontal_speed(track: Track, lo: int, hi: int) -> np.ndarray:
+    """Horizontal speed (m/s) at samples lo..hi-1, from the positions (central differences)."""
+    a, b = max(lo - 1, 0), min(hi + 1, len(track.t_s))
+    xy, t = track.xyz_m[a:b, :2], track.t_s[a:b]
+    if len(t) < 2:
+        return np.zeros(hi - lo)
+    dt = np.gradient(t)
+    dt[dt <= 0] = np.inf
+    speed = np.hypot(np.gradient(xy[:, 0]), np.gradient(xy[:, 1])) / dt
+    return speed[lo - a : lo - a + (hi - lo)]
+
+
 def _angle_diff_deg(a: float, b: float) -> float:
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
@@ -442,7 +454,13 @@ def judge(track: Track, spec: FlightSpec) -> Verdict:
         elif sv.dwell_s + HOLD_SLACK_S < stop.hold_s:
             problems.append(f"stop {number}: held {sv.dwell_s:.1f} s, the hold is {stop.hold_s:g} s")
         if stop.heading_deg is not None:
+            # the heading while the vehicle stands at the stop (horizontal speed under
+            # 0.5 m/s), the second half of that: what it faces when the hold ends, not the
+            # turn onto the next leg as it leaves
             window = track.heading_deg[i0 : i1 + 1]
+            still = window[_horizontal_speed(track, i0, i1 + 1) < 0.5]
+            if len(still) >= 2:
+                window = still
             held = window if stop.land else window[len(window) // 2 :]
             sv.heading_deg = _circular_mean_deg(held)
             if math.isnan(sv.heading_deg):
@@ -549,9 +567,15 @@ def judge(track: Track, spec: FlightSpec) -> Verdict:
             )
 
     # ---- cross-track error from the written legs (reported)
-    xt = cross_track_m(xyz[air], np.asarray(spec.legs_m, dtype=float)) if len(air) else np.zeros(0)
+    # (a simulator without the building lets the vehicle sink through a roof it lands on:
+    # below a landing surface, the column counts as the surface)
+    flown = xyz[air].copy()
+    for target, _roof in landing_columns:
+        col = np.linalg.norm(flown[:, :2] - target[:2], axis=1) <= 3.0
+        flown[col, 2] = np.maximum(flown[col, 2], target[2])
+    xt = cross_track_m(flown, np.asarray(spec.legs_m, dtype=float)) if len(air) else np.zeros(0)
     max_xt = float(xt.max()) if len(xt) else 0.0
-    max_xt_at = tuple(round(float(v), 1) for v in xyz[air][int(np.argmax(xt))]) if len(xt) else None
+    max_xt_at = tuple(round(float(v), 1) for v in flown[int(np.argmax(xt))]) if len(xt) else None
 
     return Verdict(
         stops=verdicts,

@@ -605,6 +605,7 @@ STREAMS_HZ = {
     "SYS_STATUS": 1.0,
     "HOME_POSITION": 0.5,
     "GPS_RAW_INT": 1.0,
+    "STATUSTEXT": 20.0,  # PX4's extra instance sends none unless asked
 }
 
 

@@ -136,7 +136,9 @@ def test_end_rtl_with_a_rally_point_returns_to_the_autopilots_rally_choice_and_l
     data["rally"] = [{"position": [250, -50, 25]}]
     vehicle = start(start_sitl, autopilot, data)
     dest = _rally_destination(autopilot, (300.0, 0.0), [(250.0, -50.0)])
-    rtl_alt = 15.0 if autopilot == "ardupilot" else 30.0
+    # ArduCopter flies to a rally point at the rally point's altitude (25 m) if above
+    # RTL_ALT (15 m); PX4 at RTL_RETURN_ALT (30 m, its multicopter default)
+    rtl_alt = 25.0 if autopilot == "ardupilot" else 30.0
     # the autopilot's own return: climb at the goal, straight to the destination, descend
     rtl_path = [(300, 0, 20), (300, 0, max(20.0, rtl_alt)), (dest[0], dest[1], max(20.0, rtl_alt)),
                 (dest[0], dest[1], 0.0)]

@@ -303,7 +303,8 @@ def test_a_waypoint_hold_in_the_mission_is_hovered():
     k = next(i for i, it in enumerate(items) if it.command == mavlink.MAV_CMD_NAV_WAYPOINT)
     items[k] = replace(items[k], params=(20.0, *items[k].params[1:]))
     held = estimate_mission(scenario, replace(mission, items=tuple(items)))
-    assert held.phases["holds"]["time_s"] == 20
+    # (PX4 missions that land already hold at the approach point: Dialect.landing_approach_hold_s)
+    assert held.phases["holds"]["time_s"] == base.phases["holds"]["time_s"] + 20
     assert held.flight_time_s == pytest.approx(base.flight_time_s + 20, abs=1e-6)
     assert held.energy_wh > base.energy_wh
 

@@ -287,6 +287,7 @@ class Dialect:
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
         fence_parameters: the parameters that decide whether the vehicle acts on an
             uploaded fence, with their defaults (``docs/airspace.md``).
+        landing_approach_hold_s: the hold written at a landing's approach point.
     """
 
     name: ClassVar[str]
@@ -307,6 +308,10 @@ class Dialect:
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
+    #: Seconds to hold at a landing's approach point before NAV_LAND (param1 of that
+    #: waypoint): an autopilot that starts the descent the moment it accepts the waypoint,
+    #: still moving, drifts off the column (PX4); 0 where the landing itself stops first.
+    landing_approach_hold_s: ClassVar[float] = 0.0
 
     def link_frame(self, item, mission_type: int) -> int:
         """The frame number ``item`` (a ``MissionItem``) travels with in ``MISSION_ITEM_INT``:

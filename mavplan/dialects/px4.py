@@ -181,6 +181,12 @@ class Px4(Dialect):
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
     fence_parameters = (ParamSpec("GF_ACTION", 2, M.MAV_PARAM_TYPE_INT32),)
+    # navigator/mission_block.cpp is_mission_item_reached(): a waypoint is reached inside its
+    # acceptance radius, at whatever speed; the NAV_LAND after it starts descending at once,
+    # and the vehicle still braking from cruise drifted 1.9-2.1 m off a roof's column (PX4
+    # v1.15 SIH, judged by sitl_tests). A hold keeps it over the approach point until it
+    # has stopped there (the hold counts once reached, with the position setpoint on it).
+    landing_approach_hold_s = 3.0
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         action = values.get("GF_ACTION")
