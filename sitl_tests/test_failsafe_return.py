@@ -144,27 +144,33 @@ def test_a_return_started_mid_route_flies_the_model_keeps_the_clearance_and_land
     assert math.hypot(*(landed[:2] - home[:2])) < 2.0, landed
     assert not track.final_armed
 
-    # The model's return from where the return began: the switch point (as the check
-    # assumes) and the point where the vehicle had braked to a stop (ArduCopter climbs over
-    # its stopping point, mode_rtl.cpp build_path; PX4 climbs where it is).
+    # The model's return from where the autopilot starts its climb (model.climbs_over:
+    # ArduCopter over its stopping point, mode_rtl.cpp build_path; PX4 over where it was when
+    # the return began, rtl_direct.cpp: it brakes past it along the route, then flies back).
+    # Until the climb begins the vehicle is braking (and PX4 coming back) along the route,
+    # whose own returns are checked: that part is measured against the route.
     speeds = horizontal_speeds(track)
     stopped = int(np.argmax(speeds < 0.5)) if np.any(speeds < 0.5) else 0
-    results = {}
-    for name, k in (("switch", 0), ("stop", stopped)):
-        path, dest = model.path_m(track.xyz_m[k], target, [], float(home[2]), params)
-        assert dest == -1
-        after = track.xyz_m[k:]
-        horizontal = distance_to_polyline_xy(after, path)
-        # The altitude of the straight line against the model's, on the line (away from the
-        # climb and the descent columns).
-        cruising = horizontal_speeds(track)[k:] > 0.8 * max(1.0, float(speeds.max()) * 0.5)
-        vertical = float(np.max(np.abs(after[cruising, 2] - path[2, 2]))) if cruising.any() else math.nan
-        results[name] = {
-            "start_m": np.round(track.xyz_m[k], 2).tolist(),
-            "max_horizontal_deviation_m": round(float(horizontal.max()), 2),
-            "max_vertical_deviation_on_line_m": round(vertical, 2),
-            "model_line_z_m": float(path[2, 2]),
-        }
+    origin = track.xyz_m[stopped] if model.climbs_over == "stopping point" else track.xyz_m[0]
+    path, dest = model.path_m(origin, target, [], float(home[2]), params)
+    assert dest == -1
+    climbing = int(np.argmax(track.xyz_m[:, 2] > track.xyz_m[0, 2] + 1.0))
+    route = np.array([[w["x"], w["y"], w["z"]] for w in planned["waypoints"]], dtype=float)
+    braking = distance_to_polyline_xy(track.xyz_m[: climbing + 1], route)
+    after = track.xyz_m[climbing:]
+    horizontal = distance_to_polyline_xy(after, path)
+    on_line = speeds[climbing:] > 0.5 * float(speeds[climbing:].max())
+    vertical = float(np.max(np.abs(after[on_line, 2] - path[2, 2])))
+    results = {
+        "climbs_over": model.climbs_over,
+        "switch_m": np.round(track.xyz_m[0], 2).tolist(),
+        "braking_m": round(float(np.linalg.norm(track.xyz_m[stopped, :2] - track.xyz_m[0, :2])), 2),
+        "braking_off_route_m": round(float(braking.max()), 2),
+        "model_start_m": np.round(origin, 2).tolist(),
+        "max_horizontal_deviation_m": round(float(horizontal.max()), 2),
+        "max_vertical_deviation_on_line_m": round(vertical, 2),
+        "model_line_z_m": float(path[2, 2]),
+    }
     row = {
         "flight": "failsafe return from the second leg",
         "autopilot": autopilot,
@@ -174,8 +180,15 @@ def test_a_return_started_mid_route_flies_the_model_keeps_the_clearance_and_land
         **results,
     }
     print(json.dumps(row))
+    if os.environ.get("MAVPLAN_FAILSAFE_TRACK"):
+        step = max(1, len(track.t_s) // 60)
+        dev = distance_to_polyline_xy(track.xyz_m, path)
+        for k in range(0, len(track.t_s), step):
+            p = track.xyz_m[k]
+            print(f"track {track.t_s[k]:8.1f} {p[0]:8.2f} {p[1]:8.2f} {p[2]:7.2f} dev {dev[k]:5.2f}")
     out = os.environ.get("MAVPLAN_SITL_REPORT")
     if out:
         with open(out, "a") as f:
             f.write(json.dumps(row) + "\n")
-    assert results["stop"]["max_horizontal_deviation_m"] < MAX_DEVIATION_M, results
+    assert results["max_horizontal_deviation_m"] < MAX_DEVIATION_M, results
+    assert results["braking_off_route_m"] < MAX_DEVIATION_M, results

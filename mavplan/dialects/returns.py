@@ -96,6 +96,11 @@ class ReturnModel:
         defaults: every parameter the model reads, in the autopilot's units, with the
             multicopter default the SITL builds report.
         sources: where each parameter and rule is in the autopilot's tree.
+        climbs_over: where the climb starts when a return interrupts a flight: ``stopping
+            point`` (ArduCopter: it brakes, then climbs over where it stopped) or ``start``
+            (PX4: it climbs over where it was when the return began, flying back there
+            after braking). The braking itself runs on along the route, whose points are
+            checked too.
     """
 
     autopilot: str
@@ -104,6 +109,7 @@ class ReturnModel:
     altitude_reference: str
     defaults: Mapping[str, float]
     sources: Mapping[str, str]
+    climbs_over: str = "start"
 
     # -------------------------------------------------------------- parameters
 
@@ -308,6 +314,7 @@ class _ArduCopterReturn(ReturnModel):
 
 ARDUCOPTER_RETURN = _ArduCopterReturn(
     autopilot="ardupilot",
+    climbs_over="stopping point",  # mode_rtl.cpp build_path: origin_point = stopping point
     altitude_param="RTL_ALT",
     altitude_param_per_m=100.0,
     altitude_reference="home",
@@ -339,7 +346,8 @@ ARDUCOPTER_RETURN = _ArduCopterReturn(
         "FENCE_ALT_MAX": "libraries/AC_Fence/AC_Fence.cpp:28, :76-83; mode_rtl.cpp:491-503",
         "FENCE_MARGIN": "libraries/AC_Fence/AC_Fence.cpp:33, :93-99",
         "altitude": "ArduCopter/mode_rtl.cpp:399-503 (ModeRTL::compute_return_target)",
-        "path": "ArduCopter/mode_rtl.cpp:375-395 (ModeRTL::build_path)",
+        "path": "ArduCopter/mode_rtl.cpp:375-395 (ModeRTL::build_path: climb over the "
+        "stopping point)",
         "destination": "libraries/AP_Rally/AP_Rally.cpp:144-184; ArduCopter/AP_Rally.cpp",
         "exclusion zones": "libraries/AC_Avoidance/AP_OAPathPlanner.cpp:39-44 (OA_TYPE 0)",
     },
@@ -452,8 +460,8 @@ PX4_RETURN = _Px4Return(
         "RTL_MIN_DIST": "src/modules/navigator/rtl_params.c:91-104",
         "NAV_ACC_RAD": "src/modules/navigator/navigator_params.c:57-70; rc.mc_defaults:18",
         "altitude": "src/modules/navigator/rtl.cpp:457-463, :513-546",
-        "path": "src/modules/navigator/rtl_direct.cpp (CLIMBING, MOVE_TO_LOITER, LOITER_DOWN, "
-        "LOITER_HOLD, LAND)",
+        "path": "src/modules/navigator/rtl_direct.cpp (CLIMBING over the position at the "
+        "start, MOVE_TO_LOITER, LOITER_DOWN, LOITER_HOLD, LAND)",
         "destination": "src/modules/navigator/rtl.cpp:54-55, :370-467",
     },
 )
