@@ -26,9 +26,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = [
     "ARDUCOPTER_RETURN",
@@ -179,6 +180,7 @@ class ReturnModel:
 
         ``destination`` (-1 home, else a rally index; one or one per start) replaces the
         autopilot's choice (:meth:`choose`), to ask what a return to another place would be."""
+        import numpy as np  # noqa: PLC0415
         here = np.atleast_2d(np.asarray(starts_m, dtype=float))
         n = len(here)
         if destination is None:
@@ -216,6 +218,7 @@ class ReturnModel:
                home_z_m: float, params: Mapping[str, Any],
                destination: int | None = None) -> tuple[np.ndarray, int]:
         """:meth:`paths_m` for one start point: ((5, 3) polyline, destination)."""
+        import numpy as np  # noqa: PLC0415
         paths = self.paths_m(np.asarray(start_m, dtype=float)[None, :], home, rally, home_z_m,
                              params, destination)
         return paths.points_m[0], int(paths.destination[0])
@@ -259,6 +262,7 @@ class _ArduCopterReturn(ReturnModel):
         is farther than ``RALLY_LIMIT_KM`` (non-zero; compared with the rally point's own
         distance, not home's, ``:161-164``) or, with ``RALLY_INCL_HOME``, when home is nearer
         (``:169-184``)."""
+        import numpy as np  # noqa: PLC0415
         here = np.atleast_2d(np.asarray(here_xy_m, dtype=float))
         n = len(here)
         best = np.full(n, -1)
@@ -290,6 +294,7 @@ class _ArduCopterReturn(ReturnModel):
           ``MIN(target_alt, FENCE_ALT_MAX - FENCE_MARGIN)`` (``get_safe_alt_max``, ``:491-503``);
         - ``MAX(target_alt, curr_alt)``: it never descends for the return leg.
         """
+        import numpy as np  # noqa: PLC0415
         cur_cm = (np.asarray(here_z_m, dtype=float) - home_z_m) * 100.0
         target = np.maximum(np.asarray(floor_alt_m, dtype=float) * 100.0, 0.0)
         min_rtl = np.maximum(_AC_RTL_ALT_MIN_CM, cur_cm + max(0.0, float(params["RTL_CLIMB_MIN"])))
@@ -308,6 +313,7 @@ class _ArduCopterReturn(ReturnModel):
         """``RTL_ALT_FINAL`` 0 (the default) lands; else it stops that high above the target
         (``mode_rtl.cpp:387-394``; the source measures it above home: the same for a target
         at home's height). The loiter of ``RTL_LOIT_TIME`` is above the target, before."""
+        import numpy as np  # noqa: PLC0415
         final_m = float(params["RTL_ALT_FINAL"]) / 100.0
         return np.asarray(dest_z_m, dtype=float) + final_m
 
@@ -389,6 +395,7 @@ class _Px4Return(ReturnModel):
         """``RTL::findRtlDestination`` with ``RTL_TYPE`` 0 (``src/modules/navigator/rtl.cpp:
         370-467``): home first; a safe point wins when it is more than 2 m closer
         (horizontally) than the best so far; safe points within 10 m of home are skipped."""
+        import numpy as np  # noqa: PLC0415
         if int(params["RTL_TYPE"]) != 0:
             raise NotImplementedError(f"RTL_TYPE {int(params['RTL_TYPE'])} is not modelled")
         here = np.atleast_2d(np.asarray(here_xy_m, dtype=float))
@@ -417,6 +424,7 @@ class _Px4Return(ReturnModel):
         With the cone off (``RTL_CONE_ANG`` 0): ``max(current_alt, dest.alt +
         RTL_RETURN_ALT)``.
         """
+        import numpy as np  # noqa: PLC0415
         dest = np.asarray(home_z_m if dest_z_m is None else dest_z_m, dtype=float)
         here = np.asarray(here_z_m, dtype=float)
         alt = dest + np.asarray(params["RTL_RETURN_ALT"], dtype=float)
@@ -433,6 +441,7 @@ class _Px4Return(ReturnModel):
     def descend_z_m(self, dest_z_m, return_z_m, params):
         """``RTL_DESCEND_ALT`` above the destination, where it waits ``RTL_LAND_DELAY``
         (``rtl_direct.cpp:226-240``, ``:490-505``), then lands."""
+        import numpy as np  # noqa: PLC0415
         return np.asarray(dest_z_m, dtype=float) + float(params["RTL_DESCEND_ALT"])
 
 
