@@ -759,13 +759,15 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     """
     from pymavlink.dialects.v20 import common as mavlink
 
-    from mavplan.pipeline import landing_surface_z_m, local_frame, rtl_path_m
+    from mavplan.pipeline.route import landing_surface_z_m, local_frame
+    from mavplan.pipeline.rtl import rtl_path_m
     from mavplan.vehicles import autopilot_dialect
 
     frame = local_frame(scenario)
     # Relative altitudes are heights above the home, which is the start (docs/scenario-format.md).
     home_alt = scenario.origin.alt_amsl_m + float(scenario.start.position_m[2])
-    speed = autopilot_dialect(scenario.vehicle.autopilot).default_mission_speed_m_s
+    dialect = autopilot_dialect(scenario.vehicle.autopilot)
+    speed = dialect.default_mission_speed_m_s
     items = list(mission.items)
     glob = [i for i, it in enumerate(items) if it.is_global]
     enu = {}
@@ -803,8 +805,20 @@ def mission_segments(scenario: Scenario, mission: Mission) -> tuple[list[Segment
     for i, it in enumerate(items):
         cmd = it.command
         if cmd == mavlink.MAV_CMD_DO_CHANGE_SPEED:
-            if it.params[1] > 0:
-                speed = float(it.params[1])
+            # A climb or descent speed on an autopilot that takes them leaves the horizontal
+            # speed alone (the builder writes the default rates the estimate uses); PX4 reads
+            # param2 as the cruise speed whatever param1 says (Dialect.speed_change).
+            change = dialect.speed_change(it.params)
+            if change is not None and change[0] == "horizontal":
+                speed = change[1]
+            continue
+        if cmd == mavlink.MAV_CMD_DO_GRIPPER and dialect.payload_wait_s > 0:
+            # PX4 holds at the previous waypoint until the payload ack or MIS_PD_TO, and
+            # nothing acks at v1.15: every DO_GRIPPER costs the whole wait.
+            fly("leg", cur, hold=dialect.payload_wait_s)
+            continue
+        if cmd == mavlink.MAV_CMD_NAV_DELAY:
+            fly("leg", cur, hold=max(float(it.params[0]), 0.0))
             continue
         if cmd == mavlink.MAV_CMD_NAV_TAKEOFF:
             top = enu.get(i, cur)
@@ -896,7 +910,10 @@ def require_within_battery(estimate: FlightEstimate, source: str) -> None:
         f"{estimate.usable_wh:.1f} Wh is usable (reserve {p.reserve:.0%}); the flight takes "
         f"{format_duration(estimate.flight_time_s)}. Nothing written or uploaded: shorten the "
         "mission, or set vehicle.battery_wh / vehicle.mass_kg / vehicle.reserve to the real "
-        "vehicle's"
+        "vehicle's",
+        reason="battery",
+        needed_wh=float(estimate.energy_wh),
+        usable_wh=float(estimate.usable_wh),
     )
 
 

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mavplan.estimate import FlightEstimate, estimate_mission, format_duration
+from mavplan.mission.requirements import merge_requirements
 
 if TYPE_CHECKING:
     from mavplan.pipeline import PlannedMission
@@ -110,6 +111,8 @@ class PlanSummary:
     stages: dict = field(default_factory=dict)
     fence_items: int = 0
     rally_points: int = 0
+    vehicle_requirements: tuple = ()
+    parts: int = 0
     failsafe: dict | None = None
     failsafe_line: str | None = None
 
@@ -147,6 +150,17 @@ class PlanSummary:
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
                 f"point{'' if self.rally_points == 1 else 's'}"
             )
+        if self.parts:
+            lines.append(
+                f"  missions          {self.parts}, one per landing (mission.split_at_landings):"
+                " upload them one after the other"
+            )
+        if self.vehicle_requirements:
+            # The checklist: what the vehicle's parameters must be (contract section 10).
+            lines.append("  vehicle set-up    (mavplan check / upload --set-params compare and set)")
+            for req in self.vehicle_requirements:
+                reboot = ", reboot" if req.reboot else ""
+                lines.append(f"    {req.param} {req.required_text()}{reboot}: {req.why}")
         if self.failsafe_line:
             lines.append(f"  failsafe          {self.failsafe_line}")
         if verbose:
@@ -194,6 +208,8 @@ class PlanSummary:
             "waypoints": list(self.waypoints),
             "fence_items": self.fence_items,
             "rally_points": self.rally_points,
+            "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
+            "mission_parts": self.parts,
             "failsafe": self.failsafe,
         }
 
@@ -220,7 +236,6 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
     The nearest leg comes from the world's exact segment distances; the obstacle is then the
     one nearest to that leg.
     """
-    from mavplan.geometry import World
 
     obstacles = scenario.planning_obstacles()  # the no-fly zones count (after the obstacles)
     flown = np.asarray(flown_m, dtype=float)
@@ -241,18 +256,9 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
         clearances = np.where(on_surface, np.inf, clearances)
     k = int(np.argmin(clearances))
     a, b = flown[k], flown[k + 1]
-    # Only an obstacle whose bounding box comes within that distance of the leg can be it.
-    reach = float(clearances[k]) + 1e-6
-    lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
-    candidates = [
-        i
-        for i, o in enumerate(obstacles)
-        if np.all(np.asarray(o.aabb_min_m) <= hi) and np.all(np.asarray(o.aabb_max_m) >= lo)
-    ] or list(range(len(obstacles)))
-    distances = {
-        i: World(scenario.bounds, [obstacles[i]], 0.0).segment_clearance(a, b) for i in candidates
-    }
-    i = min(distances, key=lambda j: distances[j])
+    # The world's grid finds the obstacle nearest to that leg among the few within reach
+    # (measuring each of 20,000 obstacles alone cost seconds).
+    i, distance_m = world.segment_nearest_obstacle(a, b)
     obstacle = obstacles[i]
     zone = i - len(scenario.obstacles)
     kind = getattr(obstacle, "kind", None) or type(obstacle).__name__.lower()
@@ -260,7 +266,7 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
         index=i if zone < 0 else zone,
         kind=kind if zone < 0 else f"no_fly {scenario.no_fly[zone].kind}",
         name=getattr(obstacle, "name", None),
-        distance_m=float(distances[i]),
+        distance_m=distance_m,
         at_m=(_xyz(a), _xyz(b)),
         no_fly=zone >= 0,
     )
@@ -427,7 +433,7 @@ def summarize(
     plan, check, mission = planned.plan, planned.check, planned.mission
     scenario = plan.scenario
     if estimate is None:
-        estimate = estimate_mission(scenario, mission)
+        estimate = planned.estimate or estimate_mission(scenario, mission)
     ground = plan.landing_column_m[1][2] if plan.landing_column_m is not None else None
     points = flown_points(scenario, mission, ground)
     highest = max(points, key=lambda p: p["alt"])
@@ -453,6 +459,8 @@ def summarize(
         stages={name: report.as_json() for name, report in plan.stages.items()},
         fence_items=_fence_item_count(mission.airspace, scenario.vehicle.autopilot),
         rally_points=len(mission.airspace.rally_points),
+        vehicle_requirements=merge_requirements(getattr(planned, "vehicle_requirements", ())),
+        parts=len(getattr(planned, "parts", ())),
         failsafe=None if planned.failsafe is None else planned.failsafe.as_json(),
         failsafe_line=None if planned.failsafe is None else planned.failsafe.summary_line(),
     )

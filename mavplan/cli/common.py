@@ -41,21 +41,13 @@ def _load_and_plan(path: str, seed: int | None, algorithm: str | None, quality: 
     Returns:
         (scenario, planned mission, flight estimate).
     """
-    from mavplan.estimate import (
-        estimate_mission,
-        require_within_battery,
-        with_point_of_no_return,
-    )
     from mavplan.pipeline import plan_mission
     from mavplan.scenario import load_scenario
 
     scenario = load_scenario(path)
     planned = plan_mission(scenario, seed=seed, algorithm=algorithm, quality=quality)
-    scenario = planned.plan.scenario  # with mission.rtl_altitude: auto resolved
-    estimate = estimate_mission(scenario, planned.mission)
-    require_within_battery(estimate, scenario.source)
-    planned = with_point_of_no_return(scenario, planned)
-    return scenario, planned, estimate
+    assert planned.estimate is not None  # plan_mission estimates (and refuses past the battery)
+    return planned.plan.scenario, planned, planned.estimate  # rtl_altitude: auto resolved
 
 
 def _read_signing_key(args):
@@ -71,10 +63,10 @@ def _read_signing_key(args):
         raise InputError("--signing-key", "", "empty key: give a key file or a passphrase")
     from mavplan.link.signing import load_signing_key, passphrase_to_key
 
-    if Path(value).is_file():
-        return load_signing_key(value)
     if Path(value).is_dir():
         raise InputError(value, "--signing-key", "is a directory, not a key file")
+    if Path(value).exists():  # a FIFO or a device is refused by the reader, by name
+        return load_signing_key(value)
     if "/" in value or "\\" in value or Path(value).suffix:
         raise InputError(value, "--signing-key", "no such key file")
     log.info("--signing-key is not a file: using it as a passphrase")
@@ -94,6 +86,16 @@ def _mission_from_file(args):
     path = Path(args.file)
     if path.suffix.lower() in SCENARIO_SUFFIXES:
         scenario, planned, estimate = _load_and_plan(str(path), args.seed, None)
+        if planned.parts:
+            # One mission per landing (PX4 takes no takeoff after a landing): each is flown
+            # from where the previous one landed, so they go up one at a time.
+            raise InputError(
+                str(path),
+                "mission.split_at_landings",
+                f"the scenario is {len(planned.parts)} missions, one per landing: write them "
+                f"with mavplan plan, then upload {scenario.name}.1.plan, {scenario.name}.2.plan, "
+                "... one at a time, each once the vehicle has landed from the previous one",
+            )
         files = []
         if args.output:
             files = write_mission_files(planned.mission, Path(args.output), scenario.name)

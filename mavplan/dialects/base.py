@@ -21,10 +21,14 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.mission.requirements import MissionFeatures, VehicleRequirement
 
 if TYPE_CHECKING:
     from mavplan.dialects.returns import ReturnModel
@@ -168,17 +172,36 @@ class WireItem(NamedTuple):
 
 
 class ParamSpec(NamedTuple):
-    """One autopilot parameter as the parameter protocol carries it.
+    """One autopilot parameter: how the parameter protocol carries it and what it does.
+
+    One row of a dialect's parameter table (``Dialect.parameters``; the tables are
+    :mod:`mavplan.dialects.ardupilot_params` and :mod:`mavplan.dialects.px4_params`), written
+    as ArduPilot's ``@Param`` blocks and PX4's ``module.yaml`` are: the facts beside their
+    source, so that messages, docs and the simulated vehicle's defaults derive from it.
 
     Attributes:
         name: the parameter id (at most 16 characters).
-        default: the firmware's default value.
-        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with.
+        default: the multicopter default as the SITL builds of ``docs/design.md`` report it
+            (ArduCopter 4.7.0-dev started from ArduPilot's ``copter.parm``, PX4 v1.15.4 SIH
+            airframe 10040), in the parameter's own units.
+        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with (``PARAM_VALUE.param_type``;
+            a QGroundControl ``.params`` line of another type is skipped on load).
+        units: the units of its value (``cm``, ``m/s``, ``bitmask``, ``enum``...).
+        reboot: it takes effect only after the vehicle reboots.
+        does: what it does to a mission, in one line.
+        source: where it is declared and used in the autopilot's tree (``file:line``).
+        note: where the SITL's value differs from the firmware's own default, or the vehicle
+            hides the parameter (empty: nothing to add).
     """
 
     name: str
     default: float
     param_type: int
+    units: str = ""
+    reboot: bool = False
+    does: str = ""
+    source: str = ""
+    note: str = ""
 
 
 #: Integer MAV_PARAM_TYPEs and their struct formats (little endian, as MAVLink packs them).
@@ -190,6 +213,41 @@ _INT_PARAM_FORMATS = {
     M.MAV_PARAM_TYPE_UINT32: "<I",
     M.MAV_PARAM_TYPE_INT32: "<i",
 }
+
+
+#: The values each integer MAV_PARAM_TYPE holds, inclusive.
+PARAM_TYPE_LIMITS: dict[int, tuple[int, int]] = {
+    M.MAV_PARAM_TYPE_UINT8: (0, 0xFF),
+    M.MAV_PARAM_TYPE_INT8: (-128, 127),
+    M.MAV_PARAM_TYPE_UINT16: (0, 0xFFFF),
+    M.MAV_PARAM_TYPE_INT16: (-32768, 32767),
+    M.MAV_PARAM_TYPE_UINT32: (0, 0xFFFFFFFF),
+    M.MAV_PARAM_TYPE_INT32: (-(2**31), 2**31 - 1),
+}
+_FLOAT32_MAX = 3.4028234663852886e38
+
+
+def param_value_problem(spec: ParamSpec, value: float) -> str | None:
+    """Why ``value`` cannot be written to the parameter ``spec``, or None.
+
+    An integer type takes a whole number it can hold; a float a finite float32.
+
+    >>> param_value_problem(ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8), 300)
+    'FENCE_TYPE is an integer in [-128, 127], not 300'
+    >>> param_value_problem(ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8), 15) is None
+    True
+    """
+    value = float(value)
+    if not math.isfinite(value):
+        return f"{spec.name} must be a finite number, not {value}"
+    limits = PARAM_TYPE_LIMITS.get(spec.param_type)
+    if limits is not None:
+        if value != int(value) or not limits[0] <= value <= limits[1]:
+            shown = int(value) if value == int(value) else value
+            return f"{spec.name} is an integer in [{limits[0]}, {limits[1]}], not {shown}"
+    elif abs(value) > _FLOAT32_MAX:
+        return f"{spec.name} {value:g} does not fit a float32"
+    return None
 
 
 def encode_param_value(value: float, param_type: int, *, bytewise: bool) -> float:
@@ -290,9 +348,21 @@ class Dialect:
             ``MISSION_REQUEST``).
         param_bytewise: integer parameters travel bytewise in ``PARAM_VALUE`` /
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
+        parameters: the autopilot's parameters a mission depends on, name -> row (its
+            table module, ``docs/design.md`` "Parameters"); empty when unknown.
         fence_parameters: the parameters that decide whether the vehicle acts on an
-            uploaded fence, with their defaults (``docs/airspace.md``).
+            uploaded fence, rows of ``parameters`` (``docs/airspace.md``).
         landing_approach_hold_s: the hold written at a landing's approach point.
+        takeoff_after_landing: a NAV_TAKEOFF may follow a NAV_LAND within one mission (else
+            a mission with a landing stop must be split at its landings).
+        payload_wait_s: how long the mission waits at every DO_GRIPPER, seconds.
+        change_speed_types: the DO_CHANGE_SPEED speed types (param1) its missions honour,
+            from ``SPEED_TYPE_GROUNDSPEED`` 1, ``_CLIMB_SPEED`` 2, ``_DESCENT_SPEED`` 3.
+        mission_climb_m_s, mission_descent_m_s: the vertical speeds it flies missions at by
+            default (what the estimate assumes; written when it takes climb/descent types).
+        stop_yaw_before_leaving: at a stop with a heading, the builder writes the turn so that
+            it ends at the stop before the next leg (ArduCopter, whose CONDITION_YAW after a
+            waypoint runs as the next leg starts); else the waypoint's param4 does it.
     """
 
     name: ClassVar[str]
@@ -313,6 +383,7 @@ class Dialect:
     timers: ClassVar[VehicleTimers] = VehicleTimers(0.25, 5.0)
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
+    parameters: ClassVar[Mapping[str, ParamSpec]] = MappingProxyType({})
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
     #: Seconds to hold at a landing's approach point before NAV_LAND (param1 of that
     #: waypoint): an autopilot that starts the descent the moment it accepts the waypoint,
@@ -323,6 +394,89 @@ class Dialect:
         """The frame number ``item`` (a ``MissionItem``) travels with in ``MISSION_ITEM_INT``:
         the ``_INT`` frame (contract: positions travel with the ``_INT`` frames)."""
         return int(item.link_frame)
+    takeoff_after_landing: ClassVar[bool] = True
+    payload_wait_s: ClassVar[float] = 0.0
+    change_speed_types: ClassVar[tuple[int, ...]] = (M.SPEED_TYPE_GROUNDSPEED,)
+    mission_climb_m_s: ClassVar[float] = 3.0
+    mission_descent_m_s: ClassVar[float] = 1.5
+    stop_yaw_before_leaving: ClassVar[bool] = False
+
+    def speed_change(self, params) -> tuple[str, float] | None:
+        """What a DO_CHANGE_SPEED with ``params`` changes on this autopilot: ``("horizontal" |
+        "climb" | "descent", m/s)``, or None (no change: a speed of 0 or less, -1 "unchanged").
+        A speed type the autopilot does not take as such (PX4 reads every type's param2 as
+        the cruise speed) is horizontal.
+
+        >>> from mavplan.dialects import ARDUPILOT, PX4
+        >>> ARDUPILOT.speed_change((2.0, 2.5, -1.0, 0.0)), PX4.speed_change((2.0, 2.5, -1.0, 0.0))
+        (('climb', 2.5), ('horizontal', 2.5))
+        """
+        speed_type, speed = params[0], params[1]
+        if not (math.isfinite(speed) and speed > 0):
+            return None
+        kinds = {M.SPEED_TYPE_CLIMB_SPEED: "climb", M.SPEED_TYPE_DESCENT_SPEED: "descent"}
+        kind = kinds.get(int(speed_type)) if math.isfinite(speed_type) else None
+        if kind is None or int(speed_type) not in self.change_speed_types:
+            kind = "horizontal"
+        return kind, float(speed)
+
+    def flies_command(self, command: int) -> bool:
+        """Whether a mission holding ``command`` is flown (PX4 rejects a whole mission with a
+        command outside its list; ArduCopter skips an unknown one). The builder never writes
+        one it does not fly."""
+        return True
+
+    # -- the vehicle's parameters a mission depends on (contract section 10) ---------------
+    def requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """Every parameter requirement of a mission's ``features`` (not merged: see
+        :func:`mavplan.mission.requirements.merge_requirements`)."""
+        out: list[VehicleRequirement] = []
+        for why in features.land_and_continue:
+            out += self.land_and_continue_requirements(why, features.ground_wait_s)
+        for why in features.releases:
+            out += self.release_requirements(why)
+        for why in features.returns:
+            out += self.return_requirements(features.return_alt_m, why)
+        if features.rally is not None:
+            out += self.rally_requirements(features.rally)
+        if features.fence is not None:
+            out += self.fence_requirements(features)
+        if features.cruise_m_s is not None:
+            out += self.speed_requirements(features)
+        if features.terrain is not None:
+            out += self.terrain_requirements(features.terrain)
+        return out
+
+    def land_and_continue_requirements(
+        self, why: str, ground_wait_s: float
+    ) -> list[VehicleRequirement]:
+        """What makes it take off again after a mid-mission landing."""
+        return []
+
+    def release_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes a DO_GRIPPER release open a gripper."""
+        return []
+
+    def return_requirements(self, return_alt_m: float | None, why: str) -> list[VehicleRequirement]:
+        """What makes its return fly as mavplan modelled it (``return_alt_m`` above the
+        destination; None: not known, only the return's type)."""
+        return []
+
+    def rally_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes it choose among rally points as mavplan modelled it."""
+        return []
+
+    def fence_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """What makes it act on the uploaded fence, and no fence of its own cut the route."""
+        return []
+
+    def speed_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """What makes it fly the speeds the estimate used."""
+        return []
+
+    def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes it fly items in the terrain frame."""
+        return []
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""
@@ -336,6 +490,10 @@ class Dialect:
     def decode_param(self, raw: float, param_type: int) -> float:
         """The value in a ``PARAM_VALUE`` of this autopilot."""
         return decode_param_value(raw, param_type, bytewise=self.param_bytewise)
+
+    def parameter(self, name: str) -> ParamSpec | None:
+        """The row of ``name`` in this autopilot's parameter table, or None."""
+        return self.parameters.get(name)
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         """Why the vehicle will not act on an uploaded fence, given ``fence_parameters``'
@@ -429,3 +587,13 @@ def _file_frame(frame: int) -> int:
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
         M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
     }.get(frame, frame)
+
+
+def round_up(value: float, step: float) -> float:
+    """``value`` rounded up to a multiple of ``step`` (what ``--set-params`` writes for an
+    ``at least`` bound: a round number with room above it).
+
+    >>> round_up(812.4, 10), round_up(820, 10)
+    (820.0, 820.0)
+    """
+    return float(math.ceil(value / step - 1e-9) * step)

@@ -473,6 +473,7 @@ MISSION_KEYS = {
     "landing_approach": Key(_optional(lambda v: number(v, gt=0.0, le=MAX_VERTICAL_M))),
     "rtl_altitude": Key(_optional(lambda v: _rtl_altitude(v))),
     "failsafe": Key(lambda v: choice(v, FAILSAFE_MODES, "failsafe mode"), "warn"),
+    "split_at_landings": Key(boolean, False),
 }
 # ----------------------------------------------------------------------------- airspace
 

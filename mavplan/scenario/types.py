@@ -142,6 +142,9 @@ class MissionSettings:
             from some point of the route does (``mavplan.failsafe``).
         rtl_altitude_auto: ``rtl_altitude: auto``: the lowest return altitude that clears
             every failsafe return, in whole metres.
+        split_at_landings: write one mission per ``land: true`` stop (``<name>.1.plan``,
+            ``<name>.2.plan``, ...) for an autopilot that cannot take off again within one
+            mission (PX4); without it such a stop is refused there.
     """
 
     altitude_frame: str = "relative"
@@ -152,6 +155,7 @@ class MissionSettings:
     acceptance_radius_m: float = 2.0
     landing_approach_m: float | None = None
     rtl_altitude_m: float | None = None
+    split_at_landings: bool = False
     failsafe: str = "warn"
     rtl_altitude_auto: bool = False
 
