@@ -93,6 +93,10 @@ def test_rtl_altitude_auto_takes_the_lowest_safe_altitude_and_requires_it_of_the
     assert abs(alt - TOWER_TOP_PLUS_CLEARANCE_M) <= 1
     # The estimate's return to launch flies at it too.
     assert any(f"at {alt:g} m above home" in w for w in out["warnings"])
+    # ... and the vehicle must be set up with it (contract section 10: upload --set-params).
+    (wanted,) = [r for r in out["vehicle_requirements"] if r["param"] == param]
+    assert (wanted["need"], wanted["value"], wanted["set_to"]) == ("equals", alt * units, alt * units)
+    assert "mission.rtl_altitude: auto" in wanted["why"]
     planned = plan_mission(parse_scenario_data(tower(autopilot, end="rtl", rtl_altitude="auto"), "t"))
     (requirement,) = planned.failsafe.requirements
     assert (requirement.param, requirement.need, requirement.value) == (param, "equals", alt * units)
