@@ -231,6 +231,10 @@ def check_returns(
     return PointVerdicts(safe, part, out, dist, which, paths.destination, pts, tops)
 
 
+#: Starts tested at once while narrowing the lowest safe altitude.
+CHUNK = 48
+
+
 def lowest_safe_altitude_m(
     world: geometry.World,
     model: ReturnModel,
@@ -303,14 +307,9 @@ def lowest_safe_altitude_m(
         guess = guesses(known[1], low, np.arange(n))
     confirming = np.zeros(n, dtype=bool)
     searched = rows
-    while True:
-        # The answer is at least one above the highest blocked altitude: a start already
-        # clear at or below that needs no lower bound of its own.
-        floor = int(low[searched].max()) + 1
-        open_ = (high[rows] - low[rows] > 1) & (high[rows] > floor)
-        rows = rows[open_ | ((high[rows] == top) & ~tested_top[rows])]
-        if not len(rows):
-            break
+
+    def step(rows: np.ndarray, floor: int) -> bool:
+        """Test ``rows`` at their next altitude; False: one is blocked at the ceiling."""
         g = guess[rows]
         mid = (np.maximum(low[rows], floor - 1) + high[rows]) // 2
         alts = np.where((g > low[rows]) & (g < high[rows]), g, mid)
@@ -318,7 +317,7 @@ def lowest_safe_altitude_m(
         v = test(alts, rows)
         ok = v.safe
         if np.any(~ok & (alts >= top)):
-            return None  # blocked at the ceiling: no return altitude clears it
+            return False  # blocked at the ceiling: no return altitude clears it
         high[rows[ok]] = alts[ok]
         tested_top[rows[ok]] = True
         low[rows[~ok]] = alts[~ok]
@@ -327,6 +326,33 @@ def lowest_safe_altitude_m(
         was_guess = (g == alts) & ~confirming[rows]
         guess[rows] = np.where(ok, np.where(was_guess, alts - 1, -1), guesses(v, alts, rows))
         confirming[rows] = ok & was_guess
+        return True
+
+    while True:
+        # The answer is at least one above the highest blocked altitude: a start already
+        # clear at or below that needs no lower bound of its own.
+        floor = int(low[searched].max()) + 1
+        open_ = (high[rows] - low[rows] > 1) & (high[rows] > floor)
+        rows = rows[open_ | ((high[rows] == top) & ~tested_top[rows])]
+        if not len(rows):
+            break
+        # The answer is the largest of the starts' own lowest altitudes: only the starts
+        # whose bound is the largest can decide it, so they are narrowed first (a start
+        # confirmed at the largest bound ends the search).
+        largest = int(high[searched].max())
+        decided = (high[searched] == largest) & (high[searched] - low[searched] <= 1)
+        if np.any(decided & tested_top[searched]):
+            break
+        chosen = rows[high[rows] == int(high[rows].max())]
+        # Confirming (one metre below a clear guess): a chunk at a time, one blocked ends it.
+        size = CHUNK if confirming[chosen].all() else len(chosen)
+        for k0 in range(0, len(chosen), size):
+            if not step(chosen[k0 : k0 + size], floor):
+                return None
+            done = (high[chosen] == largest) & (high[chosen] - low[chosen] <= 1)
+            if np.any(done & ~confirming[chosen]):
+                break
+
     searched = blocked if len(blocked) else np.arange(n)
     return int(high[searched].max()) if len(searched) else 0
 
