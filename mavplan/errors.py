@@ -1,8 +1,8 @@
 """One small exception tree; each class carries its CLI exit status (README.md, "Commands").
 
-Exit statuses (README.md, "Commands"): 0 done; 2 invalid input; 3 no collision-free path
-within the limits; 4 link failure; 5 the vehicle refused the mission; 6 the vehicle is not set
-up for the mission; 1 anything else.
+Exit statuses (``docs/design.md``, "errors.py"): 0 done; 2 invalid input; 3 no
+collision-free path within the limits; 4 link failure; 5 the vehicle refused the mission;
+6 the vehicle is not set up for the mission; 1 anything else.
 """
 
 from __future__ import annotations

@@ -520,9 +520,9 @@ class FailsafeReport:
 
 def return_model_for(scenario: Scenario) -> ReturnModel | None:
     """The scenario's autopilot's return model (None: unknown autopilot)."""
-    from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
+    from mavplan.dialects import dialect_for  # noqa: PLC0415
 
-    return autopilot_dialect(scenario.vehicle.autopilot).return_model
+    return dialect_for(scenario.vehicle.autopilot).return_model
 
 
 def return_targets(

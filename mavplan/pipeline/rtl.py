@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from mavplan.dialects import dialect_for
 from mavplan.errors import PlanningError, ScenarioError
 from mavplan.scenario import Scenario, geometry_checks
 from mavplan.validation import QUANTISATION_M
-from mavplan.vehicles import autopilot_dialect
 
 
 def rtl_altitude_m(scenario: Scenario) -> float:
@@ -18,7 +18,7 @@ def rtl_altitude_m(scenario: Scenario) -> float:
         ScenarioError: neither is known (an autopilot without a default).
     """
     given = scenario.mission.rtl_altitude_m
-    default = autopilot_dialect(scenario.vehicle.autopilot).rtl_altitude_m
+    default = dialect_for(scenario.vehicle.autopilot).rtl_altitude_m
     if given is None and default is None:
         raise ScenarioError(
             scenario.source,
@@ -47,7 +47,7 @@ def rally_item_alt_rel_m(scenario: Scenario, point_m) -> float:
     to return at, so it gets the point's z. Both relative to the
     start (home)."""
     home_z = float(scenario.start.position_m[2])
-    if scenario.vehicle.autopilot == "px4":
+    if dialect_for(scenario.vehicle.autopilot).airspace.rally_alt_is_destination:
         return rally_surface_m(scenario, point_m)[0] - home_z
     return float(point_m[2]) - home_z
 
@@ -62,7 +62,7 @@ def rtl_path_m(scenario: Scenario, from_m, to_m=None, model: str | None = None) 
     destination, the touchdown (``docs/airspace.md``, section 9)."""
     from mavplan.failsafe import return_targets  # noqa: PLC0415
 
-    dialect = autopilot_dialect(model or scenario.vehicle.autopilot)
+    dialect = dialect_for(model or scenario.vehicle.autopilot)
     returns = dialect.return_model
     here = np.asarray(from_m, dtype=float)
     if returns is None:  # no known model: straight up, across, down (the simplest return)
@@ -92,7 +92,7 @@ def rtl_destination_m(scenario: Scenario, from_m) -> np.ndarray | None:
     home, else the rally point (:meth:`~mavplan.dialects.returns.ReturnModel.choose`)."""
     from mavplan.failsafe import return_targets  # noqa: PLC0415
 
-    returns = autopilot_dialect(scenario.vehicle.autopilot).return_model
+    returns = dialect_for(scenario.vehicle.autopilot).return_model
     if returns is None or not scenario.rally_m:
         return None
     home, rally, _, _ = return_targets(scenario, returns)

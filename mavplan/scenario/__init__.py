@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from mavplan import geometry
+from mavplan.dialects import dialect_for
 from mavplan.errors import ScenarioError
 from mavplan.inputs import FileProblem, read_regular_file
 from mavplan.scenario import geometry_checks, schema
@@ -49,7 +50,7 @@ from mavplan.scenario.types import (
     VehicleSpec,
 )
 from mavplan.validation import MAX_HORIZONTAL_M, MIN_SPEED_M_S, Problem, describe, fmt
-from mavplan.vehicles import FRAMES, autopilot_dialect
+from mavplan.vehicles import FRAMES
 
 __all__ = [
     "ALGORITHMS",
@@ -202,7 +203,7 @@ def _check_landing_stops_fly(source, fields, autopilot: str, split: bool) -> Non
     """A ``land: true`` stop on an autopilot that cannot take off again within one mission
     (PX4 v1.15 rejects the whole mission: "takeoff not first waypoint item") is refused unless
     ``mission.split_at_landings`` writes one mission per landing."""
-    if split or autopilot_dialect(autopilot).takeoff_after_landing:
+    if split or dialect_for(autopilot).takeoff_after_landing:
         return
     for i, f in enumerate(fields):
         if f["land"]:
