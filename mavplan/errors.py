@@ -187,12 +187,41 @@ class MissionRejectedError(MavplanError):
         }
 
 
+class VehicleSetupError(MavplanError):
+    """The vehicle is not set up for the mission: a parameter it depends on is not as
+    required, or could not be set (contract section 10). Exit status 6.
+
+    Args:
+        message: what is wrong, one line per parameter.
+        unmet: the parameters not as required, each ``{param, found, required, why}``
+            (``found`` None: the vehicle did not report it), as ``--json`` gives them.
+        changed: what was set before the failure, ``(name, old, new)`` each, in order.
+        reboot: parameters set that take effect only after a reboot.
+    """
+
+    exit_status = 6
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        unmet: tuple[dict[str, object], ...] = (),
+        changed: tuple[tuple[str, float, float], ...] = (),
+        reboot: tuple[str, ...] = (),
+    ):
+        self.unmet = tuple(unmet)
+        self.changed = tuple(changed)
+        self.reboot = tuple(reboot)
+        super().__init__(message)
+
+
 #: ``status`` of a ``--json`` object (and of a batch result line) for each error class.
 STATUS_OF_ERROR: tuple[tuple[type[MavplanError], str], ...] = (
     (InputError, "invalid_input"),
     (PlanningError, "no_path"),
     (LinkError, "link_failure"),
     (MissionRejectedError, "rejected"),
+    (VehicleSetupError, "not_set_up"),
 )
 
 

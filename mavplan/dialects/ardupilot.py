@@ -48,6 +48,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.flight import ARDUCOPTER_FLIGHT
 from mavplan.dialects.returns import ARDUCOPTER_RETURN
 
 #: FENCE_MARGIN's default, metres (AC_Fence.cpp:33): the fences must hold the route this far in.
@@ -431,6 +432,7 @@ class ArduPilot(Dialect):
     def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
         # A terrain-frame item needs the terrain database (libraries/AP_Terrain: TERRAIN_ENABLE).
         return [VehicleRequirement("TERRAIN_ENABLE", "equals", 1, 1, why)]
+    flight_rules = ARDUCOPTER_FLIGHT
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         # MissionItemProtocol_Fence receives into _new_items and writes the fence only at

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects.flight import FlightRules
 from mavplan.mission.requirements import MissionFeatures, VehicleRequirement
 
 if TYPE_CHECKING:
@@ -432,6 +433,7 @@ class Dialect:
         stop_yaw_before_leaving: at a stop with a heading, the builder writes the turn so that
             it ends at the stop before the next leg (ArduCopter, whose CONDITION_YAW after a
             waypoint runs as the next leg starts); else the waypoint's param4 does it.
+        flight_rules: how it flies a mission (the simulated vehicle's flight model).
     """
 
     name: ClassVar[str]
@@ -549,6 +551,9 @@ class Dialect:
     def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
         """What makes it fly items in the terrain frame."""
         return []
+    #: How it flies a mission (``mavplan.dialects.flight``), for the simulated vehicle;
+    #: None: the simulated vehicle of this dialect does not fly.
+    flight_rules: ClassVar[FlightRules | None] = None
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""

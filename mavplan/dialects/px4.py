@@ -36,6 +36,7 @@ from mavplan.dialects.base import (
     u8,
     u16,
 )
+from mavplan.dialects.flight import PX4_FLIGHT
 from mavplan.dialects.px4_params import PX4_PARAMS
 from mavplan.dialects.returns import PX4_RETURN
 
@@ -364,6 +365,7 @@ class Px4(Dialect):
                     VehicleRequirement(name, "equals", float(speed_m_s), float(speed_m_s), why)
                 )
         return out
+    flight_rules = PX4_FLIGHT
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         action = values.get("GF_ACTION")
