@@ -130,7 +130,6 @@ BAD_KEYS = [
     ({"no_fly": [{"type": "polygon", "polygon": [[i, 300 + (i % 2)] for i in range(260)]}]}, "no_fly[0].polygon", "has 260 vertices; a no-fly polygon has at most 250"),
     ({"no_fly": [{"type": "circle", "center": [0, 300 + 20 * i], "radius": 1} for i in range(101)]}, "no_fly", "has 101 zones; a scenario has at most 100"),
     ({"no_fly": {"type": "circle"}}, "no_fly", "must be a list of zones"),
-    ({"no_fly": [{"type": "polygon", "polygon": [[-50 + 9 * i + 4 * math.cos(k / 40), 150 + 4 * math.sin(k / 40)] for k in range(250)]} for i in range(100)]}, "no_fly", "its polygons have 25,000 vertices"),
     ({"no_fly": [{"type": "circle", "name": "", "center": [0, 300], "radius": 5}]}, "no_fly[0].name", "must not be empty"),
     ({"geofence": {"inclusion": "polygon"}}, "geofence.inclusion", "unknown geofence inclusion 'polygon'; expected one of bounds, none"),
     ({"geofence": {"margin": -1}}, "geofence.margin", "must be >= 0, got -1"),
@@ -152,6 +151,21 @@ def test_bad_airspace_keys_name_the_file_the_key_path_and_the_problem(keys, path
     assert error.key_path == path, str(error)
     assert words in error.problem, str(error)
     assert error.exit_status == 2
+
+
+def test_zone_vertices_count_towards_the_total_vertex_limit(monkeypatch):
+    # The total is 500,000 vertices (a city district's map data): 100 zones of 250 vertices
+    # cannot reach it, so the limit is lowered here to see the zones counted.
+    from mavplan.scenario import schema
+
+    monkeypatch.setattr(schema, "MAX_TOTAL_PRISM_VERTICES", 20_000)
+    ring = [[4 * math.cos(k / 40), 150 + 4 * math.sin(k / 40)] for k in range(250)]
+    zones = [
+        {"type": "polygon", "polygon": [[x - 50 + 9 * i, y] for x, y in ring]} for i in range(100)
+    ]
+    error = refused(scene(no_fly=zones))
+    assert error.key_path == "no_fly"
+    assert "its polygons have 25,000 vertices" in error.problem
 
 
 HELIPAD = {"type": "circle", "name": "helipad", "center": [400, 0], "radius": 60}
