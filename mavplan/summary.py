@@ -88,6 +88,9 @@ class PlanSummary:
         rally_points: the rally points written.
         agl_range_m: with terrain, (lowest, highest) height above the ground along the route
             (the takeoff and landing columns left out); None without terrain.
+        failsafe: the failsafe check's ``--json`` object (contract section 11), or None when
+            it is off.
+        failsafe_line: its summary line.
     """
 
     name: str
@@ -116,6 +119,8 @@ class PlanSummary:
     agl_range_m: tuple[float, float] | None = None
     #: The bounds used (:func:`mavplan.scenario.bounds.bounds_report`), or None.
     bounds: dict | None = None
+    failsafe: dict | None = None
+    failsafe_line: str | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -171,6 +176,8 @@ class PlanSummary:
             for req in self.vehicle_requirements:
                 reboot = ", reboot" if req.reboot else ""
                 lines.append(f"    {req.param} {req.required_text()}{reboot}: {req.why}")
+        if self.failsafe_line:
+            lines.append(f"  failsafe          {self.failsafe_line}")
         if verbose:
             lines.append(
                 f"  vehicle model     {e.profile.reference}: {e.profile.mass_kg:g} kg, "
@@ -226,6 +233,7 @@ class PlanSummary:
             "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
             "mission_parts": self.parts,
             "bounds": self.bounds,
+            "failsafe": self.failsafe,
         }
 
 
@@ -487,6 +495,8 @@ def summarize(
         parts=len(getattr(planned, "parts", ())),
         agl_range_m=agl_range_m(scenario.ground, check.flown_m),
         bounds=_bounds_used(scenario),
+        failsafe=None if planned.failsafe is None else planned.failsafe.as_json(),
+        failsafe_line=None if planned.failsafe is None else planned.failsafe.summary_line(),
     )
 
 

@@ -323,6 +323,8 @@ LAYERS: list[list[str]] = [
     ["mavplan.vehicles"],
     ["mavplan.scenario"],
     ["mavplan.mission"],
+    # the failsafe returns: arrays, a World and a dialect's return model (issue 20)
+    ["mavplan.failsafe"],
     ["mavplan.link", "mavplan.sim"],
     ["mavplan.pipeline"],
     ["mavplan.estimate"],

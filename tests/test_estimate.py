@@ -308,7 +308,8 @@ def test_a_waypoint_hold_in_the_mission_is_hovered():
     k = next(i for i, it in enumerate(items) if it.command == mavlink.MAV_CMD_NAV_WAYPOINT)
     items[k] = replace(items[k], params=(20.0, *items[k].params[1:]))
     held = estimate_mission(scenario, replace(mission, items=tuple(items)))
-    assert held.phases["holds"]["time_s"] == 20
+    # (PX4 missions that land already hold at the approach point: Dialect.landing_approach_hold_s)
+    assert held.phases["holds"]["time_s"] == base.phases["holds"]["time_s"] + 20
     assert held.flight_time_s == pytest.approx(base.flight_time_s + 20, abs=1e-6)
     assert held.energy_wh > base.energy_wh
 
@@ -316,9 +317,10 @@ def test_a_waypoint_hold_in_the_mission_is_hovered():
 def test_return_to_launch_flies_home_at_the_return_altitude_and_lands():
     from mavplan.pipeline import plan_mission
 
-    scenario = parse_scenario(SMALL.replace("end: land, landing_approach: 30", "end: rtl"))
+    text = SMALL.replace("end: land, landing_approach: 30", "end: rtl, rtl_altitude: 60")
+    scenario = parse_scenario(text)
     est = estimate_mission(scenario, plan_mission(scenario).mission)
-    # At the goal (30 m) it is below PX4's RTL_RETURN_ALT 60 m: it climbs 30 m at 3 m/s,
+    # At the goal (30 m) it is below RTL_RETURN_ALT 60 m: it climbs 30 m at 3 m/s,
     # flies the 900 m home at 10 m/s, then lands from 60 m.
     climb_s = 30 / 3.0
     assert est.phases["return"]["time_s"] == pytest.approx(climb_s + 90, rel=0.05)

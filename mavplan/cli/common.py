@@ -47,7 +47,7 @@ def _load_and_plan(path: str, seed: int | None, algorithm: str | None, quality: 
     scenario = load_scenario(path)
     planned = plan_mission(scenario, seed=seed, algorithm=algorithm, quality=quality)
     assert planned.estimate is not None  # plan_mission estimates (and refuses past the battery)
-    return scenario, planned, planned.estimate
+    return planned.plan.scenario, planned, planned.estimate  # rtl_altitude: auto resolved
 
 
 def _read_signing_key(args):

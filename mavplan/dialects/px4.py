@@ -171,19 +171,30 @@ _VERTEX_COMMANDS = (
 
 
 def yaw_round_trip_deg(param4: float) -> float:
-    """PX4's yaw round trip: ``degrees(wrap_2pi(radians(p4)))`` in float32.
+    """PX4's yaw round trip: ``math::degrees(wrap_2pi(math::radians(p4)))``, all in float.
+
+    ``parse_mavlink_mission_item`` stores ``wrap_2pi(math::radians(param4))`` and
+    ``format_mavlink_mission_item`` sends back ``math::degrees(yaw)``. PX4's ``math::radians``
+    and ``math::degrees`` (``src/lib/mathlib/math/Limits.hpp``) multiply by
+    ``static_cast<float>(M_PI) / static_cast<float>(180)`` and its inverse, computed in float:
+    ``180.f / 3.14159274f`` is 57.295776, not the float nearest 180/pi (57.29578), which is
+    why a yaw of 225 comes back as 224.99998 (seen on PX4 v1.15 SITL). ``wrap_2pi`` is
+    ``matrix::wrap(x, 0, M_TWOPI)``: ``x - range * floor(x * (1 / range))`` when outside.
 
     >>> yaw_round_trip_deg(-90.0)
     270.0
+    >>> yaw_round_trip_deg(225.0)
+    224.99998474121094
     """
     if math.isnan(param4):
         return param4
-    two_pi = f32(2.0 * math.pi)
-    rad = f32(f32(param4) * f32(math.pi / 180.0))
-    if rad < 0 or rad >= two_pi:
-        turns = f32(math.floor(f32(rad / two_pi)))
+    pi = f32(math.pi)
+    rad = f32(f32(param4) * f32(pi / f32(180.0)))
+    two_pi = f32(2.0 * math.pi)  # static_cast<float>(M_TWOPI)
+    if not 0.0 <= rad < two_pi:
+        turns = f32(math.floor(f32(rad * f32(1.0 / two_pi))))
         rad = f32(rad - f32(two_pi * turns))
-    return f32(rad * f32(180.0 / math.pi))
+    return f32(rad * f32(f32(180.0) / pi))
 
 
 def _global_params(command: int, p: tuple[float, ...]) -> tuple[float, ...]:
@@ -225,7 +236,7 @@ class Px4(Dialect):
     flies_spline_waypoints = False
     default_mission_speed_m_s = PX4_PARAMS["MPC_XY_CRUISE"].default
     waypoint_yaw_param = True
-    rtl_altitude_m = 60.0  # RTL_RETURN_ALT
+    rtl_altitude_m = 30.0  # RTL_RETURN_ALT 60 m, 30 m in rc.mc_defaults:20 (multicopters)
     return_model = PX4_RETURN
     unset_yaw_deg = math.nan  # "keep the heading mode": face the next waypoint
     invalid_sequence_is_fatal = True
@@ -258,6 +269,12 @@ class Px4(Dialect):
     param_bytewise = True
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
+    # navigator/mission_block.cpp is_mission_item_reached(): a waypoint is reached inside its
+    # acceptance radius, at whatever speed; the NAV_LAND after it starts descending at once,
+    # and the vehicle still braking from cruise drifted 1.9-2.1 m off a roof's column (PX4
+    # v1.15 SIH, judged by sitl_tests). A hold keeps it over the approach point until it
+    # has stopped there (the hold counts once reached, with the position setpoint on it).
+    landing_approach_hold_s = 3.0
     parameters = PX4_PARAMS
     fence_parameters = (PX4_PARAMS["GF_ACTION"],)
     # FeasibilityChecker::checkTakeoff: "Mission rejected: takeoff not first waypoint item"
@@ -364,6 +381,20 @@ class Px4(Dialect):
     def fence_enable_values(self, values: dict[str, float]) -> dict[str, float]:
         # 2 (Hold mode) is PX4's default action; an action already chosen is left alone.
         return {"GF_ACTION": 2} if int(values.get("GF_ACTION", 0)) == 0 else {}
+
+    def link_frame(self, item, mission_type: int) -> int:
+        """Rally points travel in the file frames 0 / 3, even in ``MISSION_ITEM_INT``.
+
+        ``handle_mission_item_both`` keeps a rally item's frame as sent
+        (``mission_safe_point.frame``), and RTL's ``findRtlDestination`` (``rtl.cpp``, v1.15)
+        handles only ``MAV_FRAME_GLOBAL`` and ``MAV_FRAME_GLOBAL_RELATIVE_ALT``: a rally point
+        sent in frame 6 is skipped with "RTL: unsupported MAV_FRAME" (seen on PX4 v1.15 SITL,
+        248 times in one flight). In int mode ``parse_mavlink_mission_item`` takes frames 0/3
+        as well, with the ``_INT`` message's 1e-7 degree positions.
+        """
+        if mission_type == RALLY:
+            return int(item.frame)
+        return int(item.link_frame)
 
     def store(self, item: WireItem) -> tuple[int, StoredItem | None]:
         """What PX4 does with one received item: ``UNSUPPORTED``, ``UNSUPPORTED_FRAME``,

@@ -26,9 +26,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = [
     "ARDUCOPTER_RETURN",
@@ -96,6 +97,11 @@ class ReturnModel:
         defaults: every parameter the model reads, in the autopilot's units, with the
             multicopter default the SITL builds report.
         sources: where each parameter and rule is in the autopilot's tree.
+        climbs_over: where the climb starts when a return interrupts a flight: ``stopping
+            point`` (ArduCopter: it brakes, then climbs over where it stopped) or ``start``
+            (PX4: it climbs over where it was when the return began, flying back there
+            after braking). The braking itself runs on along the route, whose points are
+            checked too.
     """
 
     autopilot: str
@@ -104,12 +110,13 @@ class ReturnModel:
     altitude_reference: str
     defaults: Mapping[str, float]
     sources: Mapping[str, str]
+    climbs_over: str = "start"
 
     # -------------------------------------------------------------- parameters
 
     def params_for(
         self, rtl_altitude_m: float | None = None, overrides: Mapping[str, float] | None = None
-    ) -> dict[str, float]:
+    ) -> dict[str, Any]:
         """The defaults with ``rtl_altitude_m`` (metres; None: the default) and ``overrides``
         (parameter name -> value in its units) applied."""
         params = dict(self.defaults)
@@ -123,26 +130,35 @@ class ReturnModel:
         (ArduCopter ``RTL_ALT`` 15 m -> 1500 cm)."""
         return float(round(rtl_altitude_m * self.altitude_param_per_m, 6))
 
-    def rtl_altitude_m(self, params: Mapping[str, float]) -> float:
+    def rtl_altitude_m(self, params: Mapping[str, Any]) -> float:
         """The return altitude parameter of ``params`` in metres."""
         return float(params[self.altitude_param]) / self.altitude_param_per_m
 
     # -------------------------------------------------------------- rules (overridden)
 
+    def rally_target(self, point_m: Any, surface_z_m: float, home_z_m: float) -> ReturnTarget:
+        """A rally point at ``point_m`` (local metres) over the surface ``surface_z_m``, as
+        the autopilot reads the item mavplan writes for it (``docs/airspace.md``, section 9)."""
+        raise NotImplementedError
+
+    def destination_rules(self, params: Mapping[str, Any], rally_points: int) -> dict[str, Any]:
+        """How it chooses where to return to, for ``--json`` (``failsafe.destination``)."""
+        raise NotImplementedError
+
     def choose(self, here_xy_m: np.ndarray, home: ReturnTarget, rally: Sequence[ReturnTarget],
-               params: Mapping[str, float]) -> np.ndarray:
+               params: Mapping[str, Any]) -> np.ndarray:
         """(n,) the destination of a return from each of ``here_xy_m`` (n, 2): -1 home, else
         the rally point's index."""
         raise NotImplementedError
 
     def return_z_m(self, *, here_z_m: Any, home_z_m: float, dist_m: Any, floor_alt_m: Any,
-                   params: Mapping[str, float], dest_z_m: Any = None) -> Any:
+                   params: Mapping[str, Any], dest_z_m: Any = None) -> Any:
         """The altitude (z) of the straight line of a return from height ``here_z_m``,
         ``dist_m`` horizontally from its destination. ``floor_alt_m``: the destination item's
         altitude above home (:attr:`ReturnTarget.item_alt_m`); ``dest_z_m``: its z."""
         raise NotImplementedError
 
-    def descend_z_m(self, dest_z_m: Any, return_z_m: Any, params: Mapping[str, float]) -> Any:
+    def descend_z_m(self, dest_z_m: Any, return_z_m: Any, params: Mapping[str, Any]) -> Any:
         """Where the descent at the destination stops before landing (z)."""
         raise NotImplementedError
 
@@ -154,15 +170,23 @@ class ReturnModel:
         home: ReturnTarget,
         rally: Sequence[ReturnTarget],
         home_z_m: float,
-        params: Mapping[str, float],
+        params: Mapping[str, Any],
+        destination: Any = None,
     ) -> ReturnPaths:
         """The return from each of ``starts_m`` (n, 3): climb straight up to the return
         altitude (never down), straight to above the destination at that altitude, descend,
         land (``mode_rtl.cpp:375-395`` ``build_path``; PX4 ``rtl_direct.cpp`` states CLIMBING,
-        MOVE_TO_LOITER, LOITER_DOWN, LOITER_HOLD, LAND)."""
+        MOVE_TO_LOITER, LOITER_DOWN, LOITER_HOLD, LAND).
+
+        ``destination`` (-1 home, else a rally index; one or one per start) replaces the
+        autopilot's choice (:meth:`choose`), to ask what a return to another place would be."""
+        import numpy as np  # noqa: PLC0415
         here = np.atleast_2d(np.asarray(starts_m, dtype=float))
         n = len(here)
-        dest = self.choose(here[:, :2], home, rally, params)
+        if destination is None:
+            dest = self.choose(here[:, :2], home, rally, params)
+        else:
+            dest = np.broadcast_to(np.asarray(destination, dtype=int), (n,)).copy()
         targets = [home, *rally]
         pick = dest + 1
         dxy = np.array([t.xy_m for t in targets], dtype=float).reshape(-1, 2)[pick]
@@ -191,10 +215,12 @@ class ReturnModel:
         return ReturnPaths(points, dest, z)
 
     def path_m(self, start_m, home: ReturnTarget, rally: Sequence[ReturnTarget],
-               home_z_m: float, params: Mapping[str, float]) -> tuple[np.ndarray, int]:
+               home_z_m: float, params: Mapping[str, Any],
+               destination: int | None = None) -> tuple[np.ndarray, int]:
         """:meth:`paths_m` for one start point: ((5, 3) polyline, destination)."""
+        import numpy as np  # noqa: PLC0415
         paths = self.paths_m(np.asarray(start_m, dtype=float)[None, :], home, rally, home_z_m,
-                             params)
+                             params, destination)
         return paths.points_m[0], int(paths.destination[0])
 
 
@@ -211,12 +237,32 @@ _AC_FENCE_ALT_MAX_BIT = 1
 
 @dataclass(frozen=True)
 class _ArduCopterReturn(ReturnModel):
+    def rally_target(self, point_m, surface_z_m, home_z_m):
+        """The item's altitude is whole metres above home, at least 0 (int16 ``cmd.z``,
+        ``MissionItemProtocol_Rally.cpp:58-93``; ``MAX(return_target.alt, 0)``); it lands on
+        the surface under the point (``RTL_ALT_FINAL`` 0)."""
+        item_alt = max(math.floor(float(point_m[2]) - home_z_m + 0.5), 0.0)
+        return ReturnTarget((float(point_m[0]), float(point_m[1])), item_alt, surface_z_m)
+
+    def destination_rules(self, params, rally_points):
+        return {
+            "rule": "the nearest rally point valid inside the fences, only if nearer than home "
+            "(RALLY_INCL_HOME) and within RALLY_LIMIT_KM, else home",
+            "rally_points": rally_points,
+            "RALLY_INCL_HOME": float(params["RALLY_INCL_HOME"]),
+            "RALLY_LIMIT_KM": float(params["RALLY_LIMIT_KM"]),
+            "altitude": "RTL_ALT above home, at least RTL_CLIMB_MIN above the start, never "
+            "below it; RTL_CONE_SLOPE near the destination; FENCE_ALT_MAX clamp",
+            "source": self.sources["destination"],
+        }
+
     def choose(self, here_xy_m, home, rally, params):
         """``AP_Rally::calc_best_rally_or_home_location`` (``libraries/AP_Rally/AP_Rally.cpp:
         144-184``): the nearest valid rally point (horizontal distance); home instead when it
         is farther than ``RALLY_LIMIT_KM`` (non-zero; compared with the rally point's own
         distance, not home's, ``:161-164``) or, with ``RALLY_INCL_HOME``, when home is nearer
         (``:169-184``)."""
+        import numpy as np  # noqa: PLC0415
         here = np.atleast_2d(np.asarray(here_xy_m, dtype=float))
         n = len(here)
         best = np.full(n, -1)
@@ -248,10 +294,11 @@ class _ArduCopterReturn(ReturnModel):
           ``MIN(target_alt, FENCE_ALT_MAX - FENCE_MARGIN)`` (``get_safe_alt_max``, ``:491-503``);
         - ``MAX(target_alt, curr_alt)``: it never descends for the return leg.
         """
+        import numpy as np  # noqa: PLC0415
         cur_cm = (np.asarray(here_z_m, dtype=float) - home_z_m) * 100.0
         target = np.maximum(np.asarray(floor_alt_m, dtype=float) * 100.0, 0.0)
         min_rtl = np.maximum(_AC_RTL_ALT_MIN_CM, cur_cm + max(0.0, float(params["RTL_CLIMB_MIN"])))
-        target = np.maximum(target, np.maximum(float(params["RTL_ALT"]), min_rtl))
+        target = np.maximum(target, np.maximum(np.asarray(params["RTL_ALT"], dtype=float), min_rtl))
         slope = float(params["RTL_CONE_SLOPE"])
         if slope >= _AC_MIN_CONE_SLOPE:
             dist_cm = np.asarray(dist_m, dtype=float) * 100.0
@@ -266,12 +313,14 @@ class _ArduCopterReturn(ReturnModel):
         """``RTL_ALT_FINAL`` 0 (the default) lands; else it stops that high above the target
         (``mode_rtl.cpp:387-394``; the source measures it above home: the same for a target
         at home's height). The loiter of ``RTL_LOIT_TIME`` is above the target, before."""
+        import numpy as np  # noqa: PLC0415
         final_m = float(params["RTL_ALT_FINAL"]) / 100.0
         return np.asarray(dest_z_m, dtype=float) + final_m
 
 
 ARDUCOPTER_RETURN = _ArduCopterReturn(
     autopilot="ardupilot",
+    climbs_over="stopping point",  # mode_rtl.cpp build_path: origin_point = stopping point
     altitude_param="RTL_ALT",
     altitude_param_per_m=100.0,
     altitude_reference="home",
@@ -303,7 +352,8 @@ ARDUCOPTER_RETURN = _ArduCopterReturn(
         "FENCE_ALT_MAX": "libraries/AC_Fence/AC_Fence.cpp:28, :76-83; mode_rtl.cpp:491-503",
         "FENCE_MARGIN": "libraries/AC_Fence/AC_Fence.cpp:33, :93-99",
         "altitude": "ArduCopter/mode_rtl.cpp:399-503 (ModeRTL::compute_return_target)",
-        "path": "ArduCopter/mode_rtl.cpp:375-395 (ModeRTL::build_path)",
+        "path": "ArduCopter/mode_rtl.cpp:375-395 (ModeRTL::build_path: climb over the "
+        "stopping point)",
         "destination": "libraries/AP_Rally/AP_Rally.cpp:144-184; ArduCopter/AP_Rally.cpp",
         "exclusion zones": "libraries/AC_Avoidance/AP_OAPathPlanner.cpp:39-44 (OA_TYPE 0)",
     },
@@ -322,10 +372,30 @@ _PX4_MAX_DIST_FROM_HOME_M = 10.0
 
 @dataclass(frozen=True)
 class _Px4Return(ReturnModel):
+    def rally_target(self, point_m, surface_z_m, home_z_m):
+        """A safe point's altitude is the destination's ground height (frame 3, above home):
+        it returns ``RTL_RETURN_ALT`` above it and lands there (``rtl.cpp:481-508``)."""
+        return ReturnTarget(
+            (float(point_m[0]), float(point_m[1])), surface_z_m - home_z_m, surface_z_m
+        )
+
+    def destination_rules(self, params, rally_points):
+        return {
+            "rule": "RTL_TYPE 0: the closest of home and the rally points (a rally point wins "
+            "when more than 2 m closer; rally points within 10 m of home are ignored)",
+            "rally_points": rally_points,
+            "RTL_TYPE": float(params["RTL_TYPE"]),
+            "altitude": "RTL_RETURN_ALT above the destination, never below the start; "
+            "RTL_CONE_ANG within RTL_MIN_DIST; descend to RTL_DESCEND_ALT, wait "
+            "RTL_LAND_DELAY, land",
+            "source": self.sources["destination"],
+        }
+
     def choose(self, here_xy_m, home, rally, params):
         """``RTL::findRtlDestination`` with ``RTL_TYPE`` 0 (``src/modules/navigator/rtl.cpp:
         370-467``): home first; a safe point wins when it is more than 2 m closer
         (horizontally) than the best so far; safe points within 10 m of home are skipped."""
+        import numpy as np  # noqa: PLC0415
         if int(params["RTL_TYPE"]) != 0:
             raise NotImplementedError(f"RTL_TYPE {int(params['RTL_TYPE'])} is not modelled")
         here = np.atleast_2d(np.asarray(here_xy_m, dtype=float))
@@ -354,9 +424,10 @@ class _Px4Return(ReturnModel):
         With the cone off (``RTL_CONE_ANG`` 0): ``max(current_alt, dest.alt +
         RTL_RETURN_ALT)``.
         """
+        import numpy as np  # noqa: PLC0415
         dest = np.asarray(home_z_m if dest_z_m is None else dest_z_m, dtype=float)
         here = np.asarray(here_z_m, dtype=float)
-        alt = dest + float(params["RTL_RETURN_ALT"])
+        alt = dest + np.asarray(params["RTL_RETURN_ALT"], dtype=float)
         cone_deg = float(params["RTL_CONE_ANG"])
         if cone_deg <= 0:
             return np.maximum(here, alt)
@@ -370,6 +441,7 @@ class _Px4Return(ReturnModel):
     def descend_z_m(self, dest_z_m, return_z_m, params):
         """``RTL_DESCEND_ALT`` above the destination, where it waits ``RTL_LAND_DELAY``
         (``rtl_direct.cpp:226-240``, ``:490-505``), then lands."""
+        import numpy as np  # noqa: PLC0415
         return np.asarray(dest_z_m, dtype=float) + float(params["RTL_DESCEND_ALT"])
 
 
@@ -397,8 +469,8 @@ PX4_RETURN = _Px4Return(
         "RTL_MIN_DIST": "src/modules/navigator/rtl_params.c:91-104",
         "NAV_ACC_RAD": "src/modules/navigator/navigator_params.c:57-70; rc.mc_defaults:18",
         "altitude": "src/modules/navigator/rtl.cpp:457-463, :513-546",
-        "path": "src/modules/navigator/rtl_direct.cpp (CLIMBING, MOVE_TO_LOITER, LOITER_DOWN, "
-        "LOITER_HOLD, LAND)",
+        "path": "src/modules/navigator/rtl_direct.cpp (CLIMBING over the position at the "
+        "start, MOVE_TO_LOITER, LOITER_DOWN, LOITER_HOLD, LAND)",
         "destination": "src/modules/navigator/rtl.cpp:54-55, :370-467",
     },
 )

@@ -34,6 +34,7 @@ from mavplan.pipeline.check import (
     flown_geometry_m,
     written_path_lat_lon_deg,
 )
+from mavplan.pipeline.failsafe import failsafe_check
 from mavplan.pipeline.job import PlannedMission, plan_mission
 from mavplan.pipeline.mission import airspace_zone_labels, mission_for_plan, scene_airspace
 from mavplan.pipeline.plan import PlanResult, StageReport, legs_deviation_m, plan_path
@@ -62,6 +63,7 @@ from mavplan.pipeline.rtl import (
     rally_surface_m,
     rtl_altitude_m,
     rtl_and_rally_problems,
+    rtl_destination_m,
     rtl_path_m,
     rtl_problems,
 )
@@ -69,6 +71,7 @@ from mavplan.planning import ALGORITHMS
 from mavplan.validation import PLANNING_MARGIN_M, QUANTISATION_M
 
 __all__ = [
+    "failsafe_check",
     "ALGORITHMS",
     "MissionCheck",
     "PLANNING_MARGIN_M",
@@ -104,6 +107,7 @@ __all__ = [
     "route_legs",
     "rtl_altitude_m",
     "rtl_and_rally_problems",
+    "rtl_destination_m",
     "rtl_path_m",
     "rtl_problems",
     "scene_airspace",
