@@ -176,6 +176,8 @@ def check_returns(
     free = np.ones(len(a), dtype=bool)
     # Which world each segment is tested in: -1 the whole one, else without that obstacle.
     skip_2d = np.full((n, 4), -1)
+    if world.ground is not None:
+        skip_2d[:, 2:] = _ON_TERRAIN  # the descents land on the ground (terrain)
     for dest, roof in (roofs or {}).items():
         skip_2d[paths.destination == dest, 2:] = roof
     for k, obstacle in (near or {}).items():
@@ -194,8 +196,7 @@ def check_returns(
     for s in np.unique(skip):
         rows = np.flatnonzero((skip == s) & moving & own)
         if len(rows):
-            w = world if s < 0 else world.without(int(s))
-            free[rows] = w.segments_free(a[rows], b[rows])
+            free[rows] = _world_for(world, int(s)).segments_free(a[rows], b[rows])
     copies = np.flatnonzero(~own)
     free[copies] = free[copy_of[copies]]
     hit = ~free.reshape(n, 4) & ~seg_out
@@ -215,8 +216,7 @@ def check_returns(
             rows = rows[_spread(rows // 4, samples)]
         for s in np.unique(skip[rows]):
             sel = rows[skip[rows] == s]
-            w = world if s < 0 else world.without(int(s))
-            index, d = segments_nearest_obstacle(w, a[sel], b[sel])
+            index, d = segments_nearest_obstacle(_world_for(world, int(s)), a[sel], b[sel])
             index = np.where((s >= 0) & (index >= s), index + 1, index)  # the world's numbers
             point = sel // 4
             for k in np.argsort(-d):  # the nearest last: it wins
@@ -229,6 +229,20 @@ def check_returns(
         rows = np.flatnonzero(hit.reshape(-1))
         np.maximum.at(tops, rows // 4, segments_candidate_tops(world, a[rows], b[rows]))
     return PointVerdicts(safe, part, out, dist, which, paths.destination, pts, tops)
+
+
+#: A descent's "skip" value for a landing on the terrain: tested without the ground.
+_ON_TERRAIN = -2
+
+
+def _world_for(world: geometry.World, skip: int) -> geometry.World:
+    """The world a return's segment is tested in: whole (-1), without the ground it lands
+    on (_ON_TERRAIN), or without the roof ``skip``."""
+    if skip == -1:
+        return world
+    if skip == _ON_TERRAIN:
+        return world.without_ground()
+    return world.without(skip)
 
 
 #: Starts tested at once while narrowing the lowest safe altitude.
