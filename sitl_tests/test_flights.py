@@ -204,3 +204,13 @@ def test_a_delivery_with_hold_heading_release_land_stop_and_roof_landing_flies_a
         gripper = None  # the SIH quadrotor has no gripper output to watch
     verdict = fly_and_judge(tmp_path, vehicle, data, "delivery", gripper_channel=gripper)
     F.assert_flight(vehicle, verdict, KNOWN)
+
+
+@pytest.mark.xdist_group("px4")
+def test_a_land_stop_on_px4_is_not_flown_in_one_mission():
+    pytest.skip(
+        "PX4 v1.15 cannot take off again within one mission (its feasibility check rejects a "
+        "NAV_TAKEOFF after a position item: 'takeoff not first waypoint item', contract "
+        "section 6); the land: true stop of the delivery is flown on ArduCopter only, and "
+        "PX4's split missions (mission.split_at_landings) belong to issue 19"
+    )
