@@ -268,7 +268,9 @@ def check_files(scenario_path: Path, plan_path: Path, waypoints_path: Path) -> I
         approach = np.array([at[0], at[1], surface_z + approach_m])
         if np.linalg.norm(flown[-2] - approach) > 1.0:
             problems.append(f"last waypoint {flown[-2]} is not the approach point {approach}")
-        near = float(np.linalg.norm(densify(flown[-3:], 0.05) - goal, axis=1).min())
+        # (a point written twice in a row, as PX4's approach point is, is one vertex)
+        distinct = flown[np.r_[True, np.any(np.abs(np.diff(flown, axis=0)) > 1e-6, axis=1)]]
+        near = float(np.linalg.norm(densify(distinct[-3:], 0.05) - goal, axis=1).min())
         if end == "return":
             near = float(np.linalg.norm(flown - goal, axis=1).min())
         if near > 1.0:

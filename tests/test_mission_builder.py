@@ -56,8 +56,11 @@ def commands(mission):
 
 def test_px4_mission_flies_takeoff_speed_waypoints_and_lands_at_the_goal():
     mission = build(goal_heading_deg=90.0, end="land")
-    # PX4 flies missions at 5 m/s by default, the quad profile cruises at 10.
-    assert commands(mission) == [TAKEOFF, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, LAND]
+    # PX4 flies missions at 5 m/s by default, the quad profile cruises at 10. The last
+    # waypoint (the goal, the approach point here) twice: a 3 s hold, then 0.3 m to land.
+    assert commands(mission) == [TAKEOFF, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, WAYPOINT, LAND]
+    hold, again = mission.items[-3], mission.items[-2]
+    assert (hold.params[:2], again.params[:2]) == ((3.0, 2.0), (0.0, 0.3))
     assert mission.autopilot == mavlink.MAV_AUTOPILOT_PX4
     assert mission.vehicle_type == mavlink.MAV_TYPE_QUADROTOR
 
@@ -251,6 +254,9 @@ def test_landing_appends_the_approach_point_and_lands_straight_below_it(autopilo
     column = [[4000.0, 4000.0, 30.0], [4000.0, 4000.0, 0.0]]
     mission = build(autopilot=autopilot, end="land", goal_heading_deg=90.0, landing_enu_m=column)
     waypoints = [item for item in mission.items if item.command == WAYPOINT]
+    if autopilot == "px4":  # the approach point twice (a hold, then a 0.3 m radius)
+        assert waypoints[-1].params[1] == 0.3 and waypoints[-2].alt_m == waypoints[-1].alt_m
+        waypoints = waypoints[:-1]
     land = mission.items[-1]
     assert land.command == LAND
     assert [item.alt_m for item in waypoints[-2:]] == [100.0, 30.0]  # goal, then approach
@@ -264,7 +270,9 @@ def test_a_path_that_ends_at_the_approach_point_gets_no_extra_waypoint():
     path = np.array([[0.0, 0.0, 10.0], [600.0, 0.0, 40.0], [900.0, 100.0, 15.0]])
     column = [[900.0, 100.0, 15.0], [900.0, 100.0, 3.0]]
     mission = build(path, end="land", landing_enu_m=column, altitude_frame="amsl")
-    assert commands(mission) == [TAKEOFF, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, LAND]
+    # (PX4's approach point is written twice, a hold then a 0.3 m radius: not an extra point)
+    assert commands(mission) == [TAKEOFF, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, WAYPOINT, LAND]
+    assert mission.items[-2].lat_e7 == mission.items[-3].lat_e7
     assert mission.items[-1].alt_m == 83.0  # the landing surface, AMSL
 
 

@@ -121,6 +121,22 @@ def positioned(mission):
     return [item for item in mission.items if item.is_global]
 
 
+def distinct(items):
+    """``items`` without a waypoint that repeats the one before it (PX4 writes its landing
+    approach point twice: the hold, then a 0.3 m acceptance radius; Dialect docs)."""
+    out = []
+    for item in items:
+        prev = out[-1] if out else None
+        if (
+            prev is not None
+            and item.command == prev.command == mavlink.MAV_CMD_NAV_WAYPOINT
+            and (item.lat_e7, item.lon_e7, item.alt_m) == (prev.lat_e7, prev.lon_e7, prev.alt_m)
+        ):
+            continue
+        out.append(item)
+    return out
+
+
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_the_home_is_the_start_when_the_start_is_not_the_origin(autopilot):
     sc = parse_scenario(
@@ -144,7 +160,7 @@ def test_the_home_is_the_start_when_the_start_is_not_the_origin(autopilot):
         seq0 = planned.mission.link_items()[0]
         assert (seq0.lat_e7, seq0.lon_e7, seq0.alt_m) == (home.lat_e7, home.lon_e7, 83.0)
     # Relative altitudes are z - start z: the takeoff to z 15 is 12 m above the home.
-    items = positioned(planned.mission)
+    items = distinct(positioned(planned.mission))
     assert items[0].command == mavlink.MAV_CMD_NAV_TAKEOFF and items[0].alt_m == 12.0
     waypoints = [i for i in items if i.command == mavlink.MAV_CMD_NAV_WAYPOINT]
     assert [i.alt_m for i in waypoints] == [
@@ -180,7 +196,13 @@ def test_landing_ends_in_a_vertical_column_from_the_approach_point(autopilot, ap
         text = text.replace("end: land,", f"end: land, landing_approach: {approach},")
     planned = plan_mission(parse_scenario(text, "wall.yaml"))
     assert planned.check.ok, planned.check.problems
-    items = positioned(planned.mission)
+    written = positioned(planned.mission)
+    if autopilot == "px4":
+        # PX4 holds over the approach point, then needs it again within 0.3 m to land
+        first, again = written[-3], written[-2]
+        assert (first.params[0], again.params[0], again.params[1]) == (3.0, 0.0, 0.3)
+        assert (first.lat_e7, first.lon_e7, first.alt_m) == (again.lat_e7, again.lon_e7, again.alt_m)
+    items = distinct(written)
     land, approach_wp, goal_wp = items[-1], items[-2], items[-3]
     assert land.command == mavlink.MAV_CMD_NAV_LAND
     assert approach_wp.command == goal_wp.command == mavlink.MAV_CMD_NAV_WAYPOINT

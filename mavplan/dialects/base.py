@@ -312,8 +312,9 @@ class Dialect:
     #: waypoint): an autopilot that starts the descent the moment it accepts the waypoint,
     #: still moving, drifts off the column (PX4); 0 where the landing itself stops first.
     landing_approach_hold_s: ClassVar[float] = 0.0
-    #: The acceptance radius (param2) of that approach waypoint, metres, or None for the
-    #: mission's: the descent starts only once the vehicle is this near the column.
+    #: If set, the approach point is written twice: the hold, then the same point with this
+    #: acceptance radius (param2, metres), so the descent starts only once the vehicle is
+    #: this near the column again; None: once, with the mission's radius.
     landing_approach_radius_m: ClassVar[float | None] = None
 
     def link_frame(self, item, mission_type: int) -> int:

@@ -185,10 +185,12 @@ class Px4(Dialect):
     # acceptance radius, at whatever speed; the NAV_LAND after it starts descending at once,
     # and the vehicle still braking from cruise drifted 1.9-2.1 m off a roof's column (PX4
     # v1.15 SIH, judged by sitl_tests). A hold keeps it over the approach point until it
-    # has stopped there (the hold counts once reached, with the position setpoint on it),
-    # and a 0.3 m acceptance radius there (param2; Navigator::get_acceptance_radius takes the
-    # item's) starts the descent only over the column: the vehicle overshot 1.9 m braking,
-    # crept back and began NAV_LAND 0.23 m off; 0.29 m of drift in the descent (was 1.94 m).
+    # has braked (the hold counts from the first moment inside the acceptance radius, and
+    # the vehicle overshoots by ~2 m braking from cruise), then the same point again with a
+    # 0.3 m acceptance radius (param2; Navigator::get_acceptance_radius takes the item's):
+    # the vehicle creeps back and NAV_LAND starts over the column. One approach waypoint
+    # with hold and 0.3 m radius was not enough: entered at 0.5 m, it held while drifting
+    # to 2.0 m and descended from there (1.88 m of drift).
     landing_approach_hold_s = 3.0
     landing_approach_radius_m = 0.3
 

@@ -338,15 +338,19 @@ def build_mission(
         hold_s = 0.0 if stop is None else stop.hold_s
         if stop is not None and stop.landing_enu_m is not None and _approach_below(stop, path[i]):
             hold_s = 0.0  # held at the approach point below instead
-        radius_m = float(acceptance_radius_m)
-        if surface_z_m is not None and i == last:
-            # stopped over the landing column before NAV_LAND (Dialect.landing_approach_hold_s,
-            # landing_approach_radius_m)
+        landing_approach = surface_z_m is not None and i == last
+        if landing_approach:
+            # stopped over the landing column before NAV_LAND (Dialect.landing_approach_hold_s)
             hold_s = max(hold_s, dialect.landing_approach_hold_s)
-            if dialect.landing_approach_radius_m is not None:
-                radius_m = min(radius_m, dialect.landing_approach_radius_m)
         # param1 hold, param2 acceptance radius, param3 pass-through radius 0, param4 yaw.
-        items.append(at(i, mavlink.MAV_CMD_NAV_WAYPOINT, (hold_s, radius_m, 0.0, yaw)))
+        items.append(
+            at(i, mavlink.MAV_CMD_NAV_WAYPOINT, (hold_s, float(acceptance_radius_m), 0.0, yaw))
+        )
+        if landing_approach and dialect.landing_approach_radius_m is not None:
+            # the same point again with a small acceptance radius: reached only once the
+            # vehicle, stopped by the hold, is back over the column (it overshoots braking)
+            radius_m = float(dialect.landing_approach_radius_m)
+            items.append(at(i, mavlink.MAV_CMD_NAV_WAYPOINT, (0.0, radius_m, 0.0, yaw)))
         if stop is not None:
             items.extend(
                 _stop_items(

@@ -101,6 +101,13 @@ def _flown(scenario: Scenario, mission: Mission) -> tuple[np.ndarray, dict[int, 
         elif item.command == mavlink.MAV_CMD_NAV_TAKEOFF and landed_on >= 0:
             on_roof[len(points) - 1] = landed_on  # the column up from the roof
             landed_on = -1
+        elif (
+            item.command == mavlink.MAV_CMD_NAV_WAYPOINT
+            and n > 0
+            and positioned[n - 1].command == mavlink.MAV_CMD_NAV_WAYPOINT
+            and np.array_equal(point, points[-1])
+        ):
+            continue  # a waypoint written twice (PX4's landing approach) is one vertex
         points.append(point)
         if item.command == mavlink.MAV_CMD_NAV_LAND and n == len(positioned) - 1:
             break
