@@ -10,11 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import dialect_for
 from mavplan.errors import PlanningError
 from mavplan.geodesy import LocalFrame
 from mavplan.mission.builder import build_mission
 from mavplan.mission.items import deg_to_e7
-from mavplan.vehicles import autopilot_dialect, frame_profile
+from mavplan.vehicles import frame_profile
 
 ORIGIN = (24.1203, 120.6736, 80.0)
 PATH = np.array([[0.0, 0.0, 10.0], [1000.0, 1500.0, 400.0], [4000.0, 4000.0, 100.0]])
@@ -32,7 +33,7 @@ def build(path=PATH, **overrides):
     args = dict(
         frame=LocalFrame(*ORIGIN),
         profile=frame_profile("quad"),
-        dialect=autopilot_dialect("px4"),
+        dialect=dialect_for("px4"),
         cruise_speed_m_s=None,
         start_enu_m=(0.0, 0.0, 0.0),
         takeoff_altitude_m=10.0,
@@ -43,7 +44,7 @@ def build(path=PATH, **overrides):
         max_items=700,
     )
     if "autopilot" in overrides:
-        args["dialect"] = autopilot_dialect(overrides.pop("autopilot"))
+        args["dialect"] = dialect_for(overrides.pop("autopilot"))
     if "vehicle" in overrides:
         args["profile"] = frame_profile(overrides.pop("vehicle"))
     args.update(overrides)
@@ -65,11 +66,16 @@ def test_px4_mission_flies_takeoff_speed_waypoints_and_lands_at_the_goal():
     assert mission.vehicle_type == mavlink.MAV_TYPE_QUADROTOR
 
 
-def test_ardupilot_mission_adds_condition_yaw_and_skips_a_speed_change_it_does_not_need():
+def test_ardupilot_mission_sets_its_ground_climb_and_descent_speeds_and_adds_condition_yaw():
     mission = build(autopilot="ardupilot", goal_heading_deg=90.0, end="land")
-    # ArduCopter's WPNAV_SPEED default (10 m/s) is the quad's cruise speed already.
-    assert commands(mission) == [TAKEOFF, WAYPOINT, WAYPOINT, WAYPOINT, YAW, LAND]
-    yaw = mission.items[4]
+    # Even at ArduCopter's WPNAV_SPEED default (10 m/s, the quad's cruise speed) the speeds are
+    # written, so the vehicle's own WPNAV_SPEED / _UP / _DN do not decide them.
+    assert commands(mission) == [
+        TAKEOFF, SPEED, SPEED, SPEED, WAYPOINT, WAYPOINT, WAYPOINT, YAW, LAND
+    ]  # fmt: skip
+    speeds = [item.params[:2] for item in mission.items[1:4]]
+    assert speeds == [(1.0, 10.0), (2.0, 2.5), (3.0, 1.5)]  # ground, climb, descent
+    yaw = mission.items[7]
     assert yaw.params == (90.0, 0.0, 0.0, 0.0)  # heading, default rate, shortest way, absolute
     assert yaw.frame == mavlink.MAV_FRAME_MISSION
 
@@ -108,8 +114,11 @@ def test_speed_change_sets_ground_speed_and_leaves_throttle():
     assert mission.cruise_speed_m_s == mission.hover_speed_m_s == 12.0
 
 
-def test_scenario_cruise_speed_equal_to_the_autopilot_default_needs_no_speed_change():
-    assert SPEED not in commands(build(cruise_speed_m_s=5.0))
+def test_a_cruise_speed_equal_to_the_autopilot_default_is_still_written_as_a_speed_change():
+    # PX4: MPC_XY_CRUISE 5 m/s by default, but a vehicle set otherwise would fly its own.
+    mission = build(cruise_speed_m_s=5.0)
+    assert [item.params[:2] for item in mission.items if item.command == SPEED] == [(1.0, 5.0)]
+    assert commands(mission)[:2] == [TAKEOFF, SPEED]  # PX4 takes no climb or descent speed
     assert SPEED in commands(build(cruise_speed_m_s=None))  # the quad profile's 10 m/s
 
 
@@ -203,12 +212,12 @@ def test_ardupilot_home_item_counts_against_max_items():
             np.column_stack([np.arange(1, 10) * 50.0, np.zeros(9), np.full(9, 10.0)]),
         ]
     )
-    # ArduPilot: home + takeoff + 10 waypoints = 12 slots on the vehicle.
-    assert len(build(path, autopilot="ardupilot", max_items=12).items) == 11
+    # ArduPilot: home + takeoff + 3 speeds + 10 waypoints = 15 slots on the vehicle.
+    assert len(build(path, autopilot="ardupilot", max_items=15).items) == 14
     with pytest.raises(PlanningError) as excinfo:
-        build(path, autopilot="ardupilot", max_items=11)
+        build(path, autopilot="ardupilot", max_items=14)
     assert str(excinfo.value).startswith(
-        "the mission needs 12 items (including ArduPilot's home item at seq 0), more than max_items 11"
+        "the mission needs 15 items (including ArduPilot's home item at seq 0), more than max_items 14"
     )
 
 
@@ -338,3 +347,68 @@ def test_relative_altitudes_are_z_minus_the_start_z_and_positions_round_trip(
     # 1e-7 degrees is at most 1.1 cm; altitudes are whole millimetres.
     assert np.max(np.abs(back[:, :2] - path[:, :2])) < 0.012
     assert np.max(np.abs(back[:, 2] - path[:, 2])) < 1e-3 + 1e-9
+
+
+# ----------------------------------------------------------------------------- stops, in order
+
+STOP_PATH = np.array([[0.0, 0.0, 10.0], [100.0, 0.0, 20.0], [200.0, 0.0, 20.0]])
+
+
+def stop_build(autopilot, **stop):
+    from mavplan.mission.builder import StopItems
+
+    return build(STOP_PATH, autopilot=autopilot, stops=(StopItems(1, **stop),))
+
+
+def after_stop(mission):
+    """The items from the stop's waypoint (the second waypoint) to the next leg's."""
+    items = list(mission.items)
+    waypoints = [k for k, it in enumerate(items) if it.command == WAYPOINT]
+    stop = waypoints[1]
+    at_stop = (items[stop].lat_e7, items[stop].lon_e7)
+    end = next(k for k in waypoints if (items[k].lat_e7, items[k].lon_e7) != at_stop and k > stop)
+    return items[stop:end]
+
+
+GRIPPER = mavlink.MAV_CMD_DO_GRIPPER
+
+
+def test_ardupilot_turns_holds_and_releases_at_the_stop_before_it_leaves():
+    # ArduCopter runs what follows a nav command as the next one starts: each action is
+    # followed by a waypoint at the same point that holds while it runs.
+    seq = after_stop(stop_build("ardupilot", hold_s=10.0, heading_deg=180.0, release=True))
+    assert [i.command for i in seq] == [WAYPOINT, YAW, WAYPOINT, GRIPPER, WAYPOINT]
+    assert [i.params[0] for i in seq if i.command == WAYPOINT] == [0.0, 15.0, 2.0]
+    assert seq[1].params[:2] == (180.0, 45.0)  # the heading at 45 deg/s
+    assert len({(i.lat_e7, i.lon_e7, i.alt_m) for i in seq if i.command == WAYPOINT}) == 1
+
+
+def test_ardupilot_heading_only_and_release_only_stops():
+    seq = after_stop(stop_build("ardupilot", hold_s=3.0, heading_deg=90.0))
+    assert [i.command for i in seq] == [WAYPOINT, YAW, WAYPOINT]
+    assert [i.params[0] for i in seq if i.command == WAYPOINT] == [0.0, 8.0]
+    seq = after_stop(stop_build("ardupilot", hold_s=3.0, release=True))
+    assert [i.command for i in seq] == [WAYPOINT, GRIPPER, WAYPOINT]
+    assert [i.params[0] for i in seq if i.command == WAYPOINT] == [3.0, 2.0]
+    seq = after_stop(stop_build("ardupilot", hold_s=3.0))
+    assert [i.command for i in seq] == [WAYPOINT] and seq[0].params[0] == 3.0
+
+
+def test_px4_stop_keeps_its_hold_and_yaw_on_the_waypoint_then_releases():
+    # PX4 reaches the heading before the hold ends, and waits at the DO_GRIPPER (MIS_PD_TO).
+    seq = after_stop(stop_build("px4", hold_s=10.0, heading_deg=180.0, release=True))
+    assert [i.command for i in seq] == [WAYPOINT, GRIPPER]
+    assert seq[0].params[0] == 10.0 and seq[0].params[3] == 180.0
+
+
+def test_a_release_at_a_landing_stop_waits_on_the_ground_before_the_takeoff():
+    from mavplan.mission.builder import StopItems
+
+    path = np.array([[0.0, 0.0, 10.0], [100.0, 0.0, 20.0], [100.0, 0.0, 20.0], [200.0, 0.0, 20.0]])
+    landing = np.array([[100.0, 0.0, 5.0], [100.0, 0.0, 0.0]])
+    stop = StopItems(1, hold_s=4.0, release=True, landing_enu_m=landing)
+    cmds = commands(build(path, autopilot="ardupilot", stops=(stop,)))
+    land = cmds.index(LAND)
+    assert cmds[land : land + 4] == [LAND, GRIPPER, mavlink.MAV_CMD_NAV_DELAY, TAKEOFF]
+    delay = build(path, autopilot="ardupilot", stops=(stop,)).items[land + 2]
+    assert delay.params == (3.0, -1.0, -1.0, -1.0)  # seconds; no time of day

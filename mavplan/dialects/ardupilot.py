@@ -17,6 +17,12 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from mavplan.dialects.ardupilot_params import (
+    ARDUPILOT_PARAMS,
+    FENCE_TYPE_POLYGON,
+    MIS_OPTIONS_CONTINUE_AFTER_LAND,
+    SERVO_FUNCTION_GRIPPER,
+)
 from mavplan.dialects.base import (
     ABSOLUTE_FRAMES,
     FENCE,
@@ -26,18 +32,40 @@ from mavplan.dialects.base import (
     RALLY_COMMANDS,
     RELATIVE_FRAMES,
     TERRAIN_FRAMES,
+    AirspaceRules,
     Dialect,
+    FlightDefaults,
     M,
-    ParamSpec,
+    MissionFeatures,
     StoredItem,
+    VehicleRequirement,
     VehicleTimers,
     WireItem,
     f32,
     i8,
     i16,
+    round_up,
     u8,
     u16,
 )
+
+#: FENCE_MARGIN's default, metres (AC_Fence.cpp:33): the fences must hold the route this far in.
+FENCE_MARGIN_DEFAULT_M = ARDUPILOT_PARAMS["FENCE_MARGIN"].default
+#: Outputs whose SERVOn_FUNCTION can drive a gripper (SERVO1..SERVO16 on a 16-output build).
+SERVO_OUTPUTS = 16
+#: Seconds on the ground of a land stop that continues, besides a NAV_DELAY there: on the
+#: ArduCopter SITL (sitl_tests/test_stop_order.py, MIS_OPTIONS 4) NAV_LAND, DO_GRIPPER,
+#: NAV_DELAY 3 s, NAV_TAKEOFF stood 8.2 s on the ground (touchdown detection, spool down, the
+#: wait, spool up), and did not disarm with the stock DISARM_DELAY 10 s.
+LAND_STOP_GROUND_S = 5.2
+#: The margin kept below DISARM_DELAY, seconds (a real vehicle's touchdown detection varies).
+DISARM_MARGIN_S = 2.0
+#: DISARM_DELAY's default, seconds (ArduCopter/Parameters.cpp:321-327): landed this long at
+#: idle with the throttle low, it disarms in every mode (motors.cpp:10-56).
+DISARM_DELAY_DEFAULT_S = ARDUPILOT_PARAMS["DISARM_DELAY"].default
+#: The rally rules mavplan's return model follows (AP_Rally.cpp:15-17, Copter defaults).
+RALLY_LIMIT_KM_MODELLED = 0.3
+RALLY_INCL_HOME_MODELLED = 1
 
 #: AP_Mission::stored_in_location: commands whose x/y/z are a Location.
 LOCATION_COMMANDS = frozenset(
@@ -88,8 +116,6 @@ _VERTEX_COMMANDS = (
 _CIRCLE_COMMANDS = (M.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION, M.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION)
 #: Fence items may come in any global frame (the loader ignores the altitude).
 _FENCE_FRAMES = ABSOLUTE_FRAMES | RELATIVE_FRAMES | TERRAIN_FRAMES
-#: FENCE_TYPE bit of the uploaded inclusion/exclusion polygons and circles (AC_FENCE_TYPE_POLYGON).
-FENCE_TYPE_POLYGON = 4
 #: Fence storage of a Copter on a 16 KB-storage board, bytes (StorageManager's layout).
 FENCE_STORAGE_BYTES = 560
 
@@ -205,13 +231,14 @@ def alt_round_trip_m(alt_m: float) -> float:
 
 class ArduPilot(Dialect):
     name = "ardupilot"
+    display_name = "ArduPilot"
     mav_autopilot = M.MAV_AUTOPILOT_ARDUPILOTMEGA
     home_in_mission = True
     atomic_upload = False
     flies_spline_waypoints = True
-    default_mission_speed_m_s = 10.0  # WPNAV_SPEED 1000 cm/s
+    default_mission_speed_m_s = ARDUPILOT_PARAMS["WPNAV_SPEED"].default / 100.0  # cm/s
     waypoint_yaw_param = False  # ignores param4: needs MAV_CMD_CONDITION_YAW
-    rtl_altitude_m = 15.0  # RTL_ALT 1500 cm
+    rtl_altitude_m = ARDUPILOT_PARAMS["RTL_ALT"].default / 100.0  # cm
     unset_yaw_deg = 0.0  # what its ground stations write
     invalid_sequence_is_fatal = False
     error_ack_may_be_busy = False
@@ -220,15 +247,188 @@ class ArduPilot(Dialect):
     # The sizes depend on the board's storage: a 16 KiB Copter layout holds about 700 mission
     # items, 70 fence items and 46 rally points (StorageManager; docs/airspace.md).
     capacity = {MISSION: 700, FENCE: 70, RALLY: 46}
+    # MissionItemProtocol_Fence (vertex count uint8, any global frame),
+    # MissionItemProtocol_Rally (GLOBAL_RELATIVE_ALT only, altitude int16 m); a Copter on a
+    # 16 KB-storage board: AC_PolyFence_loader::max_items = fence storage / 8 = 70 items, and
+    # the fence must also fit that storage in bytes, 48 + 256 + 256 (StorageManager's copter
+    # layout; see mavplan.mission.airspace.ardupilot_fence_bytes). A rally altitude is the
+    # least altitude to return at. docs/airspace.md.
+    airspace = AirspaceRules(
+        "ardupilot",
+        max_polygon_vertices=0xFF,
+        rally_frames=frozenset({M.MAV_FRAME_GLOBAL_RELATIVE_ALT}),
+        rally_alt_whole_m=True,
+        typical_max_fence_items=capacity[FENCE],
+        typical_max_rally_points=capacity[RALLY],
+        fence_storage_bytes=560,
+    )
+    # ArduCopter 4.x (libraries/AC_WPNav/AC_WPNav.cpp and .h, Copter parameters):
+    # WPNAV_SPEED_UP 250 cm/s, WPNAV_SPEED_DN 150 cm/s (auto takeoff climbs at WPNAV_SPEED_UP),
+    # LAND_SPEED 50 cm/s below LAND_ALT_LOW 1000 cm, WPNAV_ACCEL 250 cm/s^2, WPNAV_ACCEL_Z
+    # 100 cm/s^2, RTL_ALT 1500 cm.
+    flight_defaults = FlightDefaults(
+        "ardupilot", 2.5, 1.5, 2.5, 0.5, 10.0, 10.0, 2.5, 1.0, 15.0
+    )
     timers = VehicleTimers(1.0, 8.0)
     requests_with_int = False  # ArduCopter 4.7 asks with the legacy MISSION_REQUEST
-    param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)
-    # AC_Fence::var_info (AP_Int8 each): FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7
-    # (max altitude 1 | home circle 2 | polygons and circles 4).
-    fence_parameters = (
-        ParamSpec("FENCE_ENABLE", 0, M.MAV_PARAM_TYPE_INT8),
-        ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8),
+    takeoff_after_landing = True  # with MIS_OPTIONS bit 2 (land_and_continue_requirements)
+    payload_wait_s = 0.0  # start_command_do_gripper returns at once (AP_Mission_Commands.cpp)
+    # ModeAuto::do_change_speed (mode_auto.cpp) sets the horizontal speed for types 0/1, and
+    # wp_nav's climb (2) and descent (3) speeds: the mission's, not WPNAV_SPEED_UP/_DN.
+    change_speed_types = (
+        M.SPEED_TYPE_GROUNDSPEED,
+        M.SPEED_TYPE_CLIMB_SPEED,
+        M.SPEED_TYPE_DESCENT_SPEED,
     )
+    mission_climb_m_s = 2.5  # WPNAV_SPEED_UP 250 cm/s (AC_WPNav.cpp:11, :36-43)
+    mission_descent_m_s = 1.5  # WPNAV_SPEED_DN 150 cm/s (AC_WPNav.cpp:12, :45-52)
+    # AP_Mission::advance_current_nav_cmd starts the DO/CONDITION commands after a nav
+    # command when it completes, together with the next nav command (AP_Mission.cpp:2037-
+    # 2135), and ignores a waypoint's yaw: the turn and a release go before a hold item.
+    stop_yaw_before_leaving = True
+    param_bytewise = False  # GCS_Param.cpp: vp->cast_to_float(var_type)
+    parameters = ARDUPILOT_PARAMS
+    # FENCE_ENABLE 0 (Copter default), FENCE_TYPE 7 (max altitude 1 | home circle 2 |
+    # polygons and circles 4).
+    fence_parameters = (ARDUPILOT_PARAMS["FENCE_ENABLE"], ARDUPILOT_PARAMS["FENCE_TYPE"])
+
+    def flies_command(self, command: int) -> bool:
+        # ModeAuto::start_command returns false for a command it has no case for and the
+        # mission skips it ("allow the vehicle to try the next command", mode_auto.cpp:803-806):
+        # what AP_Mission can store (mavlink_int_to_mission_cmd) is what it runs.
+        return command in _PARAMS
+
+    def land_and_continue_requirements(
+        self, why: str, ground_wait_s: float
+    ) -> list[VehicleRequirement]:
+        out = [
+            # verify_land (mode_auto.cpp:2099-2113): without the bit the copter disarms on
+            # touchdown and the mission resets to item 1 (AP_Arming_Copter.cpp:838-841).
+            VehicleRequirement(
+                "MIS_OPTIONS",
+                "bits set",
+                MIS_OPTIONS_CONTINUE_AFTER_LAND,
+                MIS_OPTIONS_CONTINUE_AFTER_LAND,
+                f"{why} (ArduCopter disarms on touchdown without MIS_OPTIONS bit 2)",
+            )
+        ]
+        ground_s = LAND_STOP_GROUND_S + ground_wait_s
+        if ground_s >= DISARM_DELAY_DEFAULT_S - DISARM_MARGIN_S:
+            # Landed at idle for DISARM_DELAY, it disarms (motors.cpp auto_disarm_check).
+            bound = round_up(ground_s + 5.0, 5.0)
+            out.append(
+                VehicleRequirement(
+                    "DISARM_DELAY",
+                    "zero or at least",
+                    bound,
+                    bound,
+                    f"{why}: about {ground_s:g} s on the ground before the takeoff, and "
+                    "ArduCopter disarms after DISARM_DELAY s landed",
+                )
+            )
+        return out
+
+    def release_requirements(self, why: str) -> list[VehicleRequirement]:
+        # AP_Gripper::release returns at once when disabled or without a backend, and the
+        # mission goes on: a silent no-op (AP_Mission_Commands.cpp:40-63, AP_Gripper.cpp:128-143).
+        outputs = tuple(f"SERVO{n}_FUNCTION" for n in range(1, SERVO_OUTPUTS + 1))
+        return [
+            # The backend is made once at boot (AP_Gripper::init, AP_Vehicle.cpp:418-421).
+            VehicleRequirement("GRIP_ENABLE", "equals", 1, 1, why, reboot=True),
+            # 1 servo, 2 EPM; 0 is none (AP_Gripper.cpp:25-30). Shown once GRIP_ENABLE is 1.
+            VehicleRequirement("GRIP_TYPE", "at least", 1, 1, why, reboot=True),
+            # Some output must drive the gripper; which one is the vehicle's wiring, so
+            # mavplan checks that one does and never sets it.
+            VehicleRequirement(
+                "SERVOn_FUNCTION",
+                "equals",
+                SERVO_FUNCTION_GRIPPER,
+                SERVO_FUNCTION_GRIPPER,
+                f"{why}: at least one output wired to the gripper (SERVOn_FUNCTION 28)",
+                any_of=outputs,
+            ),
+        ]
+
+    def return_requirements(self, return_alt_m: float | None, why: str) -> list[VehicleRequirement]:
+        if return_alt_m is None:
+            return []
+        # RTL_ALT is in centimetres (Parameters.cpp:79-86, @Units cm), an AP_Int32.
+        alt_cm = float(round(return_alt_m * 100.0))
+        return [VehicleRequirement("RTL_ALT", "equals", alt_cm, alt_cm, why)]
+
+    def rally_requirements(self, why: str) -> list[VehicleRequirement]:
+        # AP_Rally::calc_best_rally_or_home_location (AP_Rally.cpp:161-184): the nearest rally
+        # point, only within RALLY_LIMIT_KM and only if nearer than home (RALLY_INCL_HOME 1):
+        # the rule mavplan's return check models.
+        return [
+            VehicleRequirement(
+                "RALLY_LIMIT_KM",
+                "equals",
+                RALLY_LIMIT_KM_MODELLED,
+                RALLY_LIMIT_KM_MODELLED,
+                f"{why} (mavplan checked the return with the 0.3 km limit)",
+            ),
+            VehicleRequirement(
+                "RALLY_INCL_HOME",
+                "equals",
+                RALLY_INCL_HOME_MODELLED,
+                RALLY_INCL_HOME_MODELLED,
+                f"{why} (mavplan checked the return with home competing)",
+            ),
+        ]
+
+    def fence_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        why = features.fence or "the fence"
+        margin = FENCE_MARGIN_DEFAULT_M
+        radius = features.farthest_m + margin
+        ceiling = features.highest_m + margin
+        return [
+            # Uploading a fence does not enable it (MissionItemProtocol_Fence.cpp).
+            VehicleRequirement("FENCE_ENABLE", "equals", 1, 1, why),
+            # The uploaded polygons and circles count only with bit 4 (AC_Fence.cpp:381-395).
+            VehicleRequirement(
+                "FENCE_TYPE", "bits set", FENCE_TYPE_POLYGON, FENCE_TYPE_POLYGON, why
+            ),
+            # The home circle and the ceiling act as soon as FENCE_ENABLE is 1 (stock
+            # FENCE_TYPE 7): they must hold the whole route and every return, plus the margin.
+            VehicleRequirement(
+                "FENCE_RADIUS",
+                "at least",
+                round(radius, 1),
+                round_up(radius, 10.0),
+                f"{features.farthest_why or why} (the home circle, FENCE_TYPE bit 2, "
+                f"+ FENCE_MARGIN {margin:g} m)",
+            ),
+            VehicleRequirement(
+                "FENCE_ALT_MAX",
+                "at least",
+                round(ceiling, 1),
+                round_up(ceiling, 10.0),
+                f"{features.highest_why or why} (the ceiling, FENCE_TYPE bit 1, "
+                f"+ FENCE_MARGIN {margin:g} m)",
+            ),
+        ]
+
+    def speed_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        out = []
+        why = features.speed_why
+        if not features.cruise_written and features.cruise_m_s is not None:
+            # No DO_CHANGE_SPEED: the vehicle flies WPNAV_SPEED (cm/s, AC_WPNav.cpp:18-25).
+            cm_s = float(round(features.cruise_m_s * 100.0))
+            out.append(VehicleRequirement("WPNAV_SPEED", "equals", cm_s, cm_s, why))
+        if not features.vertical_written:
+            for name, speed in (
+                ("WPNAV_SPEED_UP", features.climb_m_s),
+                ("WPNAV_SPEED_DN", features.descent_m_s),
+            ):
+                if speed is not None:
+                    cm_s = float(round(speed * 100.0))
+                    out.append(VehicleRequirement(name, "equals", cm_s, cm_s, why))
+        return out
+
+    def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
+        # A terrain-frame item needs the terrain database (libraries/AP_Terrain: TERRAIN_ENABLE).
+        return [VehicleRequirement("TERRAIN_ENABLE", "equals", 1, 1, why)]
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         # MissionItemProtocol_Fence receives into _new_items and writes the fence only at

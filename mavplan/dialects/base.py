@@ -21,10 +21,14 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import ClassVar, NamedTuple
 
 from pymavlink.dialects.v20 import common as mavlink
+
+from mavplan.mission.requirements import MissionFeatures, VehicleRequirement
 
 M = mavlink
 MISSION = M.MAV_MISSION_TYPE_MISSION
@@ -165,17 +169,36 @@ class WireItem(NamedTuple):
 
 
 class ParamSpec(NamedTuple):
-    """One autopilot parameter as the parameter protocol carries it.
+    """One autopilot parameter: how the parameter protocol carries it and what it does.
+
+    One row of a dialect's parameter table (``Dialect.parameters``; the tables are
+    :mod:`mavplan.dialects.ardupilot_params` and :mod:`mavplan.dialects.px4_params`), written
+    as ArduPilot's ``@Param`` blocks and PX4's ``module.yaml`` are: the facts beside their
+    source, so that messages, docs and the simulated vehicle's defaults derive from it.
 
     Attributes:
         name: the parameter id (at most 16 characters).
-        default: the firmware's default value.
-        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with.
+        default: the multicopter default as the SITL builds of ``docs/design.md`` report it
+            (ArduCopter 4.7.0-dev started from ArduPilot's ``copter.parm``, PX4 v1.15.4 SIH
+            airframe 10040), in the parameter's own units.
+        param_type: ``MAV_PARAM_TYPE`` the vehicle reports it with (``PARAM_VALUE.param_type``;
+            a QGroundControl ``.params`` line of another type is skipped on load).
+        units: the units of its value (``cm``, ``m/s``, ``bitmask``, ``enum``...).
+        reboot: it takes effect only after the vehicle reboots.
+        does: what it does to a mission, in one line.
+        source: where it is declared and used in the autopilot's tree (``file:line``).
+        note: where the SITL's value differs from the firmware's own default, or the vehicle
+            hides the parameter (empty: nothing to add).
     """
 
     name: str
     default: float
     param_type: int
+    units: str = ""
+    reboot: bool = False
+    does: str = ""
+    source: str = ""
+    note: str = ""
 
 
 #: Integer MAV_PARAM_TYPEs and their struct formats (little endian, as MAVLink packs them).
@@ -187,6 +210,41 @@ _INT_PARAM_FORMATS = {
     M.MAV_PARAM_TYPE_UINT32: "<I",
     M.MAV_PARAM_TYPE_INT32: "<i",
 }
+
+
+#: The values each integer MAV_PARAM_TYPE holds, inclusive.
+PARAM_TYPE_LIMITS: dict[int, tuple[int, int]] = {
+    M.MAV_PARAM_TYPE_UINT8: (0, 0xFF),
+    M.MAV_PARAM_TYPE_INT8: (-128, 127),
+    M.MAV_PARAM_TYPE_UINT16: (0, 0xFFFF),
+    M.MAV_PARAM_TYPE_INT16: (-32768, 32767),
+    M.MAV_PARAM_TYPE_UINT32: (0, 0xFFFFFFFF),
+    M.MAV_PARAM_TYPE_INT32: (-(2**31), 2**31 - 1),
+}
+_FLOAT32_MAX = 3.4028234663852886e38
+
+
+def param_value_problem(spec: ParamSpec, value: float) -> str | None:
+    """Why ``value`` cannot be written to the parameter ``spec``, or None.
+
+    An integer type takes a whole number it can hold; a float a finite float32.
+
+    >>> param_value_problem(ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8), 300)
+    'FENCE_TYPE is an integer in [-128, 127], not 300'
+    >>> param_value_problem(ParamSpec("FENCE_TYPE", 7, M.MAV_PARAM_TYPE_INT8), 15) is None
+    True
+    """
+    value = float(value)
+    if not math.isfinite(value):
+        return f"{spec.name} must be a finite number, not {value}"
+    limits = PARAM_TYPE_LIMITS.get(spec.param_type)
+    if limits is not None:
+        if value != int(value) or not limits[0] <= value <= limits[1]:
+            shown = int(value) if value == int(value) else value
+            return f"{spec.name} is an integer in [{limits[0]}, {limits[1]}], not {shown}"
+    elif abs(value) > _FLOAT32_MAX:
+        return f"{spec.name} {value:g} does not fit a float32"
+    return None
 
 
 def encode_param_value(value: float, param_type: int, *, bytewise: bool) -> float:
@@ -250,12 +308,76 @@ class VehicleTimers:
     transfer_timeout_s: float
 
 
+@dataclass(frozen=True)
+class FlightDefaults:
+    """The autopilot's default vertical speeds and accelerations in missions (what the flight
+    estimate, :mod:`mavplan.estimate`, assumes the vehicle flies).
+
+    Attributes:
+        name: the dialect's name.
+        climb_m_s: largest climb rate on a leg.
+        descent_m_s: largest descent rate on a leg (and of a landing above the slow zone).
+        takeoff_m_s: climb rate of NAV_TAKEOFF.
+        land_m_s: final descent rate of a landing.
+        land_slow_top_m, land_slow_bottom_m: heights above the ground between which the
+            landing's descent rate ramps linearly from ``descent_m_s`` to ``land_m_s``
+            (equal: a step).
+        horizontal_accel_m_s2: horizontal acceleration limit (also in corners).
+        vertical_accel_m_s2: vertical acceleration limit.
+        rtl_altitude_m: the return altitude above home of RETURN_TO_LAUNCH.
+    """
+
+    name: str
+    climb_m_s: float
+    descent_m_s: float
+    takeoff_m_s: float
+    land_m_s: float
+    land_slow_top_m: float
+    land_slow_bottom_m: float
+    horizontal_accel_m_s2: float
+    vertical_accel_m_s2: float
+    rtl_altitude_m: float
+
+
+@dataclass(frozen=True)
+class AirspaceRules:
+    """What one autopilot takes for fences and rally points (``docs/airspace.md``).
+
+    Attributes:
+        name: the dialect whose rules they are (``px4`` or ``ardupilot``; a generic vehicle
+            gets PX4's: the items as QGroundControl and MAVSDK send them).
+        max_polygon_vertices: the vertex count field's range (ArduPilot keeps it in a uint8).
+        rally_frames: the frames a rally item may travel in.
+        rally_alt_whole_m: ArduPilot stores a rally altitude as int16 metres (truncating), so
+            mavplan sends it rounded to the nearest metre and the read-back is exact.
+        typical_max_fence_items: storage of a usual build (the dialect's ``capacity``); the
+            vehicle decides (MISSION_ACK NO_SPACE) and
+            :func:`~mavplan.mission.airspace.capacity_warnings` only warns.
+        typical_max_rally_points: likewise for rally points.
+        rally_alt_is_destination: the rally item's altitude is where the return ends (PX4:
+            it lands there and returns ``RTL_RETURN_ALT`` above it); else it is the least
+            altitude to return at (ArduPilot).
+        fence_storage_bytes: the fence storage of a usual build in bytes, when the fence must
+            also fit it (ArduCopter on a 16 KB board); None when only the item count counts.
+    """
+
+    name: str
+    max_polygon_vertices: int
+    rally_frames: frozenset[int]
+    rally_alt_whole_m: bool
+    typical_max_fence_items: int
+    typical_max_rally_points: int
+    rally_alt_is_destination: bool = False
+    fence_storage_bytes: int | None = None
+
+
 class Dialect:
     """One autopilot's answers. Subclasses set the class attributes and override the methods
     whose answer differs; one instance of each is registered in :mod:`mavplan.dialects`.
 
     Attributes:
         name: ``px4``, ``ardupilot``, ``generic`` (the scenario's ``vehicle.autopilot``).
+        display_name: how a person is told the autopilot's name (``PX4``, ``ArduPilot``).
         mav_autopilot: the ``MAV_AUTOPILOT`` number its HEARTBEAT carries (QGC's
             ``firmwareType``).
         home_in_mission: home is mission seq 0 (uploaded first, read back as the vehicle's
@@ -285,12 +407,30 @@ class Dialect:
             ``MISSION_REQUEST``).
         param_bytewise: integer parameters travel bytewise in ``PARAM_VALUE`` /
             ``PARAM_SET`` (PX4), else as a C cast to float (ArduPilot).
+        parameters: the autopilot's parameters a mission depends on, name -> row (its
+            table module, ``docs/design.md`` "Parameters"); empty when unknown.
         fence_parameters: the parameters that decide whether the vehicle acts on an
             uploaded fence, with their defaults (``docs/airspace.md``).
+        flight_defaults: its default vertical speeds and accelerations
+            (:class:`FlightDefaults`), for the flight estimate; None when not known (a
+            generic vehicle: no scenario names it).
+        airspace: what it takes for fences and rally points (:class:`AirspaceRules`).
+            uploaded fence, rows of ``parameters`` (``docs/airspace.md``).
+        takeoff_after_landing: a NAV_TAKEOFF may follow a NAV_LAND within one mission (else
+            a mission with a landing stop must be split at its landings).
+        payload_wait_s: how long the mission waits at every DO_GRIPPER, seconds.
+        change_speed_types: the DO_CHANGE_SPEED speed types (param1) its missions honour,
+            from ``SPEED_TYPE_GROUNDSPEED`` 1, ``_CLIMB_SPEED`` 2, ``_DESCENT_SPEED`` 3.
+        mission_climb_m_s, mission_descent_m_s: the vertical speeds it flies missions at by
+            default (what the estimate assumes; written when it takes climb/descent types).
+        stop_yaw_before_leaving: at a stop with a heading, the builder writes the turn so that
+            it ends at the stop before the next leg (ArduCopter, whose CONDITION_YAW after a
+            waypoint runs as the next leg starts); else the waypoint's param4 does it.
         landing_approach_hold_s: the hold written at a landing's approach point.
     """
 
     name: ClassVar[str]
+    display_name: ClassVar[str]
     mav_autopilot: ClassVar[int]
     home_in_mission: ClassVar[bool] = False
     atomic_upload: ClassVar[bool] = True
@@ -307,6 +447,7 @@ class Dialect:
     timers: ClassVar[VehicleTimers] = VehicleTimers(0.25, 5.0)
     requests_with_int: ClassVar[bool] = True
     param_bytewise: ClassVar[bool] = False
+    parameters: ClassVar[Mapping[str, ParamSpec]] = MappingProxyType({})
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
     #: Seconds to hold at a landing's approach point before NAV_LAND (param1 of that
     #: waypoint): an autopilot that starts the descent the moment it accepts the waypoint,
@@ -321,6 +462,91 @@ class Dialect:
         """The frame number ``item`` (a ``MissionItem``) travels with in ``MISSION_ITEM_INT``:
         the ``_INT`` frame (contract: positions travel with the ``_INT`` frames)."""
         return int(item.link_frame)
+    flight_defaults: ClassVar[FlightDefaults | None] = None
+    airspace: ClassVar[AirspaceRules]
+    takeoff_after_landing: ClassVar[bool] = True
+    payload_wait_s: ClassVar[float] = 0.0
+    change_speed_types: ClassVar[tuple[int, ...]] = (M.SPEED_TYPE_GROUNDSPEED,)
+    mission_climb_m_s: ClassVar[float] = 3.0
+    mission_descent_m_s: ClassVar[float] = 1.5
+    stop_yaw_before_leaving: ClassVar[bool] = False
+
+    def speed_change(self, params) -> tuple[str, float] | None:
+        """What a DO_CHANGE_SPEED with ``params`` changes on this autopilot: ``("horizontal" |
+        "climb" | "descent", m/s)``, or None (no change: a speed of 0 or less, -1 "unchanged").
+        A speed type the autopilot does not take as such (PX4 reads every type's param2 as
+        the cruise speed) is horizontal.
+
+        >>> from mavplan.dialects import ARDUPILOT, PX4
+        >>> ARDUPILOT.speed_change((2.0, 2.5, -1.0, 0.0)), PX4.speed_change((2.0, 2.5, -1.0, 0.0))
+        (('climb', 2.5), ('horizontal', 2.5))
+        """
+        speed_type, speed = params[0], params[1]
+        if not (math.isfinite(speed) and speed > 0):
+            return None
+        kinds = {M.SPEED_TYPE_CLIMB_SPEED: "climb", M.SPEED_TYPE_DESCENT_SPEED: "descent"}
+        kind = kinds.get(int(speed_type)) if math.isfinite(speed_type) else None
+        if kind is None or int(speed_type) not in self.change_speed_types:
+            kind = "horizontal"
+        return kind, float(speed)
+
+    def flies_command(self, command: int) -> bool:
+        """Whether a mission holding ``command`` is flown (PX4 rejects a whole mission with a
+        command outside its list; ArduCopter skips an unknown one). The builder never writes
+        one it does not fly."""
+        return True
+
+    # -- the vehicle's parameters a mission depends on (contract section 10) ---------------
+    def requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """Every parameter requirement of a mission's ``features`` (not merged: see
+        :func:`mavplan.mission.requirements.merge_requirements`)."""
+        out: list[VehicleRequirement] = []
+        for why in features.land_and_continue:
+            out += self.land_and_continue_requirements(why, features.ground_wait_s)
+        for why in features.releases:
+            out += self.release_requirements(why)
+        for why in features.returns:
+            out += self.return_requirements(features.return_alt_m, why)
+        if features.rally is not None:
+            out += self.rally_requirements(features.rally)
+        if features.fence is not None:
+            out += self.fence_requirements(features)
+        if features.cruise_m_s is not None:
+            out += self.speed_requirements(features)
+        if features.terrain is not None:
+            out += self.terrain_requirements(features.terrain)
+        return out
+
+    def land_and_continue_requirements(
+        self, why: str, ground_wait_s: float
+    ) -> list[VehicleRequirement]:
+        """What makes it take off again after a mid-mission landing."""
+        return []
+
+    def release_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes a DO_GRIPPER release open a gripper."""
+        return []
+
+    def return_requirements(self, return_alt_m: float | None, why: str) -> list[VehicleRequirement]:
+        """What makes its return fly as mavplan modelled it (``return_alt_m`` above the
+        destination; None: not known, only the return's type)."""
+        return []
+
+    def rally_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes it choose among rally points as mavplan modelled it."""
+        return []
+
+    def fence_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """What makes it act on the uploaded fence, and no fence of its own cut the route."""
+        return []
+
+    def speed_requirements(self, features: MissionFeatures) -> list[VehicleRequirement]:
+        """What makes it fly the speeds the estimate used."""
+        return []
+
+    def terrain_requirements(self, why: str) -> list[VehicleRequirement]:
+        """What makes it fly items in the terrain frame."""
+        return []
 
     def upload_is_atomic(self, mission_type: int) -> bool:
         """A failed upload of ``mission_type`` leaves the previous items in place."""
@@ -334,6 +560,10 @@ class Dialect:
     def decode_param(self, raw: float, param_type: int) -> float:
         """The value in a ``PARAM_VALUE`` of this autopilot."""
         return decode_param_value(raw, param_type, bytewise=self.param_bytewise)
+
+    def parameter(self, name: str) -> ParamSpec | None:
+        """The row of ``name`` in this autopilot's parameter table, or None."""
+        return self.parameters.get(name)
 
     def fence_problems(self, values: dict[str, float]) -> list[str]:
         """Why the vehicle will not act on an uploaded fence, given ``fence_parameters``'
@@ -427,3 +657,13 @@ def _file_frame(frame: int) -> int:
         M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: M.MAV_FRAME_GLOBAL_RELATIVE_ALT,
         M.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: M.MAV_FRAME_GLOBAL_TERRAIN_ALT,
     }.get(frame, frame)
+
+
+def round_up(value: float, step: float) -> float:
+    """``value`` rounded up to a multiple of ``step`` (what ``--set-params`` writes for an
+    ``at least`` bound: a round number with room above it).
+
+    >>> round_up(812.4, 10), round_up(820, 10)
+    (820.0, 820.0)
+    """
+    return float(math.ceil(value / step - 1e-9) * step)

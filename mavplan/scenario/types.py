@@ -137,6 +137,9 @@ class MissionSettings:
             clearance and 5 m.
         rtl_altitude_m: for ``end: rtl``, the autopilot's return altitude above home (its
             RTL_ALT / RTL_RETURN_ALT), or None for the autopilot's default.
+        split_at_landings: write one mission per ``land: true`` stop (``<name>.1.plan``,
+            ``<name>.2.plan``, ...) for an autopilot that cannot take off again within one
+            mission (PX4); without it such a stop is refused there.
     """
 
     altitude_frame: str = "relative"
@@ -147,6 +150,7 @@ class MissionSettings:
     acceptance_radius_m: float = 2.0
     landing_approach_m: float | None = None
     rtl_altitude_m: float | None = None
+    split_at_landings: bool = False
 
 
 #: How far below the lowest and above the highest point anything is flown or checked at the
@@ -261,14 +265,14 @@ class Scenario:
         Within it the distance to a zone is the horizontal distance to its footprint; a
         finite range keeps the obstacles ordinary cylinders and prisms.
         """
+        from mavplan.dialects import dialect_for  # noqa: PLC0415
         from mavplan.scenario.geometry_checks import landing_surface  # noqa: PLC0415
-        from mavplan.vehicles import autopilot_dialect  # noqa: PLC0415
 
         lo_z = [float(self.bounds.min_m[2]), 0.0, float(self.start.position_m[2])]
         hi_z = [float(self.bounds.max_m[2]), float(self.start.position_m[2])]
         rtl = self.mission.rtl_altitude_m
         if rtl is None:
-            rtl = autopilot_dialect(self.vehicle.autopilot).rtl_altitude_m
+            rtl = dialect_for(self.vehicle.autopilot).rtl_altitude_m
         if rtl is not None:
             hi_z.append(float(self.start.position_m[2]) + float(rtl))
         for p in self.rally_m:
