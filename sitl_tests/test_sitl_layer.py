@@ -3,6 +3,8 @@ and answers the product's link and the harness's link at the same time."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from sitl_tests.sitl import Home
@@ -18,8 +20,10 @@ def test_a_started_autopilot_is_at_its_home_and_answers_both_links(start_sitl, a
     vehicle = start_sitl(autopilot, HOME)
     home = vehicle.recorder.last("HOME_POSITION")
     assert home is not None
-    assert abs(home["latitude"] * 1e-7 - HOME.lat_deg) < 1e-5
-    assert abs(home["longitude"] * 1e-7 - HOME.lon_deg) < 1e-5
+    # within the simulated GPS's noise (PX4 SIH set its home 2.7 m east of it once)
+    north_m = (home["latitude"] * 1e-7 - HOME.lat_deg) * 111_320.0
+    east_m = (home["longitude"] * 1e-7 - HOME.lon_deg) * 111_320.0 * math.cos(math.radians(HOME.lat_deg))
+    assert math.hypot(north_m, east_m) < 5.0
     assert abs(home["altitude"] * 1e-3 - HOME.alt_amsl_m) < 2.0
     from sitl_tests.sitl import run_cli
 
