@@ -264,12 +264,6 @@ class Px4(Dialect):
     param_bytewise = True
     # navigator/geofence_params.c: GF_ACTION (INT32) 0 None, 1 Warning, 2 Hold mode (default),
     # 3 Return, 4 Terminate, 5 Land. No enable parameter: any action but 0 checks the fence.
-    # navigator/mission_block.cpp is_mission_item_reached(): a waypoint is reached inside its
-    # acceptance radius, at whatever speed; the NAV_LAND after it starts descending at once,
-    # and the vehicle still braking from cruise drifted 1.9-2.1 m off a roof's column (PX4
-    # v1.15 SIH, judged by sitl_tests). A hold keeps it over the approach point until it
-    # has stopped there (the hold counts once reached, with the position setpoint on it).
-    landing_approach_hold_s = 3.0
     parameters = PX4_PARAMS
     fence_parameters = (PX4_PARAMS["GF_ACTION"],)
     # FeasibilityChecker::checkTakeoff: "Mission rejected: takeoff not first waypoint item"
@@ -281,6 +275,18 @@ class Px4(Dialect):
     change_speed_types = (M.SPEED_TYPE_GROUNDSPEED,)
     mission_climb_m_s = 3.0  # MPC_Z_V_AUTO_UP (multicopter_autonomous_params.c:60)
     mission_descent_m_s = 1.5  # MPC_Z_V_AUTO_DN (multicopter_autonomous_params.c:74)
+    # navigator/mission_block.cpp is_mission_item_reached(): a waypoint is reached inside its
+    # acceptance radius, at whatever speed; the NAV_LAND after it starts descending at once,
+    # and the vehicle still braking from cruise drifted 1.9-2.1 m off a roof's column (PX4
+    # v1.15 SIH, judged by sitl_tests). A hold keeps it over the approach point until it
+    # has braked (the hold counts from the first moment inside the acceptance radius, and
+    # the vehicle overshoots by ~2 m braking from cruise), then the same point again with a
+    # 0.3 m acceptance radius (param2; Navigator::get_acceptance_radius takes the item's):
+    # the vehicle creeps back and NAV_LAND starts over the column. One approach waypoint
+    # with hold and 0.3 m radius was not enough: entered at 0.5 m, it held while drifting
+    # to 2.0 m and descended from there (1.88 m of drift).
+    landing_approach_hold_s = 3.0
+    landing_approach_radius_m = 0.3
 
     def flies_command(self, command: int) -> bool:
         return command in FLOWN_COMMANDS
