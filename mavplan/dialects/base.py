@@ -421,8 +421,9 @@ class Dialect:
             (:class:`FlightDefaults`), for the flight estimate; None when not known (a
             generic vehicle: no scenario names it).
         airspace: what it takes for fences and rally points (:class:`AirspaceRules`).
-            uploaded fence, rows of ``parameters`` (``docs/airspace.md``).
-        landing_approach_hold_s: the hold written at a landing's approach point.
+        landing_approach_hold_s: the hold written at a landing's approach point;
+            ``landing_approach_radius_m``: when set, the approach point is written again with
+            this acceptance radius, so the descent starts over the column.
         takeoff_after_landing: a NAV_TAKEOFF may follow a NAV_LAND within one mission (else
             a mission with a landing stop must be split at its landings).
         payload_wait_s: how long the mission waits at every DO_GRIPPER, seconds.
@@ -463,17 +464,21 @@ class Dialect:
     terrain_parameter: ClassVar[tuple[str, float] | None] = None
     #: Why a terrain-frame mission is refused for it (when it does not fly one).
     terrain_frame_refusal: ClassVar[str] = "this autopilot does not fly terrain-frame items"
-    flight_defaults: ClassVar[FlightDefaults | None] = None
-    airspace: ClassVar[AirspaceRules]
     #: Seconds to hold at a landing's approach point before NAV_LAND (param1 of that
     #: waypoint): an autopilot that starts the descent the moment it accepts the waypoint,
     #: still moving, drifts off the column (PX4); 0 where the landing itself stops first.
     landing_approach_hold_s: ClassVar[float] = 0.0
+    #: If set, the approach point is written twice: the hold, then the same point with this
+    #: acceptance radius (param2, metres), so the descent starts only once the vehicle is
+    #: this near the column again; None: once, with the mission's radius.
+    landing_approach_radius_m: ClassVar[float | None] = None
 
     def link_frame(self, item, mission_type: int) -> int:
         """The frame number ``item`` (a ``MissionItem``) travels with in ``MISSION_ITEM_INT``:
         the ``_INT`` frame (contract: positions travel with the ``_INT`` frames)."""
         return int(item.link_frame)
+    flight_defaults: ClassVar[FlightDefaults | None] = None
+    airspace: ClassVar[AirspaceRules]
     takeoff_after_landing: ClassVar[bool] = True
     payload_wait_s: ClassVar[float] = 0.0
     change_speed_types: ClassVar[tuple[int, ...]] = (M.SPEED_TYPE_GROUNDSPEED,)
