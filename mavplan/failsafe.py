@@ -182,6 +182,20 @@ def check_returns(
         skip_2d[paths.destination == dest, 2:] = roof
     for k, obstacle in (near or {}).items():
         skip_2d[k, 0] = obstacle
+    if world.ground is not None:
+        # A point of the route standing on (or within the clearance of) the ground, as the
+        # takeoff column's bottom does, climbs straight up away from it: its climb is tested
+        # without the ground, as the planner tests that column (a failsafe on the ground
+        # disarms anyway). Unless an obstacle is that near too (a roof's column, above).
+        starts = np.asarray(starts_m, dtype=float).reshape(-1, 3)
+        above = starts[:, 2] - world.ground.heights_at(starts[:, 0], starts[:, 1])
+        nearby = near or {}
+        for row in np.flatnonzero(above < world.clearance_m):
+            i = int(row)
+            if i not in nearby or (
+                float(world.point_distances(starts[i])[nearby[i]]) >= world.clearance_m
+            ):
+                skip_2d[i, 0] = _ON_TERRAIN
     skip = skip_2d.reshape(-1)
     moving = np.any(np.abs(b - a) > 1e-9, axis=1)
     # The descents at one destination from one altitude are one column: test it once (the
