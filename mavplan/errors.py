@@ -86,6 +86,14 @@ class VehicleSetupError(MavplanError):
         self.reboot = tuple(reboot)
         super().__init__(message)
 
+    def details(self) -> dict[str, object]:
+        """The machine-readable fields of ``--json`` (beside ``status`` and ``error``)."""
+        return {
+            "unmet": [dict(row) for row in self.unmet],
+            "changed": [{"param": n, "old": old, "new": new} for n, old, new in self.changed],
+            "reboot": list(self.reboot),
+        }
+
 
 #: ``status`` of a ``--json`` object (and of a batch result line) for each error class.
 STATUS_OF_ERROR: tuple[tuple[type[MavplanError], str], ...] = (

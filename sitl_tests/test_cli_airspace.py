@@ -54,7 +54,10 @@ def vehicle(sim_vehicle, free_udp_port):
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_upload_lists_each_part_and_download_writes_the_same_airspace(tmp_path, vehicle, autopilot):
     sim, url = vehicle(autopilot)
-    up = run_cli("upload", str(plan_file(tmp_path, autopilot)), "--connect", url)
+    # Stock ArduCopter does not act on the fence (FENCE_ENABLE 0): warned, uploaded anyway.
+    up = run_cli(
+        "upload", str(plan_file(tmp_path, autopilot)), "--connect", url, "--ignore-params"
+    )
     assert up.returncode == 0, up.stderr
     assert (
         f"uploaded the mission, fence and rally points to {url} and read them back: identical"
@@ -100,7 +103,13 @@ def test_upload_json_has_the_parts(tmp_path, vehicle):
 def test_only_fence_sends_the_fence_and_says_the_rest_was_left(tmp_path, vehicle):
     sim, url = vehicle("ardupilot")
     up = run_cli(
-        "upload", str(plan_file(tmp_path, "ardupilot")), "--connect", url, "--only", "fence"
+        "upload",
+        str(plan_file(tmp_path, "ardupilot")),
+        "--connect",
+        url,
+        "--only",
+        "fence",
+        "--ignore-params",
     )
     assert up.returncode == 0, up.stderr
     assert "uploaded the fence to" in up.stdout
@@ -137,23 +146,34 @@ def test_a_refused_fence_exits_5_naming_the_part_and_the_mission_already_on_boar
 def test_ardupilot_fence_not_enabled_is_said_and_enable_fence_sets_it(tmp_path, vehicle):
     sim, url = vehicle("ardupilot", parameters={"FENCE_TYPE": 3})
     path = str(plan_file(tmp_path, "ardupilot"))
+    # Contract section 10: the parameters are read first; not as required, nothing is sent.
     up = run_cli("upload", path, "--connect", url)
+    assert up.returncode == 6, up.stderr
+    assert "FENCE_ENABLE: on the vehicle 0, required = 1" in up.stderr
+    assert "FENCE_TYPE: on the vehicle 3, required bits 4 set" in up.stderr
+    assert len(sim.mission()) == 1 and sim.mission(FENCE) == []  # only ArduPilot's home
+    up = run_cli("upload", path, "--connect", url, "--ignore-params")
     assert up.returncode == 0, up.stderr
     assert "fence: uploaded but not enabled (FENCE_ENABLE 0)" in up.stdout
     assert "FENCE_TYPE 3 has no polygon bit (4)" in up.stdout
-    assert sim.parameters == {"FENCE_ENABLE": 0.0, "FENCE_TYPE": 3.0}
-    up = run_cli("upload", path, "--connect", url, "--enable-fence")
+    assert (sim.parameter("FENCE_ENABLE"), sim.parameter("FENCE_TYPE")) == (0.0, 3.0)
+    # --enable-fence sets the switches after the fence upload; --set-params the circle's
+    # radius (stock 150 m, the fence reaches 1932 m) before it.
+    up = run_cli("upload", path, "--connect", url, "--enable-fence", "--set-params")
     assert up.returncode == 0, up.stderr
+    assert "set FENCE_RADIUS 150 -> 1940 (the vehicle confirmed it)" in up.stdout
     assert "fence: set FENCE_ENABLE 0 -> 1 (the vehicle confirmed it)" in up.stdout
     assert "fence: set FENCE_TYPE 3 -> 7 (the vehicle confirmed it)" in up.stdout
     assert "fence: the vehicle will act on it (FENCE_ENABLE 1, FENCE_TYPE 7)" in up.stdout
-    assert sim.parameters == {"FENCE_ENABLE": 1.0, "FENCE_TYPE": 7.0}
+    assert (sim.parameter("FENCE_ENABLE"), sim.parameter("FENCE_TYPE")) == (1.0, 7.0)
 
 
 def test_px4_gf_action_0_is_said_and_enable_fence_sets_hold(tmp_path, vehicle):
     sim, url = vehicle("px4", parameters={"GF_ACTION": 0})
     path = str(plan_file(tmp_path, "px4"))
     up = run_cli("upload", path, "--connect", url)
+    assert up.returncode == 6 and "GF_ACTION: on the vehicle 0" in up.stderr, up.stderr
+    up = run_cli("upload", path, "--connect", url, "--ignore-params")
     assert "PX4 will not act on a breach" in up.stdout, up.stderr
     up = run_cli("upload", path, "--connect", url, "--enable-fence")
     assert up.returncode == 0, up.stderr
@@ -171,7 +191,9 @@ def test_enable_fence_without_a_fence_is_refused_with_exit_2(tmp_path, vehicle):
 
 @pytest.mark.parametrize("autopilot", ["px4", "ardupilot"])
 def test_upload_sim_takes_the_three_parts(tmp_path, autopilot):
-    up = run_cli("upload", str(plan_file(tmp_path, autopilot)), "--sim", "--json")
+    up = run_cli(
+        "upload", str(plan_file(tmp_path, autopilot)), "--sim", "--json", "--set-params"
+    )
     assert up.returncode == 0, up.stderr
     summary = json.loads(up.stdout)
     assert [(p["part"], p["verified"]) for p in summary["parts"]] == [
@@ -188,7 +210,7 @@ def test_the_hospital_scene_plans_and_uploads_mission_fence_and_rally_verified(t
     text = (ROOT / "missions" / "hospital-nofly.yaml").read_text()
     scene = tmp_path / "hospital.yaml"
     scene.write_text(text.replace("autopilot: ardupilot", f"autopilot: {autopilot}"))
-    up = run_cli("upload", str(scene), "--sim", "--json")
+    up = run_cli("upload", str(scene), "--sim", "--json", "--ignore-params")
     assert up.returncode == 0, up.stderr
     summary = json.loads(up.stdout)
     assert [(p["part"], p["verified"]) for p in summary["parts"]] == [
@@ -216,7 +238,7 @@ def test_upload_lists_what_each_held_item_means_and_the_fence_zones_and_rally_po
     items = (base.items[0], *actions, *base.items[1:])
     path = tmp_path / "actions.plan"
     write_mission_file(replace(base, items=items), path)
-    up = run_cli("upload", str(path), "--connect", url)
+    up = run_cli("upload", str(path), "--connect", url, "--ignore-params")
     assert up.returncode == 0, up.stderr
     listing = up.stdout.split("the vehicle now holds", 1)[1]
     assert "0.0000000" not in listing
@@ -237,7 +259,7 @@ def test_upload_lists_what_each_held_item_means_and_the_fence_zones_and_rally_po
     assert fence[5].startswith("  point 1: ") and fence[5].endswith(" 45.00")
     assert len(sim.mission()) == 14
 
-    up = run_cli("upload", str(path), "--connect", url, "--json")
+    up = run_cli("upload", str(path), "--connect", url, "--json", "--ignore-params")
     held = json.loads(up.stdout)["vehicle_holds"]
     assert [row["position"] for row in held][:7] == [True, True] + [False] * 4 + [True]
     assert held[2]["summary"] == "speed 10 m/s" and held[2]["params"][1] == 10
@@ -282,7 +304,9 @@ def test_sim_param_starts_the_vehicle_with_its_fence_enabled(tmp_path, free_udp_
     url = f"udpin:127.0.0.1:{free_udp_port}"
     flags = ("--autopilot", "ardupilot", "--param", "FENCE_ENABLE=1", "--param", "FENCE_TYPE=4")
     with sim_process(free_udp_port, *flags) as err:
-        up = run_cli("upload", str(plan_file(tmp_path, "ardupilot")), "--connect", url)
+        up = run_cli(
+            "upload", str(plan_file(tmp_path, "ardupilot")), "--connect", url, "--ignore-params"
+        )
     assert up.returncode == 0, up.stderr
     assert "fence: the vehicle will act on it (FENCE_ENABLE 1, FENCE_TYPE 4)" in up.stdout
     assert "its parameters: FENCE_ENABLE 1, FENCE_TYPE 4" in err[0]
@@ -334,7 +358,9 @@ def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a
         assert up.returncode == 0, up.stderr
         back = tmp_path / "back.plan"
         down = run_cli("download", "--connect", url, "-o", str(back), "--json")
-        with_fence = run_cli("upload", str(plan_file(tmp_path, autopilot)), "--connect", url)
+        with_fence = run_cli(
+            "upload", str(plan_file(tmp_path, autopilot)), "--connect", url, "--ignore-params"
+        )
     assert down.returncode == 0, down.stderr
     summary = json.loads(down.stdout)
     link_items = 9 + (autopilot == "ardupilot")  # ArduPilot: home at seq 0

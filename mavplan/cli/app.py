@@ -79,6 +79,7 @@ def _main(argv: list[str] | None) -> int:
                     "status": _status_name(error),
                     "error": str(error),
                     "exit_status": error.exit_status,
+                    **(error.details() if hasattr(error, "details") else {}),
                 }
             )
         return error.exit_status

@@ -14,6 +14,7 @@ from mavplan.cli.plan import cmd_plan
 from mavplan.cli.show import cmd_show
 from mavplan.cli.sim import _sim_arguments, cmd_sim
 from mavplan.cli.upload import cmd_upload
+from mavplan.cli.vehicle_params import add_param_options
 
 
 def _positive_seconds(text: str) -> float:
@@ -194,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--frame", choices=sorted(FRAMES), help="frame of a .waypoints file (it has none)"
     )
     p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), help="autopilot of a .waypoints file")
+    add_param_options(p)
     p.set_defaults(func=cmd_upload)
 
     p = sub.add_parser(

@@ -16,6 +16,12 @@ from mavplan.cli.common import (
     _timeouts,
     log,
 )
+from mavplan.cli.vehicle_params import (
+    check_param_options,
+    requirements_of,
+    setup_json,
+    setup_lines,
+)
 from mavplan.errors import InputError
 
 
@@ -88,10 +94,39 @@ def _fence_lines(fence) -> list[str]:
     return lines
 
 
+def _set_up(link, mission, requirements, args):
+    """Check (and with ``--set-params`` set) the vehicle's parameters before anything is sent
+    (contract section 10); None when the FILE needs none. ``--enable-fence`` keeps setting the
+    fence's own switches after the fence upload, so they are not asked for first."""
+    from mavplan.link.param_setup import meet_requirements
+
+    if args.enable_fence:
+        switches = {spec.name for spec in link.dialect.fence_parameters}
+        requirements = tuple(r for r in requirements if r.param not in switches)
+    if not requirements:
+        return None
+    if args.set_params:
+        # Refuse a mission made for another vehicle before changing anything on it.
+        with _flag_names(file=str(args.file)):
+            link.check_mission_fits(
+                mission, force=args.force, flight_items=args.only in (None, "mission")
+            )
+    return meet_requirements(
+        link,
+        requirements,
+        set_params=args.set_params,
+        reboot=args.reboot,
+        ignore=args.ignore_params,
+        timeouts=_timeouts(args),
+    )
+
+
 def cmd_upload(args: argparse.Namespace) -> dict:
     from mavplan.link import connect
 
+    check_param_options(args)
     mission, plan_summary = _mission_from_file(args)
+    requirements = requirements_of(mission, plan_summary)
     options = _link_options(args)
     if args.sim:
         if args.connect:
@@ -106,6 +141,7 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         with _flag_names(file=str(args.file)):
             link = connect(link_url, **options)
         try:
+            setup = _set_up(link, mission, requirements, args)
             with _flag_names(file=str(args.file)):
                 report = link.upload(
                     mission,
@@ -153,16 +189,19 @@ def cmd_upload(args: argparse.Namespace) -> dict:
         ],
         "left_alone": list(report.left_alone),
         "fence": _fence_json(report.fence),
+        "vehicle_setup": setup_json(setup),
     }
     if held is not None:
         summary["vehicle_holds"] = _describe_items(held, autopilot)
-    link_warnings = list(report.warnings)
+    link_warnings = list(setup.warnings if setup is not None else ()) + list(report.warnings)
     if link_warnings:
         summary["warnings"] = [*summary.get("warnings", []), *link_warnings]
     for warning in link_warnings:
         if warning not in fence_problems:  # said on stdout, with the fence's state
             log.warning("%s", warning)
     if not args.json:
+        for line in setup_lines(setup) if setup is not None else ():
+            print(line)
         sent = _and([_PART_WORDS[p.part] for p in report.parts])
         them = "them" if len(report.parts) > 1 else "it"
         checked = f" and read {them} back: identical" if not args.no_verify else " (not read back)"
