@@ -9,6 +9,7 @@ from collections.abc import Callable
 
 from mavplan import __version__
 from mavplan.cli.batch import cmd_batch
+from mavplan.cli.check import add_check_parser
 from mavplan.cli.download import cmd_download
 from mavplan.cli.plan import cmd_plan
 from mavplan.cli.show import cmd_show
@@ -197,6 +198,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), help="autopilot of a .waypoints file")
     add_param_options(p)
     p.set_defaults(func=cmd_upload)
+
+    add_check_parser(sub, link_args, frames=sorted(FRAMES), autopilots=sorted(AUTOPILOTS))
 
     p = sub.add_parser(
         "download",

@@ -440,7 +440,7 @@ def meet_requirements(
                     changed=tuple(changed),
                 ) from exc
             changed.append((name, old, echo.value))
-            log.info("%s %s -> %s", name, _number(old), _number(echo.value))
+            log.debug("%s %s -> %s", name, _number(old), _number(echo.value))
         pending_reboot.extend(n for n in needing if n not in pending_reboot)
         checks = check_requirements(link, requirements, timeouts=timeouts)
         if pending_reboot and not [c for c in checks if c.status == "FAIL" and c.settable]:
