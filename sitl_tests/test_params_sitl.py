@@ -12,6 +12,7 @@ the launchers (``sitl_tests/sitl.py``).
 
 from __future__ import annotations
 
+import json
 import math
 import struct
 
@@ -231,3 +232,64 @@ def test_px4_sitl_denies_the_reboot_so_a_gripper_set_up_stops_saying_what_was_se
         )
         assert denied.value.reboot == ("PD_GRIPPER_EN",)
         _put_back(link, {"RTL_RETURN_ALT": (30, 9), "PD_GRIPPER_EN": (0, 6)})
+
+
+# -- the command line against the real autopilots --------------------------------------------
+def _delivery_file(tmp_path, autopilot: str, *, release: bool = False):
+    """Takeoff, a landing stop (ArduCopter) or a release (PX4), home again: at the SITL home."""
+    from mavplan.mission.files import write_mission_file
+    from mavplan.mission.items import HomePosition, Mission, MissionItem
+    from mavplan.vehicles import AUTOPILOTS, FRAMES
+
+    home = HomePosition(round(HOME.lat_deg * 1e7), round(HOME.lon_deg * 1e7), HOME.alt_amsl_m)
+    nan = float("nan")
+
+    def at(command, north_e7, alt_m):
+        return MissionItem(command, 3, (0, 0, 0, nan), home.lat_e7 + north_e7, home.lon_e7, alt_m)
+
+    middle = [at(16, 900, 20.0)]
+    if release:
+        middle.append(MissionItem(M.MAV_CMD_DO_GRIPPER, 2, (1, 0, 0, 0)))
+    else:
+        middle += [at(21, 900, 0.0), at(22, 900, 20.0)]
+    items = (at(22, 0, 20.0), *middle, at(16, 0, 20.0), at(21, 0, 0.0))
+    mission = Mission(items, home, AUTOPILOTS[autopilot].mav_autopilot, FRAMES["quad"].mav_type)
+    path = tmp_path / f"delivery-{autopilot}.plan"
+    write_mission_file(mission, path)
+    return str(path)
+
+
+def test_cli_upload_to_arducopter_refuses_stock_mis_options_then_sets_it_and_uploads(
+    arducopter, tmp_path
+):
+    path = _delivery_file(tmp_path, "ardupilot")
+    refused = layer.run_cli("upload", path, "--connect", arducopter.product_url)
+    assert refused.returncode == 6, refused.stderr
+    assert "MIS_OPTIONS: on the vehicle 0, required bits 4 set" in refused.stderr
+    done = layer.run_cli("upload", path, "--connect", arducopter.product_url, "--set-params")
+    assert done.returncode == 0, done.stderr
+    assert "set MIS_OPTIONS 0 -> 4 (the vehicle confirmed it)" in done.stdout
+    assert "read them back: identical" in done.stdout or "read it back: identical" in done.stdout
+    check = layer.run_cli("check", path, "--connect", arducopter.product_url, "--json")
+    rows = {r["check"]: r for r in json.loads(check.stdout)["checks"]}
+    assert rows["parameter MIS_OPTIONS"]["status"] == "ok"
+    assert rows["mission on board"]["status"] == "ok"
+    assert rows["GPS"]["status"] == "ok" and rows["home"]["status"] == "ok"
+    with connect(arducopter.product_url) as link:
+        _put_back(link, {"MIS_OPTIONS": (0, 4)})
+
+
+def test_cli_upload_to_px4_needs_a_reboot_for_the_gripper_which_its_sitl_denies(px4, tmp_path):
+    path = _delivery_file(tmp_path, "px4", release=True)
+    refused = layer.run_cli("upload", path, "--connect", px4.product_url, "--set-params")
+    assert refused.returncode == 6, refused.stderr
+    assert "PD_GRIPPER_EN takes effect only after the vehicle reboots" in refused.stderr
+    denied = layer.run_cli(
+        "upload", path, "--connect", px4.product_url, "--set-params", "--reboot", "--json"
+    )
+    assert denied.returncode == 6, denied.stderr
+    out = json.loads(denied.stdout)
+    assert "the vehicle refused to reboot: MAV_RESULT_DENIED" in out["error"]
+    assert {"param": "PD_GRIPPER_EN", "old": 0.0, "new": 1.0} in out["changed"]
+    with connect(px4.product_url) as link:
+        _put_back(link, {"PD_GRIPPER_EN": (0, 6)})
