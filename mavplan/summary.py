@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from mavplan.dialects import BY_NAME, dialect_for
 from mavplan.estimate import FlightEstimate, estimate_mission, format_duration
 from mavplan.mission.requirements import merge_requirements
 
@@ -115,7 +116,7 @@ class PlanSummary:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
         e = self.estimate
         lines = [
-            f"{self.name}: {self.frame} on {_AUTOPILOT_NAMES.get(self.autopilot, self.autopilot)}, "
+            f"{self.name}: {self.frame} on {_display_name(self.autopilot)}, "
             f"{self.mission_items} mission items",
             f"  distance          {_distance(self.distance_m)}",
             f"  flight time       {format_duration(e.flight_time_s)} "
@@ -206,7 +207,10 @@ class PlanSummary:
         }
 
 
-_AUTOPILOT_NAMES = {"px4": "PX4", "ardupilot": "ArduPilot"}
+def _display_name(autopilot: str) -> str:
+    """``px4`` -> ``PX4`` (the dialect's ``display_name``; an unknown name as it is)."""
+    dialect = BY_NAME.get(autopilot)
+    return autopilot if dialect is None else dialect.display_name
 
 
 def _distance(metres: float) -> str:
@@ -228,7 +232,6 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
     The nearest leg comes from the world's exact segment distances; the obstacle is then the
     one nearest to that leg.
     """
-    from mavplan.geometry import World
 
     obstacles = scenario.planning_obstacles()  # the no-fly zones count (after the obstacles)
     flown = np.asarray(flown_m, dtype=float)
@@ -249,18 +252,9 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
         clearances = np.where(on_surface, np.inf, clearances)
     k = int(np.argmin(clearances))
     a, b = flown[k], flown[k + 1]
-    # Only an obstacle whose bounding box comes within that distance of the leg can be it.
-    reach = float(clearances[k]) + 1e-6
-    lo, hi = np.minimum(a, b) - reach, np.maximum(a, b) + reach
-    candidates = [
-        i
-        for i, o in enumerate(obstacles)
-        if np.all(np.asarray(o.aabb_min_m) <= hi) and np.all(np.asarray(o.aabb_max_m) >= lo)
-    ] or list(range(len(obstacles)))
-    distances = {
-        i: World(scenario.bounds, [obstacles[i]], 0.0).segment_clearance(a, b) for i in candidates
-    }
-    i = min(distances, key=lambda j: distances[j])
+    # The world's grid finds the obstacle nearest to that leg among the few within reach
+    # (measuring each of 20,000 obstacles alone cost seconds).
+    i, distance_m = world.segment_nearest_obstacle(a, b)
     obstacle = obstacles[i]
     zone = i - len(scenario.obstacles)
     kind = getattr(obstacle, "kind", None) or type(obstacle).__name__.lower()
@@ -268,7 +262,7 @@ def nearest_obstacle(scenario, flown_m: np.ndarray) -> NearestObstacle | None:
         index=i if zone < 0 else zone,
         kind=kind if zone < 0 else f"no_fly {scenario.no_fly[zone].kind}",
         name=getattr(obstacle, "name", None),
-        distance_m=float(distances[i]),
+        distance_m=distance_m,
         at_m=(_xyz(a), _xyz(b)),
         no_fly=zone >= 0,
     )
@@ -350,7 +344,7 @@ def plain_warnings(
         # PX4 returns RTL_RETURN_ALT above its destination: for a rally point, the surface there.
         px4_rally = (
             "; above the surface under a rally point for a return there"
-            if scenario.rally_m and scenario.vehicle.autopilot == "px4"
+            if scenario.rally_m and _rally_is_destination(scenario)
             else ""
         )
         warnings.append(
@@ -396,10 +390,16 @@ def plain_warnings(
     return warnings
 
 
+def _rally_is_destination(scenario) -> bool:
+    """The autopilot lands at a rally point and returns above it (PX4), not at the rally
+    item's altitude (ArduPilot)."""
+    return dialect_for(scenario.vehicle.autopilot).airspace.rally_alt_is_destination
+
+
 def _px4_rally_warnings(scenario) -> list[str]:
     """PX4 returns ``RTL_RETURN_ALT`` above the surface under a rally point, whatever its z
     (``docs/airspace.md``, section 9): say so where that is lower than the z given."""
-    if scenario.vehicle.autopilot != "px4":
+    if not _rally_is_destination(scenario):
         return []
     from mavplan.pipeline import rally_surface_m, rtl_altitude_m
 
@@ -435,7 +435,7 @@ def summarize(
     plan, check, mission = planned.plan, planned.check, planned.mission
     scenario = plan.scenario
     if estimate is None:
-        estimate = estimate_mission(scenario, mission)
+        estimate = planned.estimate or estimate_mission(scenario, mission)
     ground = plan.landing_column_m[1][2] if plan.landing_column_m is not None else None
     points = flown_points(scenario, mission, ground)
     highest = max(points, key=lambda p: p["alt"])

@@ -7,10 +7,11 @@ import socket
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from mavplan.dialects import named_dialect
 from mavplan.errors import InputError
 from mavplan.mission.items import Mission
 from mavplan.sim.vehicle import SimVehicle, check_home
-from mavplan.vehicles import AUTOPILOT_OF_NUMBER, FRAME_OF_MAV_TYPE
+from mavplan.vehicles import FRAME_OF_MAV_TYPE
 
 log = logging.getLogger(__name__)
 
@@ -31,7 +32,9 @@ def _free_port(kind: int) -> int:
         return probe.getsockname()[1]
 
 
-def start_sim_for(mission: Mission, *, signing_key=None, source: str = "mission"):
+def start_sim_for(
+    mission: Mission, *, signing_key: bytes | None = None, source: str = "mission"
+) -> tuple[SimVehicle, str]:
     """Start a simulated vehicle of ``mission``'s frame and autopilot, homed at its planned home.
 
     It talks to ``udpin:127.0.0.1:PORT`` on a free port, as a SITL talks to a ground station.
@@ -50,7 +53,7 @@ def start_sim_for(mission: Mission, *, signing_key=None, source: str = "mission"
             is one no vehicle can report.
     """
     frame = FRAME_OF_MAV_TYPE.get(mission.vehicle_type)
-    autopilot = AUTOPILOT_OF_NUMBER.get(mission.autopilot)
+    autopilot = named_dialect(mission.autopilot)
     if frame is None or autopilot is None:
         raise InputError(
             source,
