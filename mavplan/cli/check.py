@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import argparse
 
-from mavplan.cli.common import _flag_names, _link_options, _mission_from_file, _timeouts
-from mavplan.cli.vehicle_params import requirements_of
+from mavplan.cli.common import (
+    _flag_names,
+    _link_options,
+    _mission_from_file,
+    _timeouts,
+    requirements_of,
+)
 from mavplan.errors import InputError
 
 

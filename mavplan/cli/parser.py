@@ -10,12 +10,12 @@ from collections.abc import Callable
 from mavplan import __version__
 from mavplan.cli.batch import cmd_batch
 from mavplan.cli.check import add_check_parser
+from mavplan.cli.common import add_param_options
 from mavplan.cli.download import cmd_download
 from mavplan.cli.plan import cmd_plan
 from mavplan.cli.show import cmd_show
 from mavplan.cli.sim import _sim_arguments, cmd_sim
 from mavplan.cli.upload import cmd_upload
-from mavplan.cli.vehicle_params import add_param_options
 
 
 def _positive_seconds(text: str) -> float:

@@ -14,10 +14,8 @@ from mavplan.cli.common import (
     _mission_from_file,
     _progress_printer,
     _timeouts,
-    log,
-)
-from mavplan.cli.vehicle_params import (
     check_param_options,
+    log,
     requirements_of,
     setup_json,
     setup_lines,
