@@ -382,3 +382,8 @@ def test_a_vehicle_that_ignores_fence_requests_downloads_its_mission_and_fails_a
     assert "it may keep the mission only" in with_fence.stderr
     assert "mission: sent and verified" in with_fence.stderr
     assert "fence and rally get no answer" in err[0]
+
+
+def fence_values(vehicle) -> dict[str, float]:
+    """The simulated vehicle's fence parameters (its store holds the whole parameter table)."""
+    return {k: v for k, v in vehicle.parameters.items() if k in ("FENCE_ENABLE", "FENCE_TYPE")}

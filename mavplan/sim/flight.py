@@ -58,6 +58,8 @@ _NAV_COMMANDS = frozenset(
         M.MAV_CMD_NAV_DELAY,
     }
 )
+#: Turns sharper than this at a pass-through waypoint are flown as a stop (degrees).
+_SHARP_TURN_DEG = 30.0
 _POSITION_COMMANDS = _NAV_COMMANDS - {M.MAV_CMD_NAV_RETURN_TO_LAUNCH, M.MAV_CMD_NAV_DELAY}
 
 
@@ -162,6 +164,56 @@ class _Target:
     stop: bool = True  # the vehicle stops at the point (else it flies through)
 
 
+class _Brake:
+    """A jerk-limited stop from ``v0`` (deceleration at most ``a_max``): the speed falls as
+    the autopilots' S-curves end a leg, symmetric in jerk (triangular, or trapezoidal once
+    the deceleration reaches ``a_max``)."""
+
+    @staticmethod
+    def _shape(v0: float, a_max: float, jerk: float) -> tuple[float, float, float]:
+        """(peak deceleration, ramp time, plateau time)."""
+        if jerk <= 0:
+            return a_max, 0.0, v0 / a_max
+        if v0 < a_max * a_max / jerk:
+            peak = math.sqrt(v0 * jerk)
+            return peak, peak / jerk, 0.0
+        return a_max, a_max / jerk, v0 / a_max - a_max / jerk
+
+    @classmethod
+    def distance_m(cls, v0: float, a_max: float, jerk: float) -> float:
+        _, ramp_s, plateau_s = cls._shape(v0, a_max, jerk)
+        return v0 * (2 * ramp_s + plateau_s) / 2.0  # symmetric: the mean speed is v0 / 2
+
+    def __init__(self, key, v0: float, a_max: float, jerk: float, length0: float) -> None:
+        self.key = key
+        self.v0, self.jerk = v0, jerk
+        self.peak, self.ramp_s, self.plateau_s = self._shape(v0, a_max, jerk)
+        self.total_s = 2 * self.ramp_s + self.plateau_s
+        self.total_m = max(self.distance_m(v0, a_max, jerk), 1e-6)
+        self.length0 = length0
+        self.t_s = 0.0
+        self.speed_m_s = v0
+        self.travelled_m = 0.0
+        self.done = False
+
+    def _speed_at(self, t: float) -> float:
+        if t >= self.total_s:
+            return 0.0
+        if t < self.ramp_s:
+            return self.v0 - self.jerk * t * t / 2
+        if t < self.ramp_s + self.plateau_s:
+            return self.v0 - self.peak * self.ramp_s / 2 - self.peak * (t - self.ramp_s)
+        u = self.total_s - t
+        return self.jerk * u * u / 2 if self.jerk > 0 else self.peak * u
+
+    def advance(self, dt: float) -> None:
+        before = self.speed_m_s
+        self.t_s += dt
+        self.speed_m_s = max(0.0, self._speed_at(self.t_s))
+        self.travelled_m += (before + self.speed_m_s) / 2 * dt
+        self.done = self.t_s >= self.total_s
+
+
 @dataclass
 class _DoQueue:
     """ArduPilot's DO command slot: the DO commands between two nav commands, one at a time."""
@@ -224,7 +276,10 @@ class FlightModel:
         self._items: list[MissionItem] = []
         self._target: _Target | None = None
         self._speed_m_s: float | None = None  # DO_CHANGE_SPEED (None: the parameter)
+        self._climb_m_s: float | None = None
+        self._descent_m_s: float | None = None
         self._fixed_yaw_deg: float | None = None
+        self._fixed_yaw_rate: float | None = None  # CONDITION_YAW param2, deg/s
         self._do = _DoQueue()
         self._wait_until_s: float | None = None  # PX4: an item that waits (DO_GRIPPER)
         self._return: list[ReturnLeg] = []
@@ -331,6 +386,13 @@ class FlightModel:
             self._begin_mission()
         return True
 
+    def jump_to(self, seq: int) -> None:
+        """MAV_CMD_DO_SET_MISSION_CURRENT: fly item ``seq`` next (at once when flying it)."""
+        self.current_seq = seq
+        if self.mission_active and self.armed and not self.landed and seq < len(self._items):
+            self._do = _DoQueue()
+            self._start_item(seq)
+
     def reboot(self) -> None:
         """The vehicle restarts: on the ground at home, disarmed, reboot-only values read."""
         self.armed = False
@@ -341,7 +403,7 @@ class FlightModel:
         self._leave_mission()
         self.current_seq = 0
         self.finished = False
-        self._speed_m_s = None
+        self._speed_m_s = self._climb_m_s = self._descent_m_s = None
         self._target = None
         self._boot_servos()
 
@@ -357,6 +419,7 @@ class FlightModel:
     # -- internals -----------------------------------------------------------------------------
 
     _last_speed = 0.0
+    _brake: _Brake | None = None  # the stop being flown, if braking
     _line_speed = 0.0  # m/s along the current line
     _line_accel = 0.0  # m/s^2 along it
     _velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -537,7 +600,14 @@ class FlightModel:
         if any(self._items[n].command not in _NAV_COMMANDS for n in range(seq + 1, nxt)):
             return True  # DO commands in between: it stops there (they run at the stop)
         a, b = self._item_ne_m(item), self._item_ne_m(self._items[nxt])
-        return math.hypot(b[0] - a[0], b[1] - a[1]) < 1.0
+        if math.hypot(b[0] - a[0], b[1] - a[1]) < 1.0:
+            return True
+        # A sharp corner is flown slowly (the S-curve's corner speed); the model stops there.
+        inbound = math.atan2(a[1] - self.east_m, a[0] - self.north_m)
+        outbound = math.atan2(b[1] - a[1], b[0] - a[0])
+        turn_deg = abs(_wrap_deg(math.degrees(outbound - inbound)))
+        far = math.hypot(a[0] - self.north_m, a[1] - self.east_m) > 1.0
+        return far and turn_deg > _SHARP_TURN_DEG
 
     def _command_text(self, seq: int, item: MissionItem) -> None:
         names = self.rules.command_texts
@@ -565,18 +635,24 @@ class FlightModel:
             dos.append(seq)
             seq += 1
         self._do = _DoQueue(seqs=dos)
-        # The loop meets the DO commands first (their "Mission:" texts come first), then
-        # starts the nav command.
-        self._run_dos()
+        # advance_current_nav_cmd meets the first DO command first and starts it, then the
+        # nav command; the DO slot takes the others one at a time after (the SITL's order:
+        # "Mission: 2 ChangeSpeed", "Mission: 5 WP", "Mission: 3 ChangeSpeed", ...).
+        self._run_dos(limit=1)
         if seq >= len(self._items):
+            self._run_dos()
             self._mission_finished()
             return
         self._start_item(seq)
+        self._run_dos()
 
-    def _run_dos(self) -> None:
-        """Start DO commands until one must wait (CONDITION_YAW, CONDITION_DELAY)."""
+    def _run_dos(self, limit: int | None = None) -> None:
+        """Start DO commands until one must wait (CONDITION_YAW, CONDITION_DELAY), at most
+        ``limit`` of them."""
         q = self._do
-        while q.running is None and q.seqs:
+        started = 0
+        while q.running is None and q.seqs and (limit is None or started < limit):
+            started += 1
             seq = q.seqs.pop(0)
             item = self._items[seq]
             self._command_text(seq, item)
@@ -591,6 +667,7 @@ class FlightModel:
                     direction = -1.0 if item.params[2] < 0 else 1.0
                     target = self.yaw_deg + direction * target
                 self._fixed_yaw_deg = target % 360.0
+                self._fixed_yaw_rate = item.params[1] if item.params[1] > 0 else None
                 q.running, q.yaw_target_deg = seq, target % 360.0
             elif command == M.MAV_CMD_CONDITION_DELAY:
                 q.running, q.wait_until_s = seq, self.time_s + max(item.params[0], 0.0)
@@ -619,8 +696,16 @@ class FlightModel:
         self._run_dos()
 
     def _change_speed(self, item: MissionItem) -> None:
-        if item.params[1] > 0:
+        """DO_CHANGE_SPEED: param1 the speed type, param2 the speed (-1: unchanged)."""
+        if item.params[1] <= 0:
+            return
+        kind = self.rules.speed_types.get(int(item.params[0]))
+        if kind == "horizontal":
             self._speed_m_s = item.params[1]
+        elif kind == "climb":
+            self._climb_m_s = item.params[1]
+        elif kind == "descent":
+            self._descent_m_s = item.params[1]
 
     def _gripper(self, item: MissionItem) -> None:
         release = item.params[1] == M.GRIPPER_ACTION_RELEASE
@@ -656,13 +741,25 @@ class FlightModel:
     # The return.
 
     def _start_return(self) -> None:
+        """A return from wherever the vehicle is: it brakes to its stopping point first and
+        the return is planned from there (ArduCopter ``build_path``: "climb over the stopping
+        point"; seen on the SITL: 22 m past the fence at 10 m/s)."""
         self._returning = True
+        start = self.position_m
+        vn, ve, _ = self._velocity
+        speed = math.hypot(vn, ve)
+        braking = []
+        if speed > 0.5:
+            reach_m = speed * speed / (2.0 * self._si(self.rules.accel))
+            start = (self.north_m + vn / speed * reach_m, self.east_m + ve / speed * reach_m,
+                     self.up_m)
+            braking = [ReturnLeg(*start)]
         rally = []
         for item in self._rally_source():
             north, east = self._item_ne_m(item)
             rally.append((north, east, self._item_up_m(item)))
-        self._return = return_legs(
-            self.rules, self.param, self.position_m, model=self.return_model, rally_m=rally
+        self._return = braking + return_legs(
+            self.rules, self.param, start, model=self.return_model, rally_m=rally
         )
         self._next_return_leg()
 
@@ -686,6 +783,16 @@ class FlightModel:
         if self._speed_m_s is not None and self.mode == "auto":
             return self._speed_m_s
         return self._si(self.rules.cruise_speed)
+
+    def _climb_speed(self) -> float:
+        if self._climb_m_s is not None and self.mode == "auto":
+            return self._climb_m_s
+        return self._si(self.rules.climb_speed)
+
+    def _descent_speed(self) -> float:
+        if self._descent_m_s is not None and self.mode == "auto":
+            return self._descent_m_s
+        return self._si(self.rules.descent_speed)
 
     def _tick(self, dt: float) -> None:
         self._last_speed = 0.0
@@ -720,7 +827,7 @@ class FlightModel:
         h_frac, v_frac = horizontal / length, abs(du) / length
         v_h = self._speed()
         v_v = vertical_m_s if vertical_m_s is not None else (
-            self._si(self.rules.climb_speed) if du > 0 else self._si(self.rules.descent_speed)
+            self._climb_speed() if du > 0 else self._descent_speed()
         )
         a_h, a_v = self._si(self.rules.accel), self._si(self.rules.accel_z)
         v_max = min(v_h / h_frac if h_frac > 1e-9 else math.inf,
@@ -729,14 +836,18 @@ class FlightModel:
                     a_v / v_frac if v_frac > 1e-9 else math.inf)
         jerk = self._si(self.rules.jerk)
         v_want = v_max
-        if stop:
-            # The fastest speed from which a jerk-limited stop ends at the point: from
-            # d = 2 j T^3 and v = j T^2 (acceleration limit: v^2 = 2 a d).
-            # Looking ahead by the distance flown while the acceleration is brought to zero.
-            ahead = self._line_speed * (max(self._line_accel, 0.0) / jerk + dt) if jerk > 0 else 0.0
-            room = max(length - ahead, 0.0)
-            v_jerk = jerk * (room / (2.0 * jerk)) ** (2.0 / 3.0) if jerk > 0 else math.inf
-            v_want = min(v_want, math.sqrt(2.0 * a_max * length), v_jerk)
+        key = (north, east, up)
+        if self._brake is not None and (self._brake.key != key or not stop):
+            self._brake = None
+        if stop and self._brake is None and self._line_speed > 0.05:
+            # Brake when the jerk-limited stop from this speed (after the acceleration is
+            # brought to zero) needs the distance that is left.
+            v = self._line_speed
+            ahead = v * (max(self._line_accel, 0.0) / jerk + dt) if jerk > 0 else v * dt
+            if length <= _Brake.distance_m(v, a_max, jerk) + ahead:
+                self._brake = _Brake(key, v, a_max, jerk, length)
+        if self._brake is not None:
+            return self._brake_step(north, east, up, dt, horizontal)
         # Acceleration toward the wanted speed, its change limited by the jerk.
         a_want = max(-a_max, min(a_max, (v_want - self._line_speed) / max(dt, 0.25)))
         step = jerk * dt
@@ -763,15 +874,40 @@ class FlightModel:
             self._turn_toward(math.degrees(math.atan2(de, dn)), dt)
         return horizontal * (1 - frac)
 
-    def _turn_toward(self, heading_deg: float, dt: float) -> None:
-        rate = self._si(self.rules.yaw_rate)
+    def _brake_step(self, north: float, east: float, up: float, dt: float,
+                    horizontal: float) -> float:
+        """One step of the planned stop: the vehicle stays on the braking profile, scaled so
+        that it ends on the point."""
+        b = self._brake
+        assert b is not None
+        b.advance(dt)
+        remaining = b.length0 * (1.0 - min(b.travelled_m / b.total_m, 1.0))
+        if b.done or remaining < 1e-3:
+            self.north_m, self.east_m, self.up_m = north, east, up
+            self._line_speed = self._line_accel = 0.0
+            self._brake = None
+            self._last_speed = 0.0
+            return 0.0
+        dn, de, du = north - self.north_m, east - self.east_m, up - self.up_m
+        length = math.sqrt(dn * dn + de * de + du * du)
+        frac = max(0.0, 1.0 - remaining / length) if length > 0 else 1.0
+        self.north_m += dn * frac
+        self.east_m += de * frac
+        self.up_m += du * frac
+        self._line_speed = b.speed_m_s * b.length0 / b.total_m
+        self._line_accel = 0.0
+        self._last_speed = horizontal * frac / dt
+        return horizontal * (1.0 - frac)
+
+    def _turn_toward(self, heading_deg: float, dt: float, rate_deg_s: float | None = None) -> None:
+        rate = rate_deg_s if rate_deg_s is not None else self._si(self.rules.yaw_rate)
         error = _wrap_deg(heading_deg - self.yaw_deg)
         turn = max(-rate * dt, min(rate * dt, error))
         self.yaw_deg = (self.yaw_deg + turn) % 360.0
 
     def _fly(self, dt: float) -> None:
         if self._fixed_yaw_deg is not None:
-            self._turn_toward(self._fixed_yaw_deg, dt)
+            self._turn_toward(self._fixed_yaw_deg, dt, self._fixed_yaw_rate)
         t = self._target
         if t is None:
             return
@@ -825,7 +961,7 @@ class FlightModel:
             # rangefinder: ArduCopter LAND_ALT_LOW 10 m, PX4 MPC_LAND_ALT2 5 m), so a roof
             # higher than that is met at the fast descent rate.
             slow = self.up_m <= self._si(self.rules.land_slow_below)
-            rate = self._si(self.rules.land_speed if slow else self.rules.descent_speed)
+            rate = self._si(self.rules.land_speed) if slow else self._descent_speed()
             self.up_m = max(t.ground_m, self.up_m - rate * dt)
             return
         self.ground_m = t.ground_m
