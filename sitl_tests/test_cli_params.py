@@ -208,3 +208,18 @@ def test_check_exits_6_when_only_a_parameter_fails(tmp_path, vehicle):
     done = run_cli("check", path, "--connect", url)
     assert done.returncode == 6, done.stdout + done.stderr
     assert "FAIL    parameter MIS_OPTIONS: expected bits 4 set, found 0" in done.stdout
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+def test_the_link_lists_every_parameter_of_the_built_in_vehicle_at_its_table_default(
+    vehicle, autopilot
+):
+    from mavplan.dialects import dialect_for, f32
+    from mavplan.link import connect
+
+    sim, url = vehicle(autopilot)
+    with connect(url, heartbeat_timeout_s=5.0) as link:
+        listed = link.list_parameters()
+        assert link.read_parameter("RTL_ALT" if autopilot == "ardupilot" else "RTL_RETURN_ALT")
+    for name, spec in dialect_for(autopilot).parameters.items():
+        assert (listed[name].value, listed[name].param_type) == (f32(spec.default), spec.param_type)

@@ -5,7 +5,7 @@ built on them."""
 from __future__ import annotations
 
 from mavplan.errors import LinkError, MissionRejectedError
-from mavplan.link.params import ParamOutcome, ParamRead, ParamSet
+from mavplan.link.params import ParamList, ParamOutcome, ParamRead, ParamSet, ParamValue
 from mavplan.link.reports import FenceCheck
 from mavplan.link.session import LinkSession
 from mavplan.link.timing import Timeouts
@@ -77,6 +77,20 @@ class ParamClient(LinkSession):
                 f"({result.message})"
             )
         return result.value.value
+
+    def list_parameters(self, *, timeouts: Timeouts | None = None) -> dict[str, ParamValue]:
+        """Every parameter of the vehicle (PARAM_REQUEST_LIST; the indexes that did not come
+        asked for one by one), name -> :class:`~mavplan.link.params.ParamValue`.
+
+        Raises:
+            LinkError: the list stayed incomplete after the retries (how many came named).
+        """
+        from mavplan.link.param_setup import machine_kwargs, run_exchanges
+
+        (result,) = run_exchanges(self, [ParamList(**machine_kwargs(self, timeouts))])
+        if not result.ok:
+            raise LinkError(f"{self.connection.url}: {result.message}")
+        return dict(result.values)
 
     def fence_check(self, *, enable: bool = False, timeouts: Timeouts | None = None) -> FenceCheck:
         """Whether the vehicle will act on an uploaded fence, from its parameters
