@@ -111,6 +111,8 @@ class PlanSummary:
     rally_points: int = 0
     vehicle_requirements: tuple = ()
     parts: int = 0
+    #: The bounds used (:func:`mavplan.scenario.bounds.bounds_report`), or None.
+    bounds: dict | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -141,6 +143,10 @@ class PlanSummary:
             f"  battery           {e.energy_wh:.1f} Wh of {e.battery_wh:g} Wh "
             f"({e.battery_fraction:.0%}), {verdict}"
         )
+        if self.bounds is not None and self.bounds["given_as"] != "metres":
+            from mavplan.scenario.bounds import report_line  # noqa: PLC0415
+
+            lines.append(f"  bounds            {report_line(self.bounds)}")
         if self.fence_items or self.rally_points:
             lines.append(
                 f"  fence             {self.fence_items} fence items, {self.rally_points} rally "
@@ -204,6 +210,7 @@ class PlanSummary:
             "rally_points": self.rally_points,
             "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
             "mission_parts": self.parts,
+            "bounds": self.bounds,
         }
 
 
@@ -463,7 +470,18 @@ def summarize(
         rally_points=len(mission.airspace.rally_points),
         vehicle_requirements=merge_requirements(getattr(planned, "vehicle_requirements", ())),
         parts=len(getattr(planned, "parts", ())),
+        bounds=_bounds_used(scenario),
     )
+
+
+def _bounds_used(scenario) -> dict:
+    """The bounds in metres and degrees, and how the file gave them (contract section 12)."""
+    from mavplan.geodesy import LocalFrame  # noqa: PLC0415
+    from mavplan.scenario.bounds import bounds_report  # noqa: PLC0415
+
+    o = scenario.origin
+    frame = LocalFrame(o.lat_deg, o.lon_deg, o.alt_amsl_m)
+    return bounds_report(scenario.bounds, frame, scenario.bounds_given_as)
 
 
 def _fence_item_count(airspace, autopilot: str) -> int:
