@@ -86,6 +86,9 @@ class PlanSummary:
         fence_items: the fence items the vehicle gets (``MAV_MISSION_TYPE_FENCE``: a vertex
             per polygon vertex, one per circle), 0 without a fence.
         rally_points: the rally points written.
+        failsafe: the failsafe check's ``--json`` object (contract section 11), or None when
+            it is off.
+        failsafe_line: its summary line.
     """
 
     name: str
@@ -113,6 +116,8 @@ class PlanSummary:
     parts: int = 0
     #: The bounds used (:func:`mavplan.scenario.bounds.bounds_report`), or None.
     bounds: dict | None = None
+    failsafe: dict | None = None
+    failsafe_line: str | None = None
 
     def text(self, verbose: bool = False) -> str:
         """The lines ``mavplan plan`` prints (the stage table only when ``verbose``)."""
@@ -163,6 +168,8 @@ class PlanSummary:
             for req in self.vehicle_requirements:
                 reboot = ", reboot" if req.reboot else ""
                 lines.append(f"    {req.param} {req.required_text()}{reboot}: {req.why}")
+        if self.failsafe_line:
+            lines.append(f"  failsafe          {self.failsafe_line}")
         if verbose:
             lines.append(
                 f"  vehicle model     {e.profile.reference}: {e.profile.mass_kg:g} kg, "
@@ -211,6 +218,7 @@ class PlanSummary:
             "vehicle_requirements": [r.as_json() for r in self.vehicle_requirements],
             "mission_parts": self.parts,
             "bounds": self.bounds,
+            "failsafe": self.failsafe,
         }
 
 
@@ -471,6 +479,8 @@ def summarize(
         vehicle_requirements=merge_requirements(getattr(planned, "vehicle_requirements", ())),
         parts=len(getattr(planned, "parts", ())),
         bounds=_bounds_used(scenario),
+        failsafe=None if planned.failsafe is None else planned.failsafe.as_json(),
+        failsafe_line=None if planned.failsafe is None else planned.failsafe.summary_line(),
     )
 
 

@@ -151,12 +151,15 @@ class WireItem(NamedTuple):
         )
 
     @classmethod
-    def of_item(cls, item, seq: int, mission_type: int = MISSION) -> WireItem:
+    def of_item(
+        cls, item, seq: int, mission_type: int = MISSION, frame: int | None = None
+    ) -> WireItem:
         """A mission item (``mavplan.mission.items.MissionItem``) as ``MISSION_ITEM_INT``
-        carries it: the ``_INT`` frame, lat/lon in 1e-7 deg, float32 params and altitude."""
+        carries it: the ``_INT`` frame (or ``frame``), lat/lon in 1e-7 deg, float32 params
+        and altitude."""
         return cls(
             seq=seq,
-            frame=item.link_frame,
+            frame=item.link_frame if frame is None else frame,
             command=item.command,
             current=int(seq == 0),
             autocontinue=int(item.autocontinue),
@@ -391,7 +394,7 @@ class Dialect:
         waypoint_yaw_param: honours a waypoint's param4 yaw (else ``CONDITION_YAW`` is needed).
         rtl_altitude_m: the altitude above home it climbs to (if lower) before flying straight
             home on return to launch, by default (ArduCopter ``RTL_ALT`` 1500 cm, PX4
-            ``RTL_RETURN_ALT`` 60 m); None when unknown. ``mission.rtl_altitude`` stands for
+            ``RTL_RETURN_ALT`` 30 m for multicopters); None when unknown. ``mission.rtl_altitude`` stands for
             the vehicle's own value.
         return_model: how its RTL / Return mode flies home from anywhere
             (:mod:`mavplan.dialects.returns`); None when unknown (no return is checked).
@@ -419,6 +422,7 @@ class Dialect:
             generic vehicle: no scenario names it).
         airspace: what it takes for fences and rally points (:class:`AirspaceRules`).
             uploaded fence, rows of ``parameters`` (``docs/airspace.md``).
+        landing_approach_hold_s: the hold written at a landing's approach point.
         takeoff_after_landing: a NAV_TAKEOFF may follow a NAV_LAND within one mission (else
             a mission with a landing stop must be split at its landings).
         payload_wait_s: how long the mission waits at every DO_GRIPPER, seconds.
@@ -455,6 +459,15 @@ class Dialect:
     fence_parameters: ClassVar[tuple[ParamSpec, ...]] = ()
     flight_defaults: ClassVar[FlightDefaults | None] = None
     airspace: ClassVar[AirspaceRules]
+    #: Seconds to hold at a landing's approach point before NAV_LAND (param1 of that
+    #: waypoint): an autopilot that starts the descent the moment it accepts the waypoint,
+    #: still moving, drifts off the column (PX4); 0 where the landing itself stops first.
+    landing_approach_hold_s: ClassVar[float] = 0.0
+
+    def link_frame(self, item, mission_type: int) -> int:
+        """The frame number ``item`` (a ``MissionItem``) travels with in ``MISSION_ITEM_INT``:
+        the ``_INT`` frame (contract: positions travel with the ``_INT`` frames)."""
+        return int(item.link_frame)
     takeoff_after_landing: ClassVar[bool] = True
     payload_wait_s: ClassVar[float] = 0.0
     change_speed_types: ClassVar[tuple[int, ...]] = (M.SPEED_TYPE_GROUNDSPEED,)
@@ -616,7 +629,8 @@ class Dialect:
             if self.home_in_mission and seq == 0 and mission_type == MISSION:
                 out.append(None)
                 continue
-            result, stored = self.store(WireItem.of_item(item, seq, mission_type))
+            wire = WireItem.of_item(item, seq, mission_type, self.link_frame(item, mission_type))
+            result, stored = self.store(wire)
             out.append(stored if result == M.MAV_MISSION_ACCEPTED else None)
         return out
 
