@@ -2,7 +2,7 @@
 
 Exit statuses (``docs/design.md``, "errors.py"): 0 done; 2 invalid input; 3 no
 collision-free path within the limits; 4 link failure; 5 the vehicle refused the mission;
-6 the vehicle is not set up for the mission; 1 anything else.
+6 the vehicle is not set up for the mission (a parameter it depends on); 1 anything else.
 """
 
 from __future__ import annotations
@@ -213,6 +213,17 @@ class VehicleSetupError(MavplanError):
         self.changed = tuple(changed)
         self.reboot = tuple(reboot)
         super().__init__(message)
+
+    def fields(self) -> dict[str, Any]:
+        return {
+            "unmet": [dict(row) for row in self.unmet],
+            "changed": [{"param": n, "old": old, "new": new} for n, old, new in self.changed],
+            "reboot": list(self.reboot),
+        }
+
+    def details(self) -> dict[str, Any]:
+        """The machine-readable fields of ``--json`` (beside ``status`` and ``error``)."""
+        return self.fields()
 
 
 #: ``status`` of a ``--json`` object (and of a batch result line) for each error class.

@@ -9,6 +9,8 @@ from collections.abc import Callable
 
 from mavplan import __version__
 from mavplan.cli.batch import cmd_batch
+from mavplan.cli.check import add_check_parser
+from mavplan.cli.common import add_param_options
 from mavplan.cli.download import cmd_download
 from mavplan.cli.plan import cmd_plan
 from mavplan.cli.show import cmd_show
@@ -202,7 +204,16 @@ def _add_upload(sub) -> None:
         "--frame", choices=sorted(FRAMES), help="frame of a .waypoints file (it has none)"
     )
     p.add_argument("--autopilot", choices=sorted(AUTOPILOTS), help="autopilot of a .waypoints file")
+    add_param_options(p)
     p.set_defaults(func=cmd_upload)
+
+
+
+def _add_check(sub) -> None:
+    """``mavplan check``."""
+    from mavplan.vehicles import AUTOPILOTS, FRAMES
+
+    add_check_parser(sub, _link_arguments, frames=sorted(FRAMES), autopilots=sorted(AUTOPILOTS))
 
 
 def _add_download(sub) -> None:
@@ -269,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mavplan {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="log details on stderr")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_LazyArgumentsParser)
-    for add in (_add_plan, _add_show, _add_upload, _add_download, _add_batch, _add_sim):
+    for add in (_add_plan, _add_show, _add_upload, _add_check, _add_download, _add_batch, _add_sim):
         add(sub)
     for p in sub.choices.values():
         # -v after the subcommand too; SUPPRESS keeps a -v given before it.
