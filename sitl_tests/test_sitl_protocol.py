@@ -74,7 +74,9 @@ def test_upload_reads_back_as_the_autopilot_keeps_it_and_download_returns_the_fi
 ):
     plan_file = awkward_plan(tmp_path, autopilot)
     url = vehicle(kind, autopilot)
-    up = F.run_cli("upload", str(plan_file), "--connect", url)
+    # The protocol is under test, not the vehicle's set-up (the fence wants FENCE_ENABLE 1,
+    # which a stock vehicle lacks): upload despite the parameters, as a user who knows would.
+    up = F.run_cli("upload", str(plan_file), "--connect", url, "--ignore-params")
     # exit 0: every part was read back as the dialect's model of this autopilot predicts
     assert up.returncode == 0, f"{up.stdout}\n{up.stderr}"
     assert "rally" in up.stdout and "fence" in up.stdout

@@ -73,7 +73,12 @@ def test_arducopter_turns_holds_and_releases_at_the_stop_then_lands_releases_and
     enable = set_up.pop("FENCE_ENABLE")
     vehicle = start_sitl("ardupilot", HOME, speedup=5, defaults=set_up)
     vehicle.request_messages({"SERVO_OUTPUT_RAW": 5.0, "GLOBAL_POSITION_INT": 10.0})
-    done = run_cli("upload", str(tmp_path / "stoporder.plan"), "--connect", vehicle.product_url)
+    # FENCE_ENABLE is still 0 here (set just after the fence, below), so upload's set-up check
+    # would refuse: the test sets the vehicle up itself from mavplan's own .param file.
+    done = run_cli(
+        "upload", str(tmp_path / "stoporder.plan"), "--connect", vehicle.product_url,
+        "--ignore-params",
+    )  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     vehicle.set_param("FENCE_ENABLE", enable)
     mark = vehicle.start_mission()
