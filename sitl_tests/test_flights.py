@@ -88,7 +88,9 @@ def small_town(autopilot: str, end: str, **mission: Any) -> dict[str, Any]:
 def fly_and_judge(tmp_path: Path, vehicle, data: dict[str, Any], name: str, **spec_options):
     scenario = F.write_scenario(tmp_path / f"{data['name']}.yaml", data)
     plan_file = F.plan(scenario, tmp_path / "out")
-    F.upload(vehicle, plan_file)
+    # The harness sets the vehicle up itself (--defaults, parameters): these flights judge what
+    # the items fly; upload's set-up check has its own tests (test_params_sitl, test_cli_params).
+    F.upload(vehicle, plan_file, "--ignore-params")
     on_board = F.download(vehicle, tmp_path / "on-board.plan")
     import json
 

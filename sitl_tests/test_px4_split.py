@@ -35,7 +35,9 @@ mission: {{takeoff_altitude: 12, end: land, path_tolerance: 2, split_at_landings
 
 
 def _fly(vehicle, plan_path, timeout_s=400.0):
-    done = run_cli("upload", str(plan_path), "--connect", vehicle.product_url)
+    # The stock SITL keeps PD_GRIPPER_EN 0 (and denies the reboot it needs): the flight judges
+    # the split missions as PX4 flies them, gripper wait included.
+    done = run_cli("upload", str(plan_path), "--connect", vehicle.product_url, "--ignore-params")
     assert done.returncode == 0, done.stdout + done.stderr
     mark = vehicle.start_mission()
     vehicle.wait_disarmed(timeout_s, since=mark)
@@ -61,9 +63,12 @@ def test_px4_rejects_a_takeoff_after_a_landing_and_flies_the_split_missions(star
 
     vehicle = start_sitl("px4", HOME)
     # The whole mission: PX4's feasibility check refuses it, and it does not take off.
+    # --ignore-params: the whole mission must reach PX4 for PX4 itself to reject it (the
+    # set-up check would stop it first: PD_GRIPPER_EN needs a reboot).
     done = run_cli(
-        "upload", str(tmp_path / "whole" / "whole.plan"), "--connect", vehicle.product_url
-    )
+        "upload", str(tmp_path / "whole" / "whole.plan"), "--connect", vehicle.product_url,
+        "--ignore-params",
+    )  # fmt: skip
     print("upload of the whole mission:", done.returncode, done.stdout[-300:], done.stderr[-300:])
     vehicle.arm()
     vehicle.command(300, 0, 0, accept=(0, 1, 2, 3, 4))  # MISSION_START: refused or ignored
