@@ -98,6 +98,12 @@ _WINDOWS_RESERVED = frozenset(
 )
 
 
+def _refused_in_names(ch: str) -> bool:
+    """A character some common file system refuses in a name: a separator, one of Windows'
+    reserved characters, or a control character."""
+    return ch in _UNSAFE_CHARACTERS or ord(ch) < 32 or ch == "\x7f"
+
+
 def shown_name(name: str) -> str:
     """``name`` as messages quote it: at most 60 characters (a manifest may hold a 1 MB name).
 
@@ -122,7 +128,7 @@ def safe_stem(name: str) -> str:
     'NUL_'
     """
     cleaned = "".join(
-        "_" if ch in _UNSAFE_CHARACTERS or ord(ch) < 32 or ch == "\x7f" else ch for ch in name
+        "_" if _refused_in_names(ch) else ch for ch in name
     )
     cleaned = cleaned.lstrip(".").rstrip(". ")
     if cleaned.split(".")[0].upper() in _WINDOWS_RESERVED:
@@ -155,7 +161,7 @@ def _stem_ok(name: str) -> str | None:
         check_file_stem(name)
     except ValueError as exc:
         return str(exc)
-    bad = next((ch for ch in name if ch in _UNSAFE_CHARACTERS or ord(ch) < 32 or ch == "\x7f"), None)
+    bad = next((ch for ch in name if _refused_in_names(ch)), None)
     if bad is not None:
         return f"name {shown} holds {bad!r}, which file systems refuse in a name"
     if name.split(".")[0].upper() in _WINDOWS_RESERVED:
